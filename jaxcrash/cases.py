@@ -22,8 +22,6 @@ Problems raise :class:`CaseError` whose message names the file and the problem.
 
 from __future__ import annotations
 
-import os
-import sys
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -31,14 +29,11 @@ import numpy as np
 
 from .demo import DemoCase
 from .fit import fittable_models
+from .inputs import read_toml, resolve_data_path
 from .models import mchenry
 from .signal import Pulse, cfc_filter, kinematics, pulse_metrics
 from .units import STANDARD_GRAVITY
 
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover - exercised on Python 3.10 only
-    import tomli as tomllib
 
 
 class CaseError(ValueError):
@@ -46,13 +41,6 @@ class CaseError(ValueError):
 
     def __init__(self, path, problem: str):
         super().__init__(f"{path}: {problem}")
-
-
-def data_root() -> Path:
-    """Where measured tests live: ``$JAXCRASH_DATA``, else ``../shared/data`` from the working
-    directory (the layout beside a checkout)."""
-    configured = os.environ.get("JAXCRASH_DATA")
-    return Path(configured) if configured else Path.cwd().parent / "shared" / "data"
 
 
 @dataclass(frozen=True)
@@ -69,29 +57,6 @@ class FitCase:
     loss: str
     json_path: Path | None
     plot_path: Path | None
-
-
-def _resolve_data(value: str, case_dir: Path) -> Path:
-    path = Path(value)
-    if path.is_absolute():
-        return path
-    if value.startswith("./") or value.startswith("../"):
-        return (case_dir / path).resolve()
-    return data_root() / path
-
-
-def read_toml(path: Path, error: type[ValueError], kind: str) -> dict:
-    """The TOML document at ``path``, or ``error(path, problem)`` naming what is wrong with it."""
-    try:
-        return tomllib.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise error(path, f"no such {kind} file") from None
-    except IsADirectoryError:
-        raise error(path, f"is a directory, not a {kind} file") from None
-    except (OSError, UnicodeDecodeError) as problem:
-        raise error(path, f"cannot be read ({problem})") from None
-    except tomllib.TOMLDecodeError as problem:
-        raise error(path, f"not valid TOML: {problem}") from None
 
 
 def load_case(path) -> FitCase:
@@ -124,7 +89,7 @@ def load_case(path) -> FitCase:
     output = document.get("output", {})
     return FitCase(
         path=path, title=str(document.get("title", path.stem)),
-        data=_resolve_data(str(test["path"]), path.parent), channels=tuple(channels), cfc=cfc,
+        data=resolve_data_path(str(test["path"]), path.parent), channels=tuple(channels), cfc=cfc,
         models=tuple(models), window_s=window, loss=str(fit.get("loss", "linear")),
         json_path=path.parent / output["json"] if "json" in output else None,
         plot_path=path.parent / output["plot"] if "plot" in output else None)
@@ -164,5 +129,5 @@ def synthetic_pulse(seed: int = 2026) -> Pulse:
 DEMO_TEST = ("nhtsa/v10146", (93, 94), 60)
 
 
-__all__ = ["CaseError", "DEMO_TEST", "FitCase", "data_root", "load_case", "synthetic_pulse",
+__all__ = ["CaseError", "DEMO_TEST", "FitCase", "load_case", "synthetic_pulse",
            "SYNTHETIC_CASE", "SYNTHETIC_NOISE_G"]

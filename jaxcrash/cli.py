@@ -233,7 +233,8 @@ def _run_fit_command(args: argparse.Namespace) -> int:
 
 
 def _run_demo_command(args: argparse.Namespace) -> int:
-    from .cases import DEMO_TEST, data_root, synthetic_pulse
+    from .cases import DEMO_TEST, synthetic_pulse
+    from .inputs import data_root
     from .signal import condition
 
     _check_output_path(args.plot, suffix=".png")

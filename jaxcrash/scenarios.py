@@ -62,13 +62,12 @@ import sys
 from dataclasses import dataclass
 from functools import partial
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .cases import data_root, read_toml
 from .contour import (
     CLASS_NAMES,
     ContourError,
@@ -86,6 +85,8 @@ from .contour.collision import ROD_TOLERANCE, CollisionRun, check_scenario
 from .contour.vehicle import polygon_centroid
 from .io import DataError
 from .progress import progress_bar
+from .inputs import (Problem, check_keys, data_root, integer, number, read_toml, resolve_data_path, string,
+                     table_of, vector)
 from .units import from_kmh
 
 TOP_KEYS = ("title", "simulation", "vehicle", "sweep")
@@ -152,77 +153,19 @@ class ScenarioFile:
         return self.dt_s * self.steps
 
 
-# --------------------------------------------------------------------------- value checks
-
-
-class _Problem(Exception):
-    """A problem found below the file level; the loader adds the file name."""
-
-
-def _is_number(value) -> bool:
-    return isinstance(value, (int, float)) and not isinstance(value, bool)
-
-
-def _number(value, where: str, *, positive=False, nonnegative=False, low=None, high=None) -> float:
-    if not _is_number(value):
-        raise _Problem(f"{where} must be a number, got {value!r}")
-    x = float(value)
-    if not math.isfinite(x):
-        raise _Problem(f"{where} must be finite, got {value!r}")
-    if positive and not x > 0.0:
-        raise _Problem(f"{where} must be positive, got {value!r}")
-    if nonnegative and not x >= 0.0:
-        raise _Problem(f"{where} must be >= 0, got {value!r}")
-    if low is not None and high is not None and not low < x <= high:
-        raise _Problem(f"{where} must lie in ({low:g}, {high:g}], got {value!r}")
-    return x
-
-
-def _integer(value, where: str, *, least: int = 1) -> int:
-    if not isinstance(value, int) or isinstance(value, bool):
-        raise _Problem(f"{where} must be an integer, got {value!r}")
-    if value < least:
-        raise _Problem(f"{where} must be at least {least}, got {value!r}")
-    return int(value)
-
-
-def _vector(value, where: str, length: int = 2) -> list[float]:
-    if not (isinstance(value, list) and len(value) == length):
-        raise _Problem(f"{where} must be a list of {length} numbers, got {value!r}")
-    return [_number(v, f"{where}[{i}]") for i, v in enumerate(value)]
-
-
-def _string(value, where: str) -> str:
-    if not isinstance(value, str) or not value.strip():
-        raise _Problem(f"{where} must be a non-empty string, got {value!r}")
-    return value
-
-
-def _table(value, where: str) -> dict:
-    if not isinstance(value, dict):
-        raise _Problem(f"{where} must be a table, got {value!r}")
-    return value
-
-
-def _check_keys(table: Mapping, allowed, where: str, what: str = "") -> None:
-    unknown = [key for key in table if key not in allowed]
-    if unknown:
-        raise _Problem(f"{where}: unknown key {unknown[0]!r}{what} (allowed: {', '.join(allowed)})")
-
-
 # --------------------------------------------------------------------------- one vehicle
 
 
 def _stiffness(value, where: str) -> dict[str, tuple[float, float]]:
-    table = _table(value, where)
+    table = table_of(value, where)
     result = {}
     for name, pair in table.items():
         if name not in CLASS_NAMES:
-            raise _Problem(f"{where}: unknown node class {name!r} (choose from {', '.join(CLASS_NAMES)})")
-        k = _vector(pair, f"{where}.{name}")
+            raise Problem(f"{where}: unknown node class {name!r} (choose from {', '.join(CLASS_NAMES)})")
+        k = vector(pair, f"{where}.{name}")
         for i, part in enumerate(("k_long", "k_trans")):
             if not k[i] > 0.0:
-                raise _Problem(f"{where}.{name}: {part} must be positive, got {pair[i]!r}")
+                raise Problem(f"{where}.{name}: {part} must be positive, got {pair[i]!r}")
         result[name] = (k[0], k[1])
     return result
 
@@ -232,24 +175,10 @@ def _unloading(value, where: str):
         result = {}
         for name, ratio in value.items():
             if name not in CLASS_NAMES:
-                raise _Problem(f"{where}: unknown node class {name!r} (choose from {', '.join(CLASS_NAMES)})")
-            result[name] = _number(ratio, f"{where}.{name}", low=0.0, high=1.0)
+                raise Problem(f"{where}: unknown node class {name!r} (choose from {', '.join(CLASS_NAMES)})")
+            result[name] = number(ratio, f"{where}.{name}", low=0.0, high=1.0)
         return result
-    return _number(value, where, low=0.0, high=1.0)
-
-
-def _resolve_test(value: str, base: Path) -> Path:
-    """Absolute; or relative to the scenario file when it starts with "./" or "../"; else under
-    the data root, or failing that beside the scenario file."""
-    path = Path(value)
-    if path.is_absolute():
-        return path
-    if value.startswith("./") or value.startswith("../"):
-        return (base / path).resolve()
-    under_root = data_root() / path
-    if not under_root.exists() and (base / path).exists():
-        return (base / path).resolve()
-    return under_root
+    return number(value, where, low=0.0, high=1.0)
 
 
 def _law(table: dict, where: str) -> dict:
@@ -258,7 +187,7 @@ def _law(table: dict, where: str) -> dict:
     if "stiffness_N_per_m" in table:
         law["stiffness"] = _stiffness(table["stiffness_N_per_m"], f"{where}: stiffness_N_per_m")
     if "front_stiffness_N_per_m" in table:
-        law["front_stiffness"] = _number(table["front_stiffness_N_per_m"], f"{where}: front_stiffness_N_per_m",
+        law["front_stiffness"] = number(table["front_stiffness_N_per_m"], f"{where}: front_stiffness_N_per_m",
                                          positive=True)
     if "unloading" in table:
         law["unloading"] = _unloading(table["unloading"], f"{where}: unloading")
@@ -273,37 +202,37 @@ def _build_vehicle(table: dict, where: str, base: Path, tests: dict):
         mode, allowed = "a polygon_m vehicle", POLYGON_KEYS
     else:
         mode, allowed = "a length_m/width_m vehicle", DIMENSION_KEYS
-    _check_keys(table, COMMON_KEYS + allowed, where, f" for {mode}")
+    check_keys(table, COMMON_KEYS + allowed, where, f" for {mode}")
     law = _law(table, where)
     inertia = None
     if "yaw_inertia_kgm2" in table:
-        inertia = _number(table["yaw_inertia_kgm2"], f"{where}: yaw_inertia_kgm2", positive=True)
+        inertia = number(table["yaw_inertia_kgm2"], f"{where}: yaw_inertia_kgm2", positive=True)
 
     if "test" in table:
         return _test_vehicle(table, where, base, tests, law, inertia)
 
     if "mass_kg" not in table:
-        raise _Problem(f"{where}: mass_kg is required")
-    mass = _number(table["mass_kg"], f"{where}: mass_kg", positive=True)
+        raise Problem(f"{where}: mass_kg is required")
+    mass = number(table["mass_kg"], f"{where}: mass_kg", positive=True)
     if "polygon_m" in table:
         points = table["polygon_m"]
         if not (isinstance(points, list) and len(points) >= 3):
-            raise _Problem(f"{where}: polygon_m must be a list of at least 3 [x, y] points")
-        points = np.array([_vector(p, f"{where}: polygon_m[{i}]") for i, p in enumerate(points)])
+            raise Problem(f"{where}: polygon_m must be a list of at least 3 [x, y] points")
+        points = np.array([vector(p, f"{where}: polygon_m[{i}]") for i, p in enumerate(points)])
         options: dict[str, Any] = {}
         if "cg_m" in table:
-            options["cg"] = _vector(table["cg_m"], f"{where}: cg_m")
+            options["cg"] = vector(table["cg_m"], f"{where}: cg_m")
         if "node_class" in table:
             classes = table["node_class"]
             if not (isinstance(classes, list) and len(classes) == len(points)
                     and all(isinstance(c, str) and c in CLASS_NAMES for c in classes)):
-                raise _Problem(f"{where}: node_class must list one class per polygon_m point ({len(points)}), "
+                raise Problem(f"{where}: node_class must list one class per polygon_m point ({len(points)}), "
                                f"each one of {', '.join(CLASS_NAMES)}")
             options["node_class"] = [CLASS_NAMES.index(c) for c in classes]
         try:
             vehicle = vehicle_from_polygon(points, mass=mass, yaw_inertia=inertia, **options, **law)
         except ContourError as error:
-            raise _Problem(f"{where}: polygon_m: {error}") from None
+            raise Problem(f"{where}: polygon_m: {error}") from None
         # For tyres: the CG's distance behind the polygon's front (its largest x).
         cg = np.asarray(options.get("cg", polygon_centroid(points)), dtype=float)
         cg_from_front = float(points[:, 0].max() - cg[0])
@@ -312,117 +241,117 @@ def _build_vehicle(table: dict, where: str, base: Path, tests: dict):
 
     for key in ("length_m", "width_m"):
         if key not in table:
-            raise _Problem(f"{where}: {key} is required (or give polygon_m = [[x, y], ...] or test = \"...\")")
-    length = _number(table["length_m"], f"{where}: length_m", positive=True)
-    width = _number(table["width_m"], f"{where}: width_m", positive=True)
+            raise Problem(f"{where}: {key} is required (or give polygon_m = [[x, y], ...] or test = \"...\")")
+    length = number(table["length_m"], f"{where}: length_m", positive=True)
+    width = number(table["width_m"], f"{where}: width_m", positive=True)
     options = {}
     if "corner_radius_m" in table:
-        options["corner_radius"] = _number(table["corner_radius_m"], f"{where}: corner_radius_m", nonnegative=True)
-    n_nodes = _integer(table.get("n_nodes", 50), f"{where}: n_nodes", least=3)
+        options["corner_radius"] = number(table["corner_radius_m"], f"{where}: corner_radius_m", nonnegative=True)
+    n_nodes = integer(table.get("n_nodes", 50), f"{where}: n_nodes", least=3)
     cg_from_front = 0.5 * length
     if "cg_from_front_m" in table:
-        cg_from_front = _number(table["cg_from_front_m"], f"{where}: cg_from_front_m", positive=True)
+        cg_from_front = number(table["cg_from_front_m"], f"{where}: cg_from_front_m", positive=True)
     axles = _axles(table, where)
     if "wheel_radius_m" in table:
-        options["wheel_radius"] = _number(table["wheel_radius_m"], f"{where}: wheel_radius_m", positive=True)
+        options["wheel_radius"] = number(table["wheel_radius_m"], f"{where}: wheel_radius_m", positive=True)
     try:
         vehicle = vehicle_from_dimensions(length, width, mass=mass, yaw_inertia=inertia, cg_from_front=cg_from_front,
                                           n_nodes=n_nodes, axles=axles, **options, **law)
     except ContourError as error:
-        raise _Problem(f"{where}: {error}") from None
+        raise Problem(f"{where}: {error}") from None
     return vehicle, {"source": "length_m/width_m", "n_nodes": n_nodes}, cg_from_front, axles, None
 
 
 def _axles(table: dict, where: str):
     if "axles_m" not in table:
         return None
-    front, rear = _vector(table["axles_m"], f"{where}: axles_m")
+    front, rear = vector(table["axles_m"], f"{where}: axles_m")
     if not 0.0 <= front < rear:
-        raise _Problem(f"{where}: axles_m must be [front, rear] distances behind the front with 0 <= front < rear, "
+        raise Problem(f"{where}: axles_m must be [front, rear] distances behind the front with 0 <= front < rear, "
                        f"got {table['axles_m']!r}")
     return (front, rear)
 
 
 def _test_vehicle(table, where, base, tests, law, inertia):
-    reference = _string(table["test"], f"{where}: test")
-    number = _integer(table.get("vehicle_number", 1), f"{where}: vehicle_number")
-    path = _resolve_test(reference, base)
+    reference = string(table["test"], f"{where}: test")
+    number = integer(table.get("vehicle_number", 1), f"{where}: vehicle_number")
+    path = resolve_data_path(reference, base, beside_as_fallback=True)
     overrides = {}
     for key in ("length_m", "width_m", "mass_kg", "wheelbase_m", "front_overhang_m", "cg_behind_front_axle_m",
                 "cg_from_front_m", "wheel_radius_m"):
         if key in table:
-            overrides[key] = _number(table[key], f"{where}: {key}", positive=key != "front_overhang_m",
+            overrides[key] = number(table[key], f"{where}: {key}", positive=key != "front_overhang_m",
                                      nonnegative=key == "front_overhang_m")
     if inertia is not None:
         overrides["yaw_inertia_kgm2"] = inertia
     options = {}
     if "n_nodes" in table:
-        options["n_nodes"] = _integer(table["n_nodes"], f"{where}: n_nodes", least=3)
+        options["n_nodes"] = integer(table["n_nodes"], f"{where}: n_nodes", least=3)
     if "corner_radius_m" in table:
-        options["corner_radius"] = _number(table["corner_radius_m"], f"{where}: corner_radius_m", nonnegative=True)
+        options["corner_radius"] = number(table["corner_radius_m"], f"{where}: corner_radius_m", nonnegative=True)
     if path not in tests:
         if not path.exists():
-            raise _Problem(f"{where}: test {reference!r}: {path} does not exist (the data root is "
+            raise Problem(f"{where}: test {reference!r}: {path} does not exist (the data root is "
                            f"{data_root()}; set JAXCRASH_DATA, or give a path relative to this file)")
         from .io import read_test
 
         try:
             tests[path] = read_test(path)
         except DataError as error:
-            raise _Problem(f"{where}: test {reference!r}: {error}") from None
+            raise Problem(f"{where}: test {reference!r}: {error}") from None
     try:
         vehicle, info = vehicle_from_test(tests[path], number, **options, **law, **overrides)
     except ContourError as error:
-        raise _Problem(f"{where}: test {reference!r}: {error}") from None
+        raise Problem(f"{where}: test {reference!r}: {error}") from None
     info = {"source": f"test {reference}", **info}
     return vehicle, info, info["cg_from_front_m"], info["axles_m"], info["track_m"]
 
 
 def _tyres(value, where, mass, cg_from_front, axles, default_track):
-    table = _table(value, f"{where}: tyres")
-    _check_keys(table, TYRE_KEYS, f"{where}: tyres")
+    table = table_of(value, f"{where}: tyres")
+    check_keys(table, TYRE_KEYS, f"{where}: tyres")
     if axles is None:
-        raise _Problem(f"{where}: tyres need axles_m = [front, rear] (the wheels' distances behind the front)")
+        raise Problem(f"{where}: tyres need axles_m = [front, rear] (the wheels' distances behind the front)")
     if "track_m" in table:
-        track = _number(table["track_m"], f"{where}: tyres.track_m", positive=True)
+        track = number(table["track_m"], f"{where}: tyres.track_m", positive=True)
     elif default_track is not None:
         track = float(default_track)
     else:
-        raise _Problem(f"{where}: tyres.track_m is required")
+        raise Problem(f"{where}: tyres.track_m is required")
     values = {}
     for key, default in (("mu", 0.8), ("braking", 0.0)):
         raw = table.get(key, default)
         if isinstance(raw, list):
             if len(raw) != 4:
-                raise _Problem(f"{where}: tyres.{key} must be a number or 4 numbers (FL, FR, RL, RR), got {raw!r}")
-            values[key] = [_number(v, f"{where}: tyres.{key}[{i}]", nonnegative=True) for i, v in enumerate(raw)]
+                raise Problem(f"{where}: tyres.{key} must be a number or 4 numbers (FL, FR, RL, RR), got {raw!r}")
+            values[key] = [number(v, f"{where}: tyres.{key}[{i}]", nonnegative=True) for i, v in enumerate(raw)]
         else:
-            values[key] = _number(raw, f"{where}: tyres.{key}", nonnegative=True)
+            values[key] = number(raw, f"{where}: tyres.{key}", nonnegative=True)
         if key == "braking" and not np.all(np.asarray(values[key]) <= 1.0):
-            raise _Problem(f"{where}: tyres.braking must lie in [0, 1], got {raw!r}")
+            raise Problem(f"{where}: tyres.braking must lie in [0, 1], got {raw!r}")
     if not axles[0] < cg_from_front < axles[1]:
-        raise _Problem(f"{where}: tyres: the CG ({cg_from_front:g} m behind the front) must lie between the axles "
+        raise Problem(f"{where}: tyres: the CG ({cg_from_front:g} m behind the front) must lie between the axles "
                        f"axles_m = [{axles[0]:g}, {axles[1]:g}]")
     try:
         return tyres_at_axles(mass=mass, cg_from_front=cg_from_front, axles=jnp.asarray(axles), track=track,
                               mu=jnp.asarray(values["mu"]), braking=jnp.asarray(values["braking"]))
     except ContourError as error:
-        raise _Problem(f"{where}: tyres: {error}") from None
+        raise Problem(f"{where}: tyres: {error}") from None
 
 
 def _initial_state(table: dict, where: str):
     if "position_m" not in table:
-        raise _Problem(f"{where}: position_m = [x, y] (the CG, global frame) is required")
-    position = _vector(table["position_m"], f"{where}: position_m")
-    heading = math.radians(_number(table.get("heading_deg", 0.0), f"{where}: heading_deg"))
+        raise Problem(f"{where}: position_m = [x, y] (the CG, global frame) is required")
+    position = vector(table["position_m"], f"{where}: position_m")
+    heading = math.radians(number(table.get("heading_deg", 0.0), f"{where}: heading_deg"))
     if ("speed_kmh" in table) == ("velocity_mps" in table):
-        raise _Problem(f"{where}: give speed_kmh (along the heading) or velocity_mps = [vx, vy], exactly one")
+        raise Problem(f"{where}: give speed_kmh (along the heading) or velocity_mps = [vx, vy], exactly one")
     if "speed_kmh" in table:
-        speed = from_kmh(_number(table["speed_kmh"], f"{where}: speed_kmh"))
+        speed = from_kmh(number(table["speed_kmh"], f"{where}: speed_kmh"))
         velocity = [speed * math.cos(heading), speed * math.sin(heading)]
     else:
-        velocity = _vector(table["velocity_mps"], f"{where}: velocity_mps")
-    yaw_rate = math.radians(_number(table.get("yaw_rate_degps", 0.0), f"{where}: yaw_rate_degps"))
+        velocity = vector(table["velocity_mps"], f"{where}: velocity_mps")
+    yaw_rate = math.radians(number(table.get("yaw_rate_degps", 0.0), f"{where}: yaw_rate_degps"))
     return body(position, heading, velocity, yaw_rate)
 
 
@@ -448,19 +377,19 @@ def _one(table: dict, where: str, base: Path, tests: dict, cache: dict | None = 
 
 
 def _simulation(table, where: str = "[simulation]"):
-    _check_keys(table, SIMULATION_KEYS, where)
+    check_keys(table, SIMULATION_KEYS, where)
     if "dt_s" not in table:
-        raise _Problem(f"{where}: dt_s (the time step, s) is required")
-    dt = _number(table["dt_s"], f"{where} dt_s", positive=True)
+        raise Problem(f"{where}: dt_s (the time step, s) is required")
+    dt = number(table["dt_s"], f"{where} dt_s", positive=True)
     if ("duration_s" in table) == ("steps" in table):
-        raise _Problem(f"{where}: give duration_s or steps, exactly one")
+        raise Problem(f"{where}: give duration_s or steps, exactly one")
     if "steps" in table:
-        steps = _integer(table["steps"], f"{where} steps")
+        steps = integer(table["steps"], f"{where} steps")
     else:
-        duration = _number(table["duration_s"], f"{where} duration_s", positive=True)
+        duration = number(table["duration_s"], f"{where} duration_s", positive=True)
         steps = max(1, int(math.ceil(duration / dt - 1e-9)))
-    friction = _number(table.get("contact_friction", 0.0), f"{where} contact_friction", nonnegative=True)
-    tolerance = _number(table.get("rod_tolerance", ROD_TOLERANCE), f"{where} rod_tolerance", nonnegative=True)
+    friction = number(table.get("contact_friction", 0.0), f"{where} contact_friction", nonnegative=True)
+    tolerance = number(table.get("rod_tolerance", ROD_TOLERANCE), f"{where} rod_tolerance", nonnegative=True)
     return dt, steps, friction, tolerance
 
 
@@ -475,7 +404,7 @@ def _check(sc: Scenario, dt: float, steps: int, context: str = "") -> None:
             message = f"{message}: move them apart (position_m, heading_deg)"
         elif "contour nodes" in message:
             message = f"{message} (n_nodes)"
-        raise _Problem(f"{context}{message}") from None
+        raise Problem(f"{context}{message}") from None
 
 
 def _build(tables, names, friction, base: Path, tests: dict, cache: dict | None = None):
@@ -490,10 +419,10 @@ def _names(vehicles) -> tuple[str, str]:
     for index, table in enumerate(vehicles):
         default = "AB"[index]
         where = f"[[vehicle]] {index + 1}"
-        name = _string(table.get("name", default), f"{where} name")
+        name = string(table.get("name", default), f"{where} name")
         names.append(name)
     if names[0] == names[1]:
-        raise _Problem(f"[[vehicle]] name: both vehicles are called {names[0]!r}; give them different names")
+        raise Problem(f"[[vehicle]] name: both vehicles are called {names[0]!r}; give them different names")
     return names[0], names[1]
 
 
@@ -502,24 +431,24 @@ def _sweep_values(table) -> np.ndarray:
     has_values = "values" in table
     has_range = any(key in table for key in ("from", "to", "count"))
     if has_values == has_range:
-        raise _Problem(f"{where}: give values = [...] or from, to and count, exactly one way")
+        raise Problem(f"{where}: give values = [...] or from, to and count, exactly one way")
     if has_values:
         values = table["values"]
         if not (isinstance(values, list) and values):
-            raise _Problem(f"{where} values must be a non-empty list of numbers, got {values!r}")
-        numbers = [_number(v, f"{where} values[{i}]") for i, v in enumerate(values)]
+            raise Problem(f"{where} values must be a non-empty list of numbers, got {values!r}")
+        numbers = [number(v, f"{where} values[{i}]") for i, v in enumerate(values)]
     else:
         for key in ("from", "to", "count"):
             if key not in table:
-                raise _Problem(f"{where}: {key} is required with from/to/count")
-        low = _number(table["from"], f"{where} from")
-        high = _number(table["to"], f"{where} to")
-        count = _integer(table["count"], f"{where} count")
+                raise Problem(f"{where}: {key} is required with from/to/count")
+        low = number(table["from"], f"{where} from")
+        high = number(table["to"], f"{where} to")
+        count = integer(table["count"], f"{where} count")
         if count > MAX_SWEEP:
-            raise _Problem(f"{where}: count = {count}; at most {MAX_SWEEP} runs per sweep")
+            raise Problem(f"{where}: count = {count}; at most {MAX_SWEEP} runs per sweep")
         numbers = list(np.linspace(low, high, count))
     if len(numbers) > MAX_SWEEP:
-        raise _Problem(f"{where}: {len(numbers)} values; at most {MAX_SWEEP} runs per sweep")
+        raise Problem(f"{where}: {len(numbers)} values; at most {MAX_SWEEP} runs per sweep")
     return np.asarray(numbers, dtype=float)
 
 
@@ -536,46 +465,46 @@ def _set(table: dict, key: str, value: float) -> dict:
 
 def _sweep(table, tables, names, friction, base: Path, tests: dict, dt, steps):
     """The Sweep, and the vehicles' info at its first value."""
-    table = _table(table, "[sweep]")
-    _check_keys(table, SWEEP_KEYS, "[sweep]")
+    table = table_of(table, "[sweep]")
+    check_keys(table, SWEEP_KEYS, "[sweep]")
     choices = ", ".join(SWEEPABLE + SWEEPABLE_SIMULATION)
     if "parameter" not in table:
-        raise _Problem(f"[sweep]: parameter is required (one of {choices})")
-    parameter = _string(table["parameter"], "[sweep] parameter")
+        raise Problem(f"[sweep]: parameter is required (one of {choices})")
+    parameter = string(table["parameter"], "[sweep] parameter")
     values = _sweep_values(table)
     index = None
     if parameter in SWEEPABLE_SIMULATION:
         if "vehicle" in table:
-            raise _Problem(f"[sweep]: {parameter} is a [simulation] key; drop vehicle = {table['vehicle']!r}")
+            raise Problem(f"[sweep]: {parameter} is a [simulation] key; drop vehicle = {table['vehicle']!r}")
         target = None
     elif parameter in SWEEPABLE:
         if "vehicle" not in table:
-            raise _Problem(f"[sweep]: vehicle = \"{names[0]}\" or \"{names[1]}\" is required to sweep {parameter}")
-        target = _string(table["vehicle"], "[sweep] vehicle")
+            raise Problem(f"[sweep]: vehicle = \"{names[0]}\" or \"{names[1]}\" is required to sweep {parameter}")
+        target = string(table["vehicle"], "[sweep] vehicle")
         if target not in names:
-            raise _Problem(f"[sweep] vehicle: no vehicle named {target!r} (vehicles: {names[0]}, {names[1]})")
+            raise Problem(f"[sweep] vehicle: no vehicle named {target!r} (vehicles: {names[0]}, {names[1]})")
         index = names.index(target)
         vehicle_table = tables[index]
         if parameter == "speed_kmh" and "velocity_mps" in vehicle_table:
-            raise _Problem(f"[sweep]: vehicle {target} gives velocity_mps; give speed_kmh instead to sweep speed_kmh")
+            raise Problem(f"[sweep]: vehicle {target} gives velocity_mps; give speed_kmh instead to sweep speed_kmh")
         if parameter.startswith("tyres.") and not isinstance(vehicle_table.get("tyres"), dict):
-            raise _Problem(f"[sweep]: vehicle {target} has no tyres table to sweep {parameter}")
+            raise Problem(f"[sweep]: vehicle {target} has no tyres table to sweep {parameter}")
     else:
-        raise _Problem(f"[sweep] parameter: {parameter!r} cannot be swept (choose from {choices})")
+        raise Problem(f"[sweep] parameter: {parameter!r} cannot be swept (choose from {choices})")
 
     scenarios, first_info, cache = [], None, {}
     for value in values:
         label = f"[sweep] {target + ' ' if target else ''}{parameter} = {value:g}: "
         run_tables, run_friction = list(tables), friction
         if target is None:
-            run_friction = _number(float(value), f"[sweep] {parameter}", nonnegative=True)
+            run_friction = number(float(value), f"[sweep] {parameter}", nonnegative=True)
         else:
             run_tables[index] = _set(tables[index], parameter, float(value))
         try:
             sc, info = _build(run_tables, names, run_friction, base, tests, cache)
             _check(sc, dt, steps)
-        except _Problem as problem:
-            raise _Problem(f"{label}{problem}") from None
+        except Problem as problem:
+            raise Problem(f"{label}{problem}") from None
         scenarios.append(sc)
         first_info = first_info or info
     stacked = jax.tree_util.tree_map(lambda *leaves: jnp.stack(leaves), *scenarios)
@@ -588,21 +517,21 @@ def load_scenario(path) -> ScenarioFile:
     document = read_toml(path, ScenarioError, "scenario")
     try:
         return _load(path, document)
-    except _Problem as problem:
+    except Problem as problem:
         raise ScenarioError(path, str(problem)) from None
 
 
 def _load(path: Path, document: dict) -> ScenarioFile:
-    _check_keys(document, TOP_KEYS, "top level")
-    title = _string(document["title"], "title") if "title" in document else path.stem
+    check_keys(document, TOP_KEYS, "top level")
+    title = string(document["title"], "title") if "title" in document else path.stem
     if "simulation" not in document:
-        raise _Problem("a [simulation] table with dt_s and duration_s (or steps) is required")
-    dt, steps, friction, tolerance = _simulation(_table(document["simulation"], "[simulation]"))
+        raise Problem("a [simulation] table with dt_s and duration_s (or steps) is required")
+    dt, steps, friction, tolerance = _simulation(table_of(document["simulation"], "[simulation]"))
     vehicles = document.get("vehicle")
     if not (isinstance(vehicles, list) and all(isinstance(v, dict) for v in vehicles)):
-        raise _Problem("needs exactly two [[vehicle]] tables")
+        raise Problem("needs exactly two [[vehicle]] tables")
     if len(vehicles) != 2:
-        raise _Problem(f"needs exactly two [[vehicle]] tables, got {len(vehicles)}")
+        raise Problem(f"needs exactly two [[vehicle]] tables, got {len(vehicles)}")
     names = _names(vehicles)
     tables = (dict(vehicles[0]), dict(vehicles[1]))
     base, tests = path.parent, {}

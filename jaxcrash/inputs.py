@@ -1,0 +1,120 @@
+"""Application layer: the command line's input files — TOML documents (fit cases, scenarios),
+the checks of their values, and where measured tests live (the data root).
+
+Every check raises :class:`Problem` with a message that names the key (``where``); the loader
+of each kind of file adds the file's name, so the user reads one line
+``"<file>: <where>: <problem>"``. Unknown keys are errors (:func:`check_keys`), so a typo is
+never silently ignored.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import sys
+from collections.abc import Mapping
+from pathlib import Path
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover - exercised on Python 3.10 only
+    import tomli as tomllib
+
+
+def data_root() -> Path:
+    """Where measured tests live: ``$JAXCRASH_DATA``, else ``../shared/data`` from the working
+    directory (the layout beside a checkout)."""
+    configured = os.environ.get("JAXCRASH_DATA")
+    return Path(configured) if configured else Path.cwd().parent / "shared" / "data"
+
+
+def resolve_data_path(value: str, base: Path, *, beside_as_fallback: bool = False) -> Path:
+    """A test named in an input file: absolute; relative to the file's folder ``base`` when it
+    starts with "./" or "../"; else under the data root (or, with ``beside_as_fallback``, beside
+    the file when the data root lacks it)."""
+    path = Path(value)
+    if path.is_absolute():
+        return path
+    if value.startswith("./") or value.startswith("../"):
+        return (base / path).resolve()
+    under_root = data_root() / path
+    if beside_as_fallback and not _exists(under_root) and _exists(base / path):
+        return (base / path).resolve()
+    return under_root
+
+
+def _exists(path: Path) -> bool:
+    try:
+        return path.exists()
+    except OSError:  # a name longer than the file system allows
+        return False
+
+
+def read_toml(path: Path, error: type[ValueError], kind: str) -> dict:
+    """The TOML document at ``path``, or ``error(path, problem)`` naming what is wrong with it."""
+    try:
+        return tomllib.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise error(path, f"no such {kind} file") from None
+    except IsADirectoryError:
+        raise error(path, f"is a directory, not a {kind} file") from None
+    except (OSError, UnicodeDecodeError) as problem:
+        reason = problem.strerror if isinstance(problem, OSError) and problem.strerror else problem
+        raise error(path, f"cannot be read ({reason})") from None
+    except tomllib.TOMLDecodeError as problem:
+        raise error(path, f"not valid TOML: {problem}") from None
+
+
+class Problem(Exception):
+    """A problem found below the file level; the loader adds the file name."""
+
+
+def is_number(value) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def number(value, where: str, *, positive=False, nonnegative=False, low=None, high=None) -> float:
+    if not is_number(value):
+        raise Problem(f"{where} must be a number, got {value!r}")
+    x = float(value)
+    if not math.isfinite(x):
+        raise Problem(f"{where} must be finite, got {value!r}")
+    if positive and not x > 0.0:
+        raise Problem(f"{where} must be positive, got {value!r}")
+    if nonnegative and not x >= 0.0:
+        raise Problem(f"{where} must be >= 0, got {value!r}")
+    if low is not None and high is not None and not low < x <= high:
+        raise Problem(f"{where} must lie in ({low:g}, {high:g}], got {value!r}")
+    return x
+
+
+def integer(value, where: str, *, least: int = 1) -> int:
+    if not isinstance(value, int) or isinstance(value, bool):
+        raise Problem(f"{where} must be an integer, got {value!r}")
+    if value < least:
+        raise Problem(f"{where} must be at least {least}, got {value!r}")
+    return int(value)
+
+
+def vector(value, where: str, length: int = 2) -> list[float]:
+    if not (isinstance(value, list) and len(value) == length):
+        raise Problem(f"{where} must be a list of {length} numbers, got {value!r}")
+    return [number(v, f"{where}[{i}]") for i, v in enumerate(value)]
+
+
+def string(value, where: str) -> str:
+    if not isinstance(value, str) or not value.strip():
+        raise Problem(f"{where} must be a non-empty string, got {value!r}")
+    return value
+
+
+def table_of(value, where: str) -> dict:
+    if not isinstance(value, dict):
+        raise Problem(f"{where} must be a table, got {value!r}")
+    return value
+
+
+def check_keys(table: Mapping, allowed, where: str, what: str = "") -> None:
+    unknown = [key for key in table if key not in allowed]
+    if unknown:
+        raise Problem(f"{where}: unknown key {unknown[0]!r}{what} (allowed: {', '.join(allowed)})")
