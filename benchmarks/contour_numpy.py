@@ -113,9 +113,12 @@ def _in_or_on(points, polygon):
     """Point in polygon (crossing number) or on its boundary (within 1e-9 of its size), for every
     point (n, 2) against the polygon's edges (m, 2): (n,) bool."""
     ax, ay = polygon[:, 0], polygon[:, 1]
-    ex, ey = _next(ax) - ax, _next(ay) - ay
+    bx, by = _next(ax), _next(ay)
+    ex, ey = bx - ax, by - ay
     ox, oy = points[:, None, 0] - ax, points[:, None, 1] - ay
-    straddle = (ay > points[:, None, 1]) != (ay + ey > points[:, None, 1])
+    # Straddling by the vertices' own y, as the JAX step: a vertex compares one number for both
+    # of its edges, so a ray through it counts once (a_y + e_y can round away from b_y).
+    straddle = (ay > points[:, None, 1]) != (by > points[:, None, 1])
     cross = ex * oy - ey * ox
     inside = np.sum(straddle & (cross * ey > 0.0), axis=-1) % 2 == 1  # x < x_a + o_y·e_x/e_y
     length2 = ex**2 + ey**2

@@ -17,7 +17,8 @@ A case file (``fits/<case>.toml``)::
     json = "v10146-crossmembers.json"
     plot = "v10146-crossmembers.png"
 
-Problems raise :class:`CaseError` whose message names the file and the problem.
+Unknown keys are errors (a typo is never silently ignored); every problem raises
+:class:`CaseError`, one line ``"<file>: <where>: <problem>"`` naming the key.
 """
 
 from __future__ import annotations
@@ -29,18 +30,16 @@ import numpy as np
 
 from .demo import DemoCase
 from .fit import fittable_models
-from .inputs import read_toml, resolve_data_path
+from .fit.problem import LOSSES
+from .inputs import InputFileError, Problem, check_keys, integer, read_toml, resolve_data_path, string, table_of, vector
 from .models import mchenry
 from .signal import Pulse, cfc_filter, kinematics, pulse_metrics
 from .units import STANDARD_GRAVITY
 
 
 
-class CaseError(ValueError):
+class CaseError(InputFileError):
     """A case file that cannot be used; ``str()`` is ``"<file>: <problem>"``."""
-
-    def __init__(self, path, problem: str):
-        super().__init__(f"{path}: {problem}")
 
 
 @dataclass(frozen=True)
@@ -59,40 +58,69 @@ class FitCase:
     plot_path: Path | None
 
 
+TOP_KEYS = ("title", "test", "fit", "output")
+TEST_KEYS = ("path", "channels", "cfc")
+FIT_KEYS = ("models", "window_s", "loss")
+OUTPUT_KEYS = ("json", "plot")
+CFC_CLASSES = (60, 180, 600, 1000)
+
+
 def load_case(path) -> FitCase:
-    """Reads and checks a case file (see the module docstring)."""
+    """Reads and checks a case file (see the module docstring); :class:`CaseError`, naming the
+    key, for a missing or unknown key or a value of the wrong type or range."""
     path = Path(path)
     document = read_toml(path, CaseError, "case")
-    test = document.get("test")
-    if not isinstance(test, dict) or "path" not in test:
-        raise CaseError(path, "needs a [test] table with path = \"...\"")
+    try:
+        return _load(path, document)
+    except Problem as problem:
+        raise CaseError(path, str(problem)) from None
+
+
+def _load(path: Path, document: dict) -> FitCase:
+    check_keys(document, TOP_KEYS, "top level")
+    title = string(document["title"], "title") if "title" in document else path.stem
+    if "test" not in document:
+        raise Problem('needs a [test] table with path = "..." and channels = [...]')
+    test = table_of(document["test"], "[test]")
+    check_keys(test, TEST_KEYS, "[test]")
+    if "path" not in test:
+        raise Problem('[test]: path = "..." (the measured test) is required')
+    data = resolve_data_path(string(test["path"], "[test] path"), path.parent)
     channels = test.get("channels")
-    if not (isinstance(channels, list) and channels and all(isinstance(c, int) for c in channels)):
-        raise CaseError(path, "[test] channels must be a non-empty list of curve numbers")
+    if not (isinstance(channels, list) and channels):
+        raise Problem(f"[test] channels must be a non-empty list of curve numbers, got {channels!r}")
+    channels = tuple(integer(c, f"[test] channels[{i}]") for i, c in enumerate(channels))
     cfc = test.get("cfc", 60)
     if cfc == "none":
         cfc = None
-    elif cfc not in (60, 180, 600, 1000):
-        raise CaseError(path, f"[test] cfc must be 60, 180, 600, 1000 or \"none\", got {cfc!r}")
-    fit = document.get("fit", {})
-    models = fit.get("models", fittable_models())
+    elif isinstance(cfc, bool) or cfc not in CFC_CLASSES:
+        raise Problem(f'[test] cfc must be 60, 180, 600, 1000 or "none", got {cfc!r}')
+
+    fit = table_of(document.get("fit", {}), "[fit]")
+    check_keys(fit, FIT_KEYS, "[fit]")
+    models = fit.get("models", "all")
     if models == "all":
         models = fittable_models()
+    if not (isinstance(models, list) and models and all(isinstance(m, str) for m in models)):
+        raise Problem(f'[fit] models must be "all" or a non-empty list of model names, got {models!r}')
     unknown = [m for m in models if m not in fittable_models()]
-    if unknown or not models:
-        raise CaseError(path, f"[fit] models: unknown or not fittable {unknown}; choose from {fittable_models()}")
-    window = fit.get("window_s")
-    if window is not None:
-        if not (isinstance(window, list) and len(window) == 2 and all(isinstance(w, (int, float)) for w in window)):
-            raise CaseError(path, "[fit] window_s must be [t0, t1] in seconds")
-        window = (float(window[0]), float(window[1]))
-    output = document.get("output", {})
-    return FitCase(
-        path=path, title=str(document.get("title", path.stem)),
-        data=resolve_data_path(str(test["path"]), path.parent), channels=tuple(channels), cfc=cfc,
-        models=tuple(models), window_s=window, loss=str(fit.get("loss", "linear")),
-        json_path=path.parent / output["json"] if "json" in output else None,
-        plot_path=path.parent / output["plot"] if "plot" in output else None)
+    if unknown:
+        raise Problem(f"[fit] models: unknown or not fittable {unknown[0]!r}; choose from {', '.join(fittable_models())}")
+    window = None
+    if "window_s" in fit:
+        t0, t1 = vector(fit["window_s"], "[fit] window_s")
+        if not t0 < t1:
+            raise Problem(f"[fit] window_s = [{t0:g}, {t1:g}]: the start must be before the end")
+        window = (t0, t1)
+    loss = fit.get("loss", "linear")
+    if loss not in LOSSES:
+        raise Problem(f"[fit] loss must be one of {', '.join(LOSSES)}, got {loss!r}")
+
+    output = table_of(document.get("output", {}), "[output]")
+    check_keys(output, OUTPUT_KEYS, "[output]")
+    outputs = {key: path.parent / string(output[key], f"[output] {key}") for key in OUTPUT_KEYS if key in output}
+    return FitCase(path=path, title=title, data=data, channels=channels, cfc=cfc, models=tuple(models),
+                   window_s=window, loss=loss, json_path=outputs.get("json"), plot_path=outputs.get("plot"))
 
 
 # --- the demo's stand-in for a measured pulse -------------------------------------------

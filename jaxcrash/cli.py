@@ -23,68 +23,77 @@ and exit status 2, with nothing written. The command enables float64 in JAX at s
 from __future__ import annotations
 
 import argparse
-import json
+import math
 import os
 import sys
+import warnings
 from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import IO, Any
 
 import jax
 
 from . import __version__
-from .demo import DemoCase, DemoResult, run_demo
+from .demo import DemoCase, run_demo
 from .fit import FitError, fit as fit_pulse, fittable_models
 from .fit.problem import LOSSES, SOLVERS
+from .inputs import InputFileError, data_root
 from .io import DataError, read_test
+from .limits import MASS_RANGE_KG, SPEED_RANGE_MPS
 from .models import get as get_model
-from .report import characteristics_table, plot_comparison, write_json
+from .outputs import Input, Output, OutputPathError, check_outputs, json_text, test_inputs, write_outputs
+from .report import characteristics_table, json_document, plot_comparison
 from .units import from_kmh, to_kmh
 
 #: Exit status for bad input, as argparse uses for usage errors.
 USAGE_ERROR = 2
 #: Exit status when a fit ran but did not converge (results are still written and printed).
 NOT_CONVERGED = 3
+#: Exit status of an error in jaxcrash itself (a bug: please report it).
+INTERNAL_ERROR = 1
+#: The most solver steps ``--max-steps`` may ask for.
+MAX_SOLVER_STEPS = 100_000
 
 
 class UsageError(Exception):
-    """Bad arguments found after parsing (a case file, a --fix value); one line."""
+    """Bad arguments found after parsing (a --fix value, a window); one line."""
 
 
-class OutputPathError(Exception):
-    """An output path that cannot be written; ``str()`` is ``"<path>: <problem>"``."""
-
-    def __init__(self, path: str, problem: str):
-        super().__init__(f"{path}: {problem}")
+# --------------------------------------------------------------------------- outputs
 
 
-def _check_output_path(path: str, *, suffix: str | None = None) -> None:
-    """Raises OutputPathError unless a file at ``path`` (with ``suffix``, if given) can be created."""
-    target = Path(path)
-    if suffix is not None and target.suffix.lower() != suffix:
-        raise OutputPathError(path, f"file name must end in {suffix}")
-    if target.is_dir():
-        raise OutputPathError(path, "is a directory")
-    directory = target.parent
-    if not directory.is_dir():
-        raise OutputPathError(path, f"directory {str(directory)!r} does not exist")
-    if not os.access(directory, os.W_OK | os.X_OK):
-        raise OutputPathError(path, f"directory {str(directory)!r} is not writable")
+def _protected(*inputs: Input) -> list[Input]:
+    """The inputs of a command, and the data root, which every command may read."""
+    return [*inputs, Input(data_root(), "the data root (JAXCRASH_DATA)")]
 
 
-def _write(write: Callable[[DemoResult, str], None], result: DemoResult, path: str) -> None:
-    """Runs a report writer, turning an OSError into an OutputPathError for ``path``."""
-    try:
-        write(result, path)
-    except OSError as error:
-        raise OutputPathError(path, error.strerror or str(error)) from error
+def _png(figure) -> Callable[[IO[bytes]], None]:
+    return lambda stream: figure.savefig(stream, format="png")
+
+
+def _json(document: dict) -> Callable[[IO[bytes]], None]:
+    text = json_text(document)
+    return lambda stream: stream.write(text.encode("utf-8"))
+
+
+def _write(files: Sequence[tuple[Output, Callable[[], Callable[[IO[bytes]], None]]]], notice: IO[str]) -> None:
+    """Renders and writes every output at once (none on failure), then says what was written."""
+    write_outputs([(output, make()) for output, make in files])
+    for output, _ in files:
+        print(f"wrote {output.path}", file=notice)
+
+
+def _plot_output(path: str | None) -> list[Output]:
+    return [] if path is None else [Output(path, "--plot", ".png")]
+
+
+# --------------------------------------------------------------------------- commands
 
 
 def _run_compare_command(args: argparse.Namespace) -> int:
-    _check_output_path(args.plot, suffix=".png")
-    if args.json is not None:
-        _check_output_path(args.json)
-        if Path(args.json).resolve() == Path(args.plot).resolve():
-            raise OutputPathError(args.json, "is also the --plot file")
+    plot = Output(args.plot, "--plot", ".png")
+    outputs = [plot] + ([Output(args.json, "--json", ".json")] if args.json is not None else [])
+    check_outputs(outputs, _protected())
 
     case = DemoCase()
     result = run_demo(case)
@@ -93,153 +102,164 @@ def _run_compare_command(args: argparse.Namespace) -> int:
         f"target restitution {case.restitution:.2f} (dV = {to_kmh(case.delta_v_mps):.1f} km/h)"
     )
     print(characteristics_table({name: run.characteristics for name, run in result.runs.items()}))
-    _write(plot_comparison, result, args.plot)
-    print(f"wrote {args.plot}")
+    files = [(plot, lambda: _png(plot_comparison(result)))]
     if args.json is not None:
-        _write(write_json, result, args.json)
-        print(f"wrote {args.json}")
+        files.append((outputs[1], lambda: _json(json_document(result))))
+    _write(files, sys.stdout)
     return 0
-
-
-def _print_json(document: dict) -> None:
-    print(json.dumps(document, indent=2, allow_nan=False))
 
 
 def _run_info_command(args: argparse.Namespace) -> int:
     from .pulse_report import info_document, info_text
 
     test = read_test(args.path)
-    if args.json:
-        _print_json(info_document(test))
-    else:
-        print(info_text(test))
+    print(json_text(info_document(test)) if args.json else info_text(test), end="\n" * (not args.json))
     return 0
+
+
+def _speed_mps(args: argparse.Namespace) -> float | None:
+    return None if args.speed_kmh is None else from_kmh(args.speed_kmh)
 
 
 def _run_pulse_command(args: argparse.Namespace) -> int:
     from .pulse_report import plot_pulse, pulse_document, pulse_text
     from .signal import barrier_force, condition
 
-    if args.plot is not None:
-        _check_output_path(args.plot, suffix=".png")
+    outputs = _plot_output(args.plot)
+    check_outputs(outputs, _protected(*test_inputs(args.path)))
     test = read_test(args.path)
     traces = [test.trace(curve) for curve in args.channel]
     cfc = None if args.cfc == "none" else int(args.cfc)
     pulse = condition(
         traces, cfc=cfc, standard=args.standard, time_zero=args.time_zero,
-        remove_pre_impact_bias=not args.no_bias,
-        impact_speed_mps=None if args.speed_kmh is None else from_kmh(args.speed_kmh),
-        mass_kg=args.mass_kg,
+        remove_pre_impact_bias=not args.no_bias, impact_speed_mps=_speed_mps(args), mass_kg=args.mass_kg,
     )
     # The barrier's load cells belong to a barrier test's vehicle; skip them for a struck car.
     barrier = barrier_force(test, cfc=cfc, standard=args.standard) if test.barrier is not None else None
-    if args.json:
-        _print_json(pulse_document(pulse, barrier))
-    else:
-        print(pulse_text(pulse, barrier))
-    if args.plot is not None:
-        try:
-            plot_pulse(pulse, args.plot, barrier)
-        except OSError as error:
-            raise OutputPathError(args.plot, error.strerror or str(error)) from error
-        print(f"wrote {args.plot}", file=sys.stderr if args.json else sys.stdout)
+    print(json_text(pulse_document(pulse, barrier)) if args.json else pulse_text(pulse, barrier),
+          end="\n" * (not args.json))
+    if outputs:
+        _write([(outputs[0], lambda: _png(plot_pulse(pulse, barrier)))], sys.stderr if args.json else sys.stdout)
     return 0
 
 
-def _parse_fixed(items: Sequence[str]) -> dict[str, float]:
+def _parse_fixed(items: Sequence[str], models: Sequence[str]) -> dict[str, float]:
+    """``--fix NAME=VALUE`` items: each a finite number for a parameter of one of ``models``."""
+    known = {field: None for name in models for field in get_model(name).Params._fields}
     fixed = {}
     for item in items:
-        name, _, value = item.partition("=")
+        name, _, value = (part.strip() for part in item.partition("="))
         try:
-            fixed[name.strip()] = float(value)
+            number = float(value)
         except ValueError:
             raise UsageError(f"--fix {item!r}: expected NAME=VALUE with a number") from None
+        if not math.isfinite(number):
+            raise UsageError(f"--fix {item!r}: the value must be finite")
+        if name not in known:
+            raise UsageError(f"--fix {item!r}: no parameter {name!r} in {', '.join(models)} "
+                             f"(parameters: {', '.join(known)})")
+        fixed[name] = number
     return fixed
 
 
-def _fit_all(pulse, models, *, window, loss, solver, fixed, max_steps=200) -> dict:
-    results = {}
+def _fit_all(pulse, models, *, fixed, **options) -> tuple[dict[str, Any], dict[str, str]]:
+    """Fits each model; ``(results, refused)``, ``refused`` mapping a model the fitter would not
+    set up to its one-line reason. FitError when no model could be fitted."""
+    results, refused = {}, {}
     for name in models:
-        results[name] = fit_pulse(pulse, name, window=window, loss=loss, solver=solver, max_steps=max_steps,
-                                  fixed={k: v for k, v in fixed.items() if k in get_model(name).Params._fields})
-    return results
+        fields = get_model(name).Params._fields
+        try:
+            results[name] = fit_pulse(pulse, name, fixed={k: v for k, v in fixed.items() if k in fields}, **options)
+        except FitError as error:
+            refused[name] = str(error)
+    if not results:
+        reasons = list(dict.fromkeys(refused.values()))
+        raise FitError(reasons[0] if len(reasons) == 1 else "; ".join(f"{m}: {r}" for m, r in refused.items()))
+    return results, refused
 
 
-def _report_fits(results, pulse, *, as_json: bool, json_path, plot_path, title: str) -> int:
-    from .fit_report import fit_table, fits_document, json_text, plot_fits, write_json as write_fit_json
+def _report_fits(results, refused, pulse, *, as_json: bool, json_output, plot_output, title: str,
+                 demo: bool = False) -> int:
+    """Prints and writes the fits; exit status 3 when one did not converge (the demo, whose
+    table shows it, exits 0 and says it in a warning)."""
+    from .fit_report import fit_table, fits_document, plot_fits
 
     document = fits_document(results, pulse, title=title)
+    if refused:
+        document["not_fitted"] = dict(refused)
     if as_json:
-        print(json_text(document if len(results) > 1 else {**document, **document["fits"][next(iter(results))]}), end="")
+        only = next(iter(results))
+        print(json_text(document if len(results) > 1 or refused else {**document, **document["fits"][only]}), end="")
     else:
         print(title or f"Test {pulse.test_id}, curves {', '.join(map(str, pulse.channels))}")
         print(fit_table(results, pulse))
-        if len(results) == 1:
+        for name, reason in refused.items():
+            print(f"{name}: not fitted: {reason}")
+        if len(results) == 1 and not refused:
             print(next(iter(results.values())).report())
-    notice = sys.stderr if as_json else sys.stdout
-    for path, write in ((json_path, lambda p: write_fit_json(document, p)),
-                        (plot_path, lambda p: plot_fits(results, pulse, p, title=title))):
-        if path is not None:
-            try:
-                write(path)
-            except OSError as error:
-                raise OutputPathError(str(path), error.strerror or str(error)) from error
-            print(f"wrote {path}", file=notice)
+    files = []
+    if json_output is not None:
+        files.append((json_output, lambda: _json(document)))
+    if plot_output is not None:
+        files.append((plot_output, lambda: _png(plot_fits(results, pulse, title=title))))
+    _write(files, sys.stderr if as_json else sys.stdout)
     failed = [f"{name}: {result.reason}" for name, result in results.items() if not result.converged]
+    failed += [f"{name}: not fitted ({reason})" for name, reason in refused.items()]
     if failed:
-        print("jaxcrash: fit did not converge: " + "; ".join(failed), file=sys.stderr)
-        return NOT_CONVERGED
+        print(f"jaxcrash: {'warning: ' if demo else ''}fit did not converge: " + "; ".join(failed), file=sys.stderr)
+        return 0 if demo else NOT_CONVERGED
     return 0
 
 
 def _run_fit_command(args: argparse.Namespace) -> int:
-    from .cases import CaseError, load_case
+    from .cases import load_case
     from .signal import condition
 
-    if args.plot is not None:
-        _check_output_path(args.plot, suffix=".png")
-    fixed = _parse_fixed(args.fix)
+    if args.window is not None and not args.window[0] < args.window[1]:
+        raise UsageError(f"--window {args.window[0]:g} {args.window[1]:g}: T0 must be less than T1")
     if args.path.lower().endswith(".toml"):
-        try:
-            case = load_case(args.path)
-        except CaseError as error:
-            raise UsageError(str(error)) from None
+        case = load_case(args.path)
         source, channels, cfc, models = case.data, args.channel or list(case.channels), case.cfc, case.models
         window, loss, title = case.window_s, case.loss, case.title
-        json_path, plot_path = (case.json_path, case.plot_path) if not (args.json or args.plot) else (None, args.plot)
-        for path in (json_path, plot_path):
-            if path is not None:
-                _check_output_path(str(path))
+        inputs = [Input(case.path, "the case file"), *test_inputs(case.data)]
+        if args.json or args.plot:  # the command line's outputs replace the case's
+            json_output, plot_output = None, (_plot_output(args.plot) or [None])[0]
+        else:
+            json_output = None if case.json_path is None else Output(str(case.json_path), "[output] json", ".json")
+            plot_output = None if case.plot_path is None else Output(str(case.plot_path), "[output] plot", ".png")
     else:
         if not args.channel:
             raise UsageError("jaxcrash fit PATH needs --channel N (or give a CASE.toml)")
         source, channels, cfc, models = args.path, args.channel, 60, fittable_models()
-        window, loss, title, json_path, plot_path = None, "linear", "", None, args.plot
+        window, loss, title, json_output = None, "linear", "", None
+        plot_output = (_plot_output(args.plot) or [None])[0]
+        inputs = test_inputs(args.path)
+    check_outputs([o for o in (json_output, plot_output) if o is not None], _protected(*inputs))
     if args.cfc is not None:
         cfc = None if args.cfc == "none" else int(args.cfc)
     if args.model is not None and args.model != "all":
         if args.model not in fittable_models():
             raise UsageError(f"unknown model {args.model!r}; choose one of {', '.join(fittable_models())} or all")
         models = [args.model]
+    fixed = _parse_fixed(args.fix, models)
     window = tuple(args.window) if args.window else window
     loss = args.loss or loss
     test = read_test(source)
-    pulse = condition([test.trace(curve) for curve in channels], cfc=cfc,
-                      impact_speed_mps=None if args.speed_kmh is None else from_kmh(args.speed_kmh),
+    pulse = condition([test.trace(curve) for curve in channels], cfc=cfc, impact_speed_mps=_speed_mps(args),
                       mass_kg=args.mass_kg)
-    results = _fit_all(pulse, models, window=window, loss=loss, solver=args.solver, fixed=fixed,
-                       max_steps=args.max_steps)
-    return _report_fits(results, pulse, as_json=args.json, json_path=json_path, plot_path=plot_path, title=title)
+    results, refused = _fit_all(pulse, models, fixed=fixed, window=window, loss=loss, solver=args.solver,
+                                max_steps=args.max_steps)
+    return _report_fits(results, refused, pulse, as_json=args.json, json_output=json_output,
+                        plot_output=plot_output, title=title)
 
 
 def _run_demo_command(args: argparse.Namespace) -> int:
     from .cases import DEMO_TEST, synthetic_pulse
-    from .inputs import data_root
     from .signal import condition
 
-    _check_output_path(args.plot, suffix=".png")
-    if args.json is not None:
-        _check_output_path(args.json)
+    plot = Output(args.plot, "--plot", ".png")
+    json_output = None if args.json is None else Output(args.json, "--json", ".json")
+    check_outputs([plot] + ([json_output] if json_output else []), _protected())
     folder, channels, cfc = DEMO_TEST
     if (data_root() / folder).is_dir():
         test = read_test(data_root() / folder)
@@ -249,8 +269,9 @@ def _run_demo_command(args: argparse.Namespace) -> int:
         pulse = synthetic_pulse()
         title = (f"SYNTHETIC pulse (no NHTSA 10146 under the data root {data_root()}): "
                  "McHenry bilinear front, 1500 kg, 56 km/h, 1 g noise, CFC 60")
-    results = _fit_all(pulse, fittable_models(), window=None, loss="linear", solver="lm", fixed={})
-    return _report_fits(results, pulse, as_json=False, json_path=args.json, plot_path=args.plot, title=title)
+    results, refused = _fit_all(pulse, fittable_models(), fixed={}, window=None, loss="linear", solver="lm")
+    return _report_fits(results, refused, pulse, as_json=False, json_output=json_output, plot_output=plot,
+                        title=title, demo=True)
 
 
 def _run_simulate_command(args: argparse.Namespace) -> int:
@@ -259,50 +280,81 @@ def _run_simulate_command(args: argparse.Namespace) -> int:
     from .simulate_report import (plot_simulation, plot_sweep, simulate_document, simulate_text, sweep_document,
                                   sweep_text)
 
+    outputs = _plot_output(args.plot)
+    scenario_input = Input(Path(args.scenario), "the scenario file")
+    check_outputs(outputs, _protected(scenario_input))
+    scenario_file = load_scenario(args.scenario)
+    check_outputs(outputs, _protected(scenario_input, *(i for path in scenario_file.tests for i in test_inputs(path))))
     try:
-        if args.plot is not None:
-            _check_output_path(args.plot, suffix=".png")
-        scenario_file = load_scenario(args.scenario)
-        if args.plot is not None and Path(args.plot).resolve() == Path(args.scenario).resolve():
-            raise OutputPathError(args.plot, "is the scenario file")
-        try:
-            if scenario_file.sweep is not None:
-                batch = run_sweep(scenario_file)
-                document = sweep_document(scenario_file, batch)
-                text = sweep_text(document)
-                write = lambda path: plot_sweep(scenario_file, document, path)  # noqa: E731
-            else:
-                run = run_scenario(scenario_file, record_nodes=args.plot is not None)
-                document = simulate_document(scenario_file, run)
-                text = simulate_text(document)
-                write = lambda path: plot_simulation(scenario_file, run, path, document)  # noqa: E731
-        except ContourError as error:  # the loader checks first; kept as a backstop
-            raise ScenarioError(args.scenario, str(error)) from None
-        if args.json:
-            _print_json(document)
+        if scenario_file.sweep is not None:
+            batch = run_sweep(scenario_file)
+            document = sweep_document(scenario_file, batch)
+            text = sweep_text(document)
+            figure = lambda: plot_sweep(scenario_file, document)  # noqa: E731
         else:
-            print(text)
-        if args.plot is not None:
-            try:
-                write(args.plot)
-            except OSError as error:
-                raise OutputPathError(args.plot, error.strerror or str(error)) from error
-            print(f"wrote {args.plot}", file=sys.stderr if args.json else sys.stdout)
-    except (ScenarioError, OutputPathError) as error:
-        print(f"jaxcrash: error: {error}", file=sys.stderr)
-        return USAGE_ERROR
+            run = run_scenario(scenario_file, record_nodes=bool(outputs))
+            document = simulate_document(scenario_file, run)
+            text = simulate_text(document)
+            figure = lambda: plot_simulation(scenario_file, run, document)  # noqa: E731
+    except ContourError as error:  # the loader checks first; kept as a backstop
+        raise ScenarioError(args.scenario, str(error)) from None
+    print(json_text(document) if args.json else text, end="\n" * (not args.json))
+    if outputs:
+        _write([(outputs[0], lambda: _png(figure()))], sys.stderr if args.json else sys.stdout)
     return 0
 
 
-def _positive(text: str) -> float:
-    value = float(text)
-    if not value > 0:
-        raise argparse.ArgumentTypeError(f"must be positive, got {text}")
-    return value
+# --------------------------------------------------------------------------- arguments
+
+
+class _Parser(argparse.ArgumentParser):
+    """Usage errors as one line (the usage itself is on ``--help``), exit status 2."""
+
+    def error(self, message: str):  # type: ignore[override]
+        self.exit(USAGE_ERROR, f"jaxcrash: error: {self.prog}: {_one_line(message)} (see '{self.prog} --help')\n")
+
+
+def _number_in(low: float, high: float, unit: str, to_unit: Callable[[float], float] = float):
+    """An argparse type: a finite number within [low, high] (given in SI, shown in ``unit``)."""
+    low, high = to_unit(low), to_unit(high)
+
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+        if not math.isfinite(value):
+            raise argparse.ArgumentTypeError(f"must be a finite number, got {text!r}")
+        if not low <= value <= high:
+            raise argparse.ArgumentTypeError(f"must lie in [{low:g}, {high:g}] {unit}, got {text}")
+        return value
+
+    return parse
+
+
+def _count(least: int, most: int):
+    """An argparse type: an integer within [least, most]."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+        if not least <= value <= most:
+            raise argparse.ArgumentTypeError(f"must lie in [{least}, {most}], got {value}")
+        return value
+
+    return parse
+
+
+_finite = _number_in(-math.inf, math.inf, "s")
+_speed_kmh = _number_in(*SPEED_RANGE_MPS, "km/h", to_kmh)
+_mass_kg = _number_in(*MASS_RANGE_KG, "kg")
+_curve = _count(1, 1_000_000)
 
 
 def _build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="jaxcrash",
         description="Vehicle crash-pulse models in JAX.",
         epilog=("jaxcrash computes in float64: it enables jax_enable_x64 at start-up, and keeps "
@@ -336,22 +388,22 @@ def _build_parser() -> argparse.ArgumentParser:
                      "CASE.toml (see fits/README.md). Prints a comparison table; exit status 3 "
                      "when a fit does not converge."))
     fit.add_argument("path", metavar="PATH|CASE.toml")
-    fit.add_argument("--channel", type=int, action="append", metavar="N",
+    fit.add_argument("--channel", type=_curve, action="append", metavar="N",
                      help="curve number; repeat to average channels (needed unless PATH is a case)")
     fit.add_argument("--model", default=None, metavar="NAME",
                      help=f"one of {', '.join(fittable_models())}, or all (default: all)")
     fit.add_argument("--cfc", choices=("60", "180", "600", "1000", "none"), default=None,
                      help="filter class of the measurement (default: 60, or the case's)")
-    fit.add_argument("--window", type=float, nargs=2, metavar=("T0", "T1"),
+    fit.add_argument("--window", type=_finite, nargs=2, metavar=("T0", "T1"),
                      help="fit window in s (default: 0 to 1.3 x the measured end of the pulse)")
     fit.add_argument("--loss", choices=LOSSES, default=None, help="least squares (linear) or robust")
     fit.add_argument("--solver", choices=SOLVERS, default="lm", help="solver (default: %(default)s)")
-    fit.add_argument("--max-steps", type=int, default=200, metavar="N",
+    fit.add_argument("--max-steps", type=_count(1, MAX_SOLVER_STEPS), default=200, metavar="N",
                      help="solver step limit (default: %(default)s)")
     fit.add_argument("--fix", action="append", default=[], metavar="NAME=VALUE",
                      help="hold a parameter at a value (SI units); repeatable")
-    fit.add_argument("--speed-kmh", type=_positive, metavar="V", help="impact speed, km/h (default: the header's)")
-    fit.add_argument("--mass-kg", type=_positive, metavar="M", help="vehicle mass, kg (default: the header's)")
+    fit.add_argument("--speed-kmh", type=_speed_kmh, metavar="V", help="impact speed, km/h (default: the header's)")
+    fit.add_argument("--mass-kg", type=_mass_kg, metavar="M", help="vehicle mass, kg (default: the header's)")
     fit.add_argument("--json", action="store_true", help="print JSON (SI, units in the keys) instead of the table")
     fit.add_argument("--plot", metavar="FILE.png", help="overlay of measured and fitted pulses with residuals")
     fit.set_defaults(run=_run_fit_command)
@@ -383,7 +435,7 @@ def _build_parser() -> argparse.ArgumentParser:
                      "and prints peak, dV, dynamic and residual crush, restitution, centroid "
                      "time and OLC; for a load-cell barrier test also the barrier force."))
     pulse.add_argument("path", metavar="PATH")
-    pulse.add_argument("--channel", type=int, action="append", required=True, metavar="N",
+    pulse.add_argument("--channel", type=_curve, action="append", required=True, metavar="N",
                        help="curve number; repeat to average channels (e.g. left and right crossmember)")
     pulse.add_argument("--cfc", choices=("60", "180", "600", "1000", "none"), default="60",
                        help="channel frequency class of the filter (default: %(default)s)")
@@ -392,9 +444,9 @@ def _build_parser() -> argparse.ArgumentParser:
     pulse.add_argument("--time-zero", choices=("record", "detect"), default="record",
                        help="t = 0 as recorded (first contact) or detected at 1 g (default: %(default)s)")
     pulse.add_argument("--no-bias", action="store_true", help="keep the pre-impact offset")
-    pulse.add_argument("--speed-kmh", type=_positive, metavar="V",
+    pulse.add_argument("--speed-kmh", type=_speed_kmh, metavar="V",
                        help="impact speed, km/h (default: the vehicle's, from the header)")
-    pulse.add_argument("--mass-kg", type=_positive, metavar="M",
+    pulse.add_argument("--mass-kg", type=_mass_kg, metavar="M",
                        help="vehicle mass, kg (default: the vehicle's test mass)")
     pulse.add_argument("--json", action="store_true", help="print JSON (SI, units in the keys) instead")
     pulse.add_argument("--plot", metavar="FILE.png",
@@ -417,20 +469,55 @@ def _build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    """Runs the command line ``argv`` (default: ``sys.argv[1:]``) and returns the exit status."""
-    jax.config.update("jax_enable_x64", True)
-    # Compiled fits are kept between runs, so a second `jaxcrash fit` starts in well under 5 s.
-    cache = os.environ.get("JAXCRASH_CACHE") or str(Path.home() / ".cache" / "jaxcrash" / "jax")
-    jax.config.update("jax_compilation_cache_dir", cache)
-    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
+def _one_line(text: str) -> str:
+    return " ".join(str(text).split())
+
+
+def _run(argv: Sequence[str] | None) -> int:
     parser = _build_parser()
     try:
         args = parser.parse_args(argv)
     except SystemExit as exit_request:  # --help, --version, or a usage error already reported
         return int(exit_request.code or 0)
+    jax.config.update("jax_enable_x64", True)
+    # Compiled fits are kept between runs, so a second `jaxcrash fit` starts in well under 5 s.
+    cache = os.environ.get("JAXCRASH_CACHE") or str(Path.home() / ".cache" / "jaxcrash" / "jax")
+    jax.config.update("jax_compilation_cache_dir", cache)
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
     try:
         return args.run(args)
-    except (OutputPathError, DataError, FitError, UsageError) as error:
-        print(f"jaxcrash: error: {error}", file=sys.stderr)
-        return USAGE_ERROR
+    except (OutputPathError, DataError, FitError, UsageError, InputFileError) as error:
+        problem = _one_line(error)
+    except BrokenPipeError:  # stdout closed early (``| head``): nothing more to say
+        sys.stderr.close()
+        return 0
+    except OSError as error:  # a file no reader owns, or a full disk
+        problem = _one_line(f"{error.filename or 'jaxcrash'}: {error.strerror or error}")
+    except MemoryError:
+        problem = "out of memory: the run needs more memory than this machine has"
+    except KeyboardInterrupt:
+        print("jaxcrash: interrupted", file=sys.stderr)
+        return 130
+    except Exception as error:  # a bug in jaxcrash: one line, the traceback on request
+        if os.environ.get("JAXCRASH_DEBUG"):
+            raise
+        print(f"jaxcrash: internal error: {type(error).__name__}: {_one_line(error)[:300]} "
+              "(please report it; JAXCRASH_DEBUG=1 shows the traceback)", file=sys.stderr)
+        return INTERNAL_ERROR
+    print(f"jaxcrash: error: {problem}", file=sys.stderr)
+    return USAGE_ERROR
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Runs the command line ``argv`` (default: ``sys.argv[1:]``) and returns the exit status.
+
+    Warnings raised while it runs are one line each (``jaxcrash: warning: …``) after a command
+    that ran, and dropped after an input error, whose one line says what matters; NumPy's
+    floating-point RuntimeWarnings are never shown (results are checked for finiteness)."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("ignore", RuntimeWarning)
+        status = _run(argv)
+    if status != USAGE_ERROR:
+        for message in dict.fromkeys(_one_line(w.message) for w in caught):
+            print(f"jaxcrash: warning: {message}", file=sys.stderr)
+    return status

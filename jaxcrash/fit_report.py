@@ -6,10 +6,7 @@ carry them (``_s``, ``_m``, ``_g``, ``_mps``); parameters are SI with ``param_un
 
 from __future__ import annotations
 
-import json
 import math
-import os
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -17,8 +14,7 @@ from matplotlib.figure import Figure
 
 from . import __version__
 from .fit import FitResult
-from .report import write_atomically
-from .signal import Pulse
+from .signal import Pulse, violations
 from .units import to_g, to_kmh
 
 _COLUMNS = (
@@ -31,8 +27,26 @@ def _cell(value: float, fmt: str) -> str:
     return "—" if not math.isfinite(value) else fmt.format(value)
 
 
+#: The table cells a broken plausibility rule (``signal.violations``) leaves without meaning.
+_UNDEFINED_BY_RULE = {
+    "no_deceleration": ("t_dynamic_crush", "dynamic_crush", "residual_crush", "restitution", "delta_v"),
+    "restitution": ("restitution", "residual_crush"),
+    "residual_crush": ("residual_crush",),
+    "delta_v": ("restitution", "delta_v"),
+}
+
+
+def _plausible(derived: dict[str, float], v0: float) -> dict[str, float]:
+    """A fit's characteristics with those a broken rule makes meaningless set to NaN ("—"); the
+    fit's reason says which rule and why."""
+    broken = violations({key: np.float64(value) for key, value in derived.items()}, np.float64(v0))
+    undefined = {key for rule, flag in broken.items() if flag for key in _UNDEFINED_BY_RULE[rule]}
+    return {key: (math.nan if key in undefined else value) for key, value in derived.items()}
+
+
 def fit_table(results: dict[str, FitResult], pulse: Pulse | None = None) -> str:
-    """One row per model (and a ``measured`` row from the pulse's own metrics)."""
+    """One row per model (and a ``measured`` row from the pulse's own metrics), "—" where a
+    plausibility rule leaves a quantity undefined (a fitted ε outside [0, 1] is not a result)."""
     header = "  ".join(name.rjust(width) if i else name.ljust(width) for i, (name, width) in enumerate(_COLUMNS))
     lines = [header, "-" * len(header)]
 
@@ -44,17 +58,20 @@ def fit_table(results: dict[str, FitResult], pulse: Pulse | None = None) -> str:
         lines.append("  ".join(c.rjust(w) if i else c.ljust(w) for i, (c, (_, w)) in enumerate(zip(cells, _COLUMNS))))
 
     if pulse is not None:
-        row("measured", "", "", math.nan, math.nan, math.nan, pulse.metrics)
+        row("measured", "", "", math.nan, math.nan, math.nan, pulse.check.shown(pulse.metrics))
     for name, result in results.items():
-        derived = {key: value for key, (value, _) in result.derived.items()}
+        derived = _plausible({key: value for key, (value, _) in result.derived.items()}, result.v0_mps)
         row(name, "yes" if result.converged else "NO", str(result.iterations), result.rmse_g, result.r_squared,
             result.iso18571.overall if result.iso18571 is not None else math.nan, derived)
     return "\n".join(lines)
 
 
 def fits_document(results: dict[str, FitResult], pulse: Pulse, *, title: str = "") -> dict[str, Any]:
-    """JSON of one or more fits to one pulse: the test, the measured metrics and each fit's
-    :meth:`FitResult.as_dict`."""
+    """JSON of one or more fits to one pulse: the test, the measured metrics (NaN where the
+    pulse's plausibility check leaves them undefined, its findings under ``warnings``) and each
+    fit's :meth:`FitResult.as_dict`."""
+    check = pulse.check
+    measured = check.shown(pulse.metrics)
     return {
         "jaxcrash_version": __version__,
         "title": title,
@@ -63,39 +80,20 @@ def fits_document(results: dict[str, FitResult], pulse: Pulse, *, title: str = "
         "cfc": pulse.cfc,
         "impact_speed_mps": pulse.impact_speed_mps,
         "mass_kg": pulse.mass_kg,
-        "measured": {"peak_accel_g": to_g(pulse.metrics["peak_accel"]), "delta_v_mps": pulse.metrics["delta_v"],
-                     "t_dynamic_crush_s": pulse.metrics["t_dynamic_crush"],
-                     "dynamic_crush_m": pulse.metrics["dynamic_crush"],
-                     "t_end_s": pulse.metrics["t_end"],
-                     "residual_crush_m": pulse.metrics["residual_crush"],
-                     "restitution": pulse.metrics["restitution"],
-                     "centroid_time_s": pulse.metrics["centroid_time"]},
+        "measured": {"peak_accel_g": to_g(measured["peak_accel"]), "delta_v_mps": measured["delta_v"],
+                     "t_dynamic_crush_s": measured["t_dynamic_crush"],
+                     "dynamic_crush_m": measured["dynamic_crush"],
+                     "t_end_s": measured["t_end"],
+                     "residual_crush_m": measured["residual_crush"],
+                     "restitution": measured["restitution"],
+                     "centroid_time_s": measured["centroid_time"],
+                     "warnings": list(check.findings)},
         "fits": {name: result.as_dict() for name, result in results.items()},
     }
 
 
-def _finite(document):
-    """NaN/inf → None throughout, for strict JSON."""
-    if isinstance(document, dict):
-        return {key: _finite(value) for key, value in document.items()}
-    if isinstance(document, (list, tuple)):
-        return [_finite(value) for value in document]
-    if isinstance(document, float) and not math.isfinite(document):
-        return None
-    return document
-
-
-def json_text(document: dict[str, Any]) -> str:
-    return json.dumps(_finite(document), indent=2, allow_nan=False) + "\n"
-
-
-def write_json(document: dict[str, Any], path: str | os.PathLike[str]) -> None:
-    text = json_text(document)
-    write_atomically(Path(path), lambda stream: stream.write(text.encode("utf-8")))
-
-
-def plot_fits(results: dict[str, FitResult], pulse: Pulse, path: str | os.PathLike[str], *, title: str = "") -> None:
-    """PNG: measured (black) and fitted (colours) acceleration (g) with the residuals below it,
+def plot_fits(results: dict[str, FitResult], pulse: Pulse, *, title: str = "") -> Figure:
+    """A figure: measured (black) and fitted (colours) acceleration (g) with the residuals below it,
     velocity (km/h) and crush (mm) against time (ms); the fit window shaded."""
     figure = Figure(figsize=(9.0, 12.0), dpi=120, layout="constrained")
     accel, residual, velocity, crush = figure.subplots(4, 1, sharex=True,
@@ -140,4 +138,4 @@ def plot_fits(results: dict[str, FitResult], pulse: Pulse, path: str | os.PathLi
     heading = title or f"Test {pulse.test_id}, curves {', '.join(map(str, pulse.channels))}"
     mass = "" if pulse.mass_kg is None else f", {pulse.mass_kg:.0f} kg"
     figure.suptitle(f"{heading}\n{to_kmh(pulse.impact_speed_mps):.1f} km/h{mass}", fontsize=11)
-    write_atomically(Path(path), lambda stream: figure.savefig(stream, format="png"))
+    return figure

@@ -21,6 +21,13 @@ else:  # pragma: no cover - exercised on Python 3.10 only
     import tomli as tomllib
 
 
+class InputFileError(ValueError):
+    """An input file that cannot be used; ``str()`` is ``"<file>: <problem>"`` (one line)."""
+
+    def __init__(self, path, problem: str):
+        super().__init__(f"{path}: {problem}")
+
+
 def data_root() -> Path:
     """Where measured tests live: ``$JAXCRASH_DATA``, else ``../shared/data`` from the working
     directory (the layout beside a checkout)."""
@@ -50,7 +57,7 @@ def _exists(path: Path) -> bool:
         return False
 
 
-def read_toml(path: Path, error: type[ValueError], kind: str) -> dict:
+def read_toml(path: Path, error: type[InputFileError], kind: str) -> dict:
     """The TOML document at ``path``, or ``error(path, problem)`` naming what is wrong with it."""
     try:
         return tomllib.loads(path.read_text(encoding="utf-8"))

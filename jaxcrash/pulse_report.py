@@ -3,15 +3,15 @@ channel table) and ``jaxcrash pulse`` (a conditioned pulse's metrics), and the p
 
 JSON keys carry their unit (``_s``, ``_m``, ``_mps``, ``_kmh``, ``_g``, ``_kg``, ``_n``,
 ``_ns``, ``_hz``); unitless keys (``restitution``, ``centroid_ratio``) are ratios. NaN (a
-quantity the record does not reach) is written as ``null``.
+quantity the record does not reach) and a quantity the pulse's plausibility check
+(:attr:`jaxcrash.signal.Pulse.check`) leaves undefined are written as ``null``; the text shows
+them as "—" below a ``warning:`` line per finding.
 """
 
 from __future__ import annotations
 
-import json
 import math
-import os
-from pathlib import Path
+import textwrap
 from typing import Any
 
 import numpy as np
@@ -19,7 +19,6 @@ from matplotlib.figure import Figure
 
 from . import __version__
 from .io import Test
-from .report import write_atomically
 from .signal import BarrierForce, Pulse, force_crush
 from .units import STANDARD_GRAVITY, to_g, to_kmh
 
@@ -107,9 +106,39 @@ def info_text(test: Test) -> str:
 
 # ---------------------------------------------------------------------------------- pulse
 
+#: (JSON key, metric, conversion) of each metric in :func:`pulse_document`, in order.
+_METRIC_FIELDS = (
+    ("peak_accel_g", "peak_accel", to_g),
+    ("time_of_peak_s", "t_peak", None),
+    ("delta_v_mps", "delta_v", None),
+    ("delta_v_kmh", "delta_v", to_kmh),
+    ("delta_v_record_end_mps", "delta_v_record_end", None),
+    ("t_dynamic_crush_s", "t_dynamic_crush", None),
+    ("dynamic_crush_m", "dynamic_crush", None),
+    ("t_end_s", "t_end", None),
+    ("rebound_velocity_mps", "rebound_velocity", None),
+    ("restitution", "restitution", None),
+    ("residual_crush_m", "residual_crush", None),
+    ("centroid_time_s", "centroid_time", None),
+    ("centroid_ratio", "centroid_ratio", None),
+    ("mean_accel_g", "mean_accel", to_g),
+    ("olc_g", "olc", to_g),
+    ("t_olc_free_flight_s", "t_olc_free_flight", None),
+    ("t_olc_end_s", "t_olc_end", None),
+)
+#: How the text names each metric that can be undefined.
+_LABELS = {"peak_accel": "peak", "t_peak": "t_peak", "delta_v": "ΔV", "t_dynamic_crush": "t_X",
+           "dynamic_crush": "X", "t_end": "t_end", "rebound_velocity": "rebound", "restitution": "ε",
+           "residual_crush": "C", "centroid_time": "t_C", "centroid_ratio": "t_C/t_X",
+           "mean_accel": "mean acceleration", "olc": "OLC", "t_olc_free_flight": "t1", "t_olc_end": "t2"}
+
+
 def pulse_document(pulse: Pulse, barrier: BarrierForce | None = None) -> dict[str, Any]:
-    """The metrics of ``pulse`` (and of the barrier force, when there is one) as JSON."""
-    m = pulse.metrics
+    """The metrics of ``pulse`` (and of the barrier force, when there is one) as JSON. A metric
+    its plausibility check leaves undefined (:attr:`Pulse.check`) is ``null`` and listed under
+    ``undefined``; ``warnings`` holds the findings, one line each."""
+    check = pulse.check
+    m = check.shown(pulse.metrics)
     document = {
         "jaxcrash_version": __version__,
         "test": pulse.test_id,
@@ -124,82 +153,84 @@ def pulse_document(pulse: Pulse, barrier: BarrierForce | None = None) -> dict[st
         "impact_speed_mps": pulse.impact_speed_mps,
         "impact_speed_kmh": to_kmh(pulse.impact_speed_mps),
         "mass_kg": _number(pulse.mass_kg),
-        "peak_accel_g": _number(to_g(m["peak_accel"])),
-        "time_of_peak_s": _number(m["t_peak"]),
-        "delta_v_mps": _number(m["delta_v"]),
-        "delta_v_kmh": _number(to_kmh(m["delta_v"])),
-        "delta_v_record_end_mps": _number(m["delta_v_record_end"]),
-        "t_dynamic_crush_s": _number(m["t_dynamic_crush"]),
-        "dynamic_crush_m": _number(m["dynamic_crush"]),
-        "t_end_s": _number(m["t_end"]),
-        "rebound_velocity_mps": _number(m["rebound_velocity"]),
-        "restitution": _number(m["restitution"]),
-        "residual_crush_m": _number(m["residual_crush"]),
-        "centroid_time_s": _number(m["centroid_time"]),
-        "centroid_ratio": _number(m["centroid_ratio"]),
-        "mean_accel_g": _number(to_g(m["mean_accel"])),
-        "olc_g": _number(to_g(m["olc"])),
-        "t_olc_free_flight_s": _number(m["t_olc_free_flight"]),
-        "t_olc_end_s": _number(m["t_olc_end"]),
+        **{key: _number(m[metric] if convert is None else convert(m[metric]))
+           for key, metric, convert in _METRIC_FIELDS},
         "pulse_complete": m["pulse_complete"],
+        "warnings": list(check.findings),
+        "undefined": [key for key, metric, _ in _METRIC_FIELDS if metric in check.undefined],
     }
     if barrier is not None:
-        impulse = barrier.impulse_ns(m["t_end"] + pulse.time_zero_s, pulse.time_zero_s)
+        # The impulse to t_end means nothing where t_end does not.
+        impulse = (math.nan if "t_end" in check.undefined
+                   else barrier.impulse_ns(m["t_end"] + pulse.time_zero_s, pulse.time_zero_s))
+        mass = math.nan if pulse.mass_kg is None else pulse.mass_kg
         document["barrier"] = {
             "load_cells": len(barrier.channels),
             "cfc": barrier.cfc,
             "peak_force_n": barrier.peak_force_n,
             "time_of_peak_force_s": barrier.t_peak_s - pulse.time_zero_s,
-            "impulse_to_t_end_ns": impulse,
-            "impulse_over_mass_mps": None if pulse.mass_kg is None else impulse / pulse.mass_kg,
-            "mass_times_peak_accel_n": None if pulse.mass_kg is None else -pulse.mass_kg * m["peak_accel"],
+            "impulse_to_t_end_ns": _number(impulse),
+            "impulse_over_mass_mps": _number(impulse / mass),
+            "mass_times_peak_accel_n": _number(-mass * m["peak_accel"]),
         }
     return document
 
 
 def pulse_text(pulse: Pulse, barrier: BarrierForce | None = None) -> str:
-    """A readable summary of :func:`pulse_document`."""
-    m = pulse.metrics
-    ms = "{:.1f}".format
+    """A readable summary of :func:`pulse_document`: undefined metrics as "—", each finding of
+    the plausibility check as a ``warning:`` line."""
+    check = pulse.check
+    m = check.shown(pulse.metrics)
     cfc = "unfiltered" if pulse.cfc is None else f"CFC {pulse.cfc} ({pulse.standard})"
+
+    def cell(key: str, convert=lambda value: value * 1e3, fmt: str = "{:.1f}") -> str:
+        return _text(convert(m[key]), fmt)
+
+    def g(key: str) -> str:
+        return cell(key, to_g, "{:.2f}")
+
+    def kmh(key: str) -> str:
+        return cell(key, to_kmh, "{:.2f}")
+
     lines = [
         f"Test {pulse.test_id}, vehicle {pulse.vehicle_number}, curve(s) "
         + ", ".join(str(c) for c in pulse.channels) + f": {' + '.join(pulse.names)}",
-        f"  {pulse.sample_rate_hz:g} Hz, {cfc}, bias {to_g(pulse.bias_mps2):+.3f} g removed, "
-        f"t0 shift {pulse.time_zero_s * 1e3:.1f} ms",
+        (f"  {pulse.sample_rate_hz:g} Hz, {cfc}, bias {to_g(pulse.bias_mps2):+.3f} g removed, "
+        f"t0 shift {pulse.time_zero_s * 1e3:.1f} ms"),
         f"  impact speed {to_kmh(pulse.impact_speed_mps):.2f} km/h, mass {_text(pulse.mass_kg, '{:.0f}')} kg",
-        f"  peak acceleration   {to_g(m['peak_accel']):8.2f} g    at {ms(m['t_peak'] * 1e3)} ms",
-        f"  delta-V             {to_kmh(m['delta_v']):8.2f} km/h (to t_end; {to_kmh(m['delta_v_record_end']):.2f} km/h to the record end)",
-        f"  dynamic crush X     {_text(m['dynamic_crush'] * 1e3):>8} mm   at t_X = {_text(m['t_dynamic_crush'] * 1e3)} ms",
-        f"  end of pulse t_end  {m['t_end'] * 1e3:8.1f} ms   rebound {to_kmh(m['rebound_velocity']):.2f} km/h",
-        f"  residual crush C    {_text(m['residual_crush'] * 1e3):>8} mm   restitution {_text(m['restitution'], '{:.3f}')}",
-        f"  centroid time t_C   {_text(m['centroid_time'] * 1e3):>8} ms   t_C/t_X = {_text(m['centroid_ratio'], '{:.3f}')}",
-        f"  mean acceleration   {to_g(m['mean_accel']):8.2f} g",
-        f"  OLC                 {_text(to_g(m['olc']), '{:.2f}'):>8} g    (t1 {_text(m['t_olc_free_flight'] * 1e3)} ms, t2 {_text(m['t_olc_end'] * 1e3)} ms)",
+        f"  peak acceleration   {g('peak_accel'):>8} g    at {cell('t_peak')} ms",
+        f"  delta-V             {kmh('delta_v'):>8} km/h (to t_end; {kmh('delta_v_record_end')} km/h to the record end)",
+        f"  dynamic crush X     {cell('dynamic_crush'):>8} mm   at t_X = {cell('t_dynamic_crush')} ms",
+        f"  end of pulse t_end  {cell('t_end'):>8} ms   rebound {kmh('rebound_velocity')} km/h",
+        f"  residual crush C    {cell('residual_crush'):>8} mm   restitution {_text(m['restitution'], '{:.3f}')}",
+        f"  centroid time t_C   {cell('centroid_time'):>8} ms   t_C/t_X = {_text(m['centroid_ratio'], '{:.3f}')}",
+        f"  mean acceleration   {g('mean_accel'):>8} g",
+        f"  OLC                 {g('olc'):>8} g    (t1 {cell('t_olc_free_flight')} ms, t2 {cell('t_olc_end')} ms)",
     ]
-    if not m["pulse_complete"]:
-        lines.append("  note: the record ends before the pulse does; C and restitution not available")
+    lines += [f"  warning: {finding}" for finding in check.findings]
+    if check.undefined:
+        lines.append("  undefined (shown as —): "
+                     + ", ".join(label for key, label in _LABELS.items() if key in check.undefined))
     if barrier is not None:
         doc = pulse_document(pulse, barrier)["barrier"]
         lines.append(f"  barrier: {doc['load_cells']} load cells, peak force {doc['peak_force_n'] / 1e3:.1f} kN "
                      f"at {doc['time_of_peak_force_s'] * 1e3:.1f} ms")
         if pulse.mass_kg is not None:
-            lines.append(f"           impulse/mass {to_kmh(doc['impulse_over_mass_mps']):.2f} km/h "
-                         f"(vs |ΔV| {to_kmh(-m['delta_v']):.2f}), m·|peak a| {doc['mass_times_peak_accel_n'] / 1e3:.1f} kN")
+            over_mass = _text(None if doc["impulse_over_mass_mps"] is None else to_kmh(doc["impulse_over_mass_mps"]),
+                              "{:.2f}")
+            force = _text(None if doc["mass_times_peak_accel_n"] is None else doc["mass_times_peak_accel_n"] / 1e3)
+            lines.append(f"           impulse/mass {over_mass} km/h (vs |ΔV| {_text(-to_kmh(m['delta_v']), '{:.2f}')}), "
+                         f"m·|peak a| {force} kN")
     return "\n".join(lines)
 
 
-def write_json(document: dict[str, Any], path: str | os.PathLike[str]) -> None:
-    """Strict JSON (no NaN) to ``path``, atomically."""
-    text = json.dumps(document, indent=2, allow_nan=False) + "\n"
-    write_atomically(Path(path), lambda stream: stream.write(text.encode("utf-8")))
-
-
-def plot_pulse(pulse: Pulse, path: str | os.PathLike[str], barrier: BarrierForce | None = None) -> None:
-    """PNG report figure: raw and filtered acceleration (g), velocity (km/h) and displacement
+def plot_pulse(pulse: Pulse, barrier: BarrierForce | None = None) -> Figure:
+    """The report figure: raw and filtered acceleration (g), velocity (km/h) and displacement
     (mm) against time (ms), with the peak, t_X/X, t_end/C, ΔV and the OLC phases marked; with a
-    load-cell barrier also the barrier force beside m·a and the force–crush curve F(x)."""
-    m = pulse.metrics
+    load-cell barrier also the barrier force beside m·a and the force–crush curve F(x). Metrics
+    the plausibility check leaves undefined are not marked; its findings head the figure."""
+    check = pulse.check
+    m = check.shown(pulse.metrics)
     t_ms = pulse.time_s * 1e3
     rows = 4 if barrier is not None else 3
     figure = Figure(figsize=(8.5, 3.0 * rows + 1.0), dpi=130, layout="constrained")
@@ -209,10 +240,12 @@ def plot_pulse(pulse: Pulse, path: str | os.PathLike[str], barrier: BarrierForce
 
     accel.plot(t_ms, to_g(pulse.raw_accel_mps2), color="0.75", linewidth=0.6, label="raw (bias removed)")
     accel.plot(t_ms, to_g(pulse.accel_mps2), color="C0", linewidth=1.5, label=cfc)
-    accel.plot(m["t_peak"] * 1e3, to_g(m["peak_accel"]), "v", color="C3",
-               label=f"peak {to_g(m['peak_accel']):.1f} g at {m['t_peak'] * 1e3:.1f} ms")
-    accel.axhline(to_g(m["mean_accel"]), color="C2", linestyle=":", linewidth=1.0,
-                  label=f"mean to t_end {to_g(m['mean_accel']):.1f} g")
+    if math.isfinite(m["peak_accel"]):
+        accel.plot(m["t_peak"] * 1e3, to_g(m["peak_accel"]), "v", color="C3",
+                   label=f"peak {to_g(m['peak_accel']):.1f} g at {m['t_peak'] * 1e3:.1f} ms")
+    if math.isfinite(m["mean_accel"]):
+        accel.axhline(to_g(m["mean_accel"]), color="C2", linestyle=":", linewidth=1.0,
+                      label=f"mean to t_end {to_g(m['mean_accel']):.1f} g")
     if barrier is not None and pulse.mass_kg is not None:
         accel.plot((barrier.time_s - pulse.time_zero_s) * 1e3,
                    -barrier.force_n / (pulse.mass_kg * STANDARD_GRAVITY), color="C1",
@@ -221,8 +254,9 @@ def plot_pulse(pulse: Pulse, path: str | os.PathLike[str], barrier: BarrierForce
 
     velocity.plot(t_ms, to_kmh(pulse.velocity_mps), color="C0", linewidth=1.5)
     velocity.axhline(to_kmh(pulse.impact_speed_mps), color="0.5", linestyle="--", linewidth=0.8)
-    velocity.plot(m["t_end"] * 1e3, to_kmh(m["rebound_velocity"]), "o", color="C3",
-                  label=f"t_end {m['t_end'] * 1e3:.1f} ms, ΔV {to_kmh(m['delta_v']):.1f} km/h")
+    if math.isfinite(m["t_end"]) and math.isfinite(m["delta_v"]):  # at the velocity minimum
+        velocity.plot(m["t_end"] * 1e3, to_kmh(pulse.metrics["rebound_velocity"]), "o", color="C3",
+                      label=f"t_end {m['t_end'] * 1e3:.1f} ms, ΔV {to_kmh(m['delta_v']):.1f} km/h")
     if math.isfinite(m["olc"]):
         for key in ("t_olc_free_flight", "t_olc_end"):
             velocity.axvline(m[key] * 1e3, color="C4", linestyle=":", linewidth=1.0)
@@ -242,7 +276,7 @@ def plot_pulse(pulse: Pulse, path: str | os.PathLike[str], barrier: BarrierForce
     crush.set_ylabel("Displacement (crush) [mm]")
     crush.set_xlabel("Time after first contact [ms]")
 
-    span = max(m["t_end"] * 1.6, 0.05) * 1e3
+    span = max(pulse.metrics["t_end"] * 1.6, 0.05) * 1e3
     shown = (t_ms >= max(t_ms[0], -10.0)) & (t_ms <= min(t_ms[-1], span))
     for ax, series in ((accel, to_g(pulse.raw_accel_mps2)), (velocity, to_kmh(pulse.velocity_mps)),
                        (crush, pulse.displacement_m * 1e3)):
@@ -265,7 +299,9 @@ def plot_pulse(pulse: Pulse, path: str | os.PathLike[str], barrier: BarrierForce
                           + ("unfiltered" if barrier.cfc is None else f"CFC {barrier.cfc}"), fontsize=10)
         axes[3].grid(True, color="0.88")
 
+    warnings = "".join("\n" + textwrap.fill(f"warning: {finding}", 110) for finding in check.findings)
     figure.suptitle(
         f"Test {pulse.test_id}, curves {', '.join(map(str, pulse.channels))} ({cfc}): "
-        f"{to_kmh(pulse.impact_speed_mps):.1f} km/h, {_text(pulse.mass_kg, '{:.0f}')} kg", fontsize=12)
-    write_atomically(Path(path), lambda stream: figure.savefig(stream, format="png"))
+        f"{to_kmh(pulse.impact_speed_mps):.1f} km/h, {_text(pulse.mass_kg, '{:.0f}')} kg{warnings}",
+        fontsize=12 if not warnings else 9)
+    return figure

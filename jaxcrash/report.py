@@ -2,18 +2,14 @@
 
 Results arrive in SI (``jaxcrash.models`` characteristics, :class:`jaxcrash.demo.DemoResult`);
 this layer is where times become ms, crush mm, accelerations g and speeds km/h, and it labels
-every number with its unit. Files are written atomically: to a temporary file in the target's
-directory first, then moved into place, so a failed write leaves nothing half-written.
+every number with its unit. Figures are returned, not written:
+the command line writes every output of a command at once (:mod:`jaxcrash.outputs`).
 """
 
 from __future__ import annotations
 
-import json
-import os
-import tempfile
 from collections.abc import Callable, Mapping
-from pathlib import Path
-from typing import IO, Any
+from typing import Any
 
 from matplotlib.figure import Figure
 
@@ -109,34 +105,8 @@ def json_document(result: DemoResult) -> dict[str, Any]:
     }
 
 
-def _default_file_mode() -> int:
-    """0o666 less the process umask: the mode ``open`` would give a new file."""
-    umask = os.umask(0)
-    os.umask(umask)
-    return 0o666 & ~umask
-
-
-def write_atomically(path: Path, write: Callable[[IO[bytes]], None]) -> None:
-    """Calls ``write`` on a temporary file beside ``path``, then moves it onto ``path``."""
-    descriptor, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(descriptor, "wb") as stream:
-            write(stream)
-        os.chmod(temporary, _default_file_mode())
-        os.replace(temporary, path)
-    except BaseException:
-        os.unlink(temporary)
-        raise
-
-
-def write_json(result: DemoResult, path: str | os.PathLike[str]) -> None:
-    """Writes :func:`json_document` of ``result`` to ``path`` (strict JSON: no NaN)."""
-    text = json.dumps(json_document(result), indent=2, allow_nan=False) + "\n"
-    write_atomically(Path(path), lambda stream: stream.write(text.encode("utf-8")))
-
-
-def plot_comparison(result: DemoResult, path: str | os.PathLike[str]) -> None:
-    """Writes a PNG of acceleration (g), velocity (km/h) and crush (mm) against time (ms).
+def plot_comparison(result: DemoResult) -> Figure:
+    """A figure of acceleration (g), velocity (km/h) and crush (mm) against time (ms).
 
     One line per model: solid for the lumped-mass models (the pulse follows from the structure,
     so they need the mass), dashed for the prescribed pulses; a dot marks each dynamic crush.
@@ -182,4 +152,4 @@ def plot_comparison(result: DemoResult, path: str | os.PathLike[str]) -> None:
         bbox={"facecolor": "white", "edgecolor": "none"},
     )
 
-    write_atomically(Path(path), lambda stream: figure.savefig(stream, format="png"))
+    return figure

@@ -8,6 +8,7 @@ A scenario file (``examples/head-on.toml``)::
     [simulation]
     dt_s = 5e-5
     duration_s = 0.15            # or steps = 3000
+    max_steps = 1_000_000        # optional: the most steps duration_s/dt_s (or steps) may ask for
     contact_friction = 0.3       # μ between the vehicles (PDOF friction cone); default 0
     rod_tolerance = 0.1          # optional (ε of the rods, fraction of their length)
 
@@ -51,18 +52,31 @@ A scenario file (``examples/head-on.toml``)::
 Units are in the key names; inside, everything is SI (km/h and degrees are converted here).
 Unknown keys are errors, so a typo is never silently ignored. Every problem raises
 :class:`ScenarioError`, one line ``"<file>: <where>: <problem>"`` naming the key; the checks of
-:func:`jaxcrash.contour.collision.check_scenario` (the stability bound of dt, overlap at t = 0)
-run here too, on every scenario of a sweep.
+:func:`jaxcrash.contour.collision.check_scenario` (the stability bound of dt, a step short enough
+for contact to be seen, overlap at t = 0) run here too, on every scenario of a sweep.
+
+Limits, each refused with its reason before anything is computed: ``n_nodes`` (or the points
+of ``polygon_m``) at most ``collision.MAX_NODES`` (a step costs n²) and at least enough for the
+outline (``vehicle.MIN_NODES`` points; a rounded rectangle needs 2 nodes on every side);
+``mass_kg`` in ``limits.MASS_RANGE_KG``; a speed (``speed_kmh``, ``|velocity_mps|``) at most the
+top of ``limits.SPEED_RANGE_MPS`` (500 km/h; 0 is a vehicle at rest); ``axles_m`` within the
+length (a polygon's x extent), each wheel (axle ± ``wheel_radius_m``) too; ``tyres.track_m`` at
+most the width. ``[simulation] max_steps`` (default :data:`MAX_STEPS`) bounds the step count;
+raise it for a longer run. :func:`run_scenario` and :func:`run_sweep` first estimate the memory
+of the histories they will return (:func:`jaxcrash.contour.collision.history_bytes`, times the
+runs of a sweep) and refuse more than half the machine's physical memory.
 """
 
 from __future__ import annotations
 
 import math
+import operator
+import os
 import sys
 from dataclasses import dataclass
 from functools import partial
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import jax
 import jax.numpy as jnp
@@ -81,16 +95,34 @@ from .contour import (
     vehicle_from_polygon,
     vehicle_from_test,
 )
-from .contour.collision import ROD_TOLERANCE, CollisionRun, check_scenario
-from .contour.vehicle import polygon_centroid
+from .contour.collision import (
+    ROD_TOLERANCE,
+    CollisionRun,
+    check_node_count,
+    check_scenario,
+    history_bytes,
+)
+from .contour.vehicle import check_axles, polygon_centroid
+from .inputs import (
+    InputFileError,
+    Problem,
+    check_keys,
+    data_root,
+    integer,
+    number,
+    read_toml,
+    resolve_data_path,
+    string,
+    table_of,
+    vector,
+)
 from .io import DataError
+from .limits import MASS_RANGE_KG, SPEED_RANGE_MPS, out_of_range
 from .progress import progress_bar
-from .inputs import (Problem, check_keys, data_root, integer, number, read_toml, resolve_data_path, string,
-                     table_of, vector)
-from .units import from_kmh
+from .units import from_kmh, to_kmh
 
 TOP_KEYS = ("title", "simulation", "vehicle", "sweep")
-SIMULATION_KEYS = ("dt_s", "duration_s", "steps", "contact_friction", "rod_tolerance")
+SIMULATION_KEYS = ("dt_s", "duration_s", "steps", "max_steps", "contact_friction", "rod_tolerance")
 STATE_KEYS = ("position_m", "heading_deg", "speed_kmh", "velocity_mps", "yaw_rate_degps")
 COMMON_KEYS = ("name", "mass_kg", "yaw_inertia_kgm2", "stiffness_N_per_m", "front_stiffness_N_per_m",
                "unloading", "tyres") + STATE_KEYS
@@ -111,13 +143,13 @@ SWEEPABLE = ("speed_kmh", "heading_deg", "yaw_rate_degps", "mass_kg", "yaw_inert
 SWEEPABLE_SIMULATION = ("contact_friction",)
 #: The most runs one [sweep] may ask for.
 MAX_SWEEP = 100_000
+#: The default of ``[simulation] max_steps``, the most steps a run may take (at 50 nodes, some
+#: 260 MB of histories and a minute or more on one CPU core).
+MAX_STEPS = 1_000_000
 
 
-class ScenarioError(ValueError):
+class ScenarioError(InputFileError):
     """A scenario file that cannot be used; ``str()`` is ``"<file>: <problem>"`` (one line)."""
-
-    def __init__(self, path, problem: str):
-        super().__init__(f"{path}: {problem}")
 
 
 @dataclass(frozen=True)
@@ -136,7 +168,8 @@ class Sweep:
 class ScenarioFile:
     """A parsed scenario file. ``scenario``: the run (for a sweep, the run at its first value;
     ``sweep.scenarios`` holds them all); ``vehicles``: per vehicle what it was built from
-    (``name``, ``source``, ``n_nodes``, and the header's info for a ``test`` vehicle)."""
+    (``name``, ``source``, ``n_nodes``, and the header's info for a ``test`` vehicle); ``tests``:
+    the test headers read for ``test`` vehicles."""
 
     path: Path
     title: str
@@ -147,6 +180,7 @@ class ScenarioFile:
     names: tuple[str, str]
     vehicles: tuple[dict, dict]
     sweep: Sweep | None = None
+    tests: tuple[Path, ...] = ()
 
     @property
     def duration_s(self) -> float:
@@ -194,8 +228,37 @@ def _law(table: dict, where: str) -> dict:
     return law
 
 
-def _build_vehicle(table: dict, where: str, base: Path, tests: dict):
-    """(Vehicle, info, cg_from_front or None, axles or None, default track or None)."""
+class _Built(NamedTuple):
+    """A vehicle and what its tyres need: the CG's distance behind the front, the axles (or
+    None), the header's track (or None) and the width (m)."""
+
+    vehicle: Any
+    info: dict
+    cg_from_front: float
+    axles: tuple[float, float] | None
+    track: float | None
+    width: float
+
+
+def _mass(value: float, where: str, source: str = "") -> float:
+    if out_of_range(value, MASS_RANGE_KG):
+        raise Problem(f"{where}: mass_kg{source} must lie in [{MASS_RANGE_KG[0]:g}, {MASS_RANGE_KG[1]:g}] kg, "
+                      f"got {value:g}")
+    return value
+
+
+def _n_nodes(value, where: str) -> int:
+    """n_nodes: a count the collision step takes (its lower bound, from the outline, is the
+    contour layer's to give, with the reason)."""
+    n_nodes = integer(value, f"{where}: n_nodes")
+    try:
+        check_node_count(n_nodes)
+    except ContourError as error:
+        raise Problem(f"{where}: n_nodes: {error}") from None
+    return n_nodes
+
+
+def _build_vehicle(table: dict, where: str, base: Path, tests: dict) -> _Built:
     if "test" in table:
         mode, allowed = "a test vehicle", TEST_KEYS
     elif "polygon_m" in table:
@@ -213,12 +276,16 @@ def _build_vehicle(table: dict, where: str, base: Path, tests: dict):
 
     if "mass_kg" not in table:
         raise Problem(f"{where}: mass_kg is required")
-    mass = number(table["mass_kg"], f"{where}: mass_kg", positive=True)
+    mass = _mass(number(table["mass_kg"], f"{where}: mass_kg", positive=True), where)
     if "polygon_m" in table:
         points = table["polygon_m"]
-        if not (isinstance(points, list) and len(points) >= 3):
-            raise Problem(f"{where}: polygon_m must be a list of at least 3 [x, y] points")
-        points = np.array([vector(p, f"{where}: polygon_m[{i}]") for i, p in enumerate(points)])
+        if not isinstance(points, list):
+            raise Problem(f"{where}: polygon_m must be a list of [x, y] points, got {points!r}")
+        try:
+            check_node_count(len(points))
+        except ContourError as error:
+            raise Problem(f"{where}: polygon_m: {error}") from None
+        points = np.array([vector(p, f"{where}: polygon_m[{i}]") for i, p in enumerate(points)]).reshape(-1, 2)
         options: dict[str, Any] = {}
         if "cg_m" in table:
             options["cg"] = vector(table["cg_m"], f"{where}: cg_m")
@@ -236,8 +303,9 @@ def _build_vehicle(table: dict, where: str, base: Path, tests: dict):
         # For tyres: the CG's distance behind the polygon's front (its largest x).
         cg = np.asarray(options.get("cg", polygon_centroid(points)), dtype=float)
         cg_from_front = float(points[:, 0].max() - cg[0])
-        axles = _axles(table, where)
-        return vehicle, {"source": "polygon_m", "n_nodes": len(points)}, cg_from_front, axles, None
+        length, width = np.ptp(points, axis=0)
+        axles = _axles(table, where, float(length))
+        return _Built(vehicle, {"source": "polygon_m", "n_nodes": len(points)}, cg_from_front, axles, None, float(width))
 
     for key in ("length_m", "width_m"):
         if key not in table:
@@ -247,34 +315,36 @@ def _build_vehicle(table: dict, where: str, base: Path, tests: dict):
     options = {}
     if "corner_radius_m" in table:
         options["corner_radius"] = number(table["corner_radius_m"], f"{where}: corner_radius_m", nonnegative=True)
-    n_nodes = integer(table.get("n_nodes", 50), f"{where}: n_nodes", least=3)
+    n_nodes = _n_nodes(table.get("n_nodes", 50), where)
     cg_from_front = 0.5 * length
     if "cg_from_front_m" in table:
         cg_from_front = number(table["cg_from_front_m"], f"{where}: cg_from_front_m", positive=True)
-    axles = _axles(table, where)
+    axles = _axles(table, where, length)
     if "wheel_radius_m" in table:
+        if axles is None:
+            raise Problem(f"{where}: wheel_radius_m sizes the wheels at axles_m; give axles_m = [front, rear] too")
         options["wheel_radius"] = number(table["wheel_radius_m"], f"{where}: wheel_radius_m", positive=True)
     try:
         vehicle = vehicle_from_dimensions(length, width, mass=mass, yaw_inertia=inertia, cg_from_front=cg_from_front,
                                           n_nodes=n_nodes, axles=axles, **options, **law)
     except ContourError as error:
         raise Problem(f"{where}: {error}") from None
-    return vehicle, {"source": "length_m/width_m", "n_nodes": n_nodes}, cg_from_front, axles, None
+    return _Built(vehicle, {"source": "length_m/width_m", "n_nodes": n_nodes}, cg_from_front, axles, None, width)
 
 
-def _axles(table: dict, where: str):
+def _axles(table: dict, where: str, length: float):
+    """axles_m, within the vehicle's ``length`` (m from the front), or None."""
     if "axles_m" not in table:
         return None
-    front, rear = vector(table["axles_m"], f"{where}: axles_m")
-    if not 0.0 <= front < rear:
-        raise Problem(f"{where}: axles_m must be [front, rear] distances behind the front with 0 <= front < rear, "
-                       f"got {table['axles_m']!r}")
-    return (front, rear)
+    try:
+        return check_axles(vector(table["axles_m"], f"{where}: axles_m"), length)
+    except ContourError as error:
+        raise Problem(f"{where}: axles_m: {error}") from None
 
 
-def _test_vehicle(table, where, base, tests, law, inertia):
+def _test_vehicle(table, where, base, tests, law, inertia) -> _Built:
     reference = string(table["test"], f"{where}: test")
-    number = integer(table.get("vehicle_number", 1), f"{where}: vehicle_number")
+    vehicle_number = integer(table.get("vehicle_number", 1), f"{where}: vehicle_number")
     path = resolve_data_path(reference, base, beside_as_fallback=True)
     overrides = {}
     for key in ("length_m", "width_m", "mass_kg", "wheelbase_m", "front_overhang_m", "cg_behind_front_axle_m",
@@ -286,7 +356,7 @@ def _test_vehicle(table, where, base, tests, law, inertia):
         overrides["yaw_inertia_kgm2"] = inertia
     options = {}
     if "n_nodes" in table:
-        options["n_nodes"] = integer(table["n_nodes"], f"{where}: n_nodes", least=3)
+        options["n_nodes"] = _n_nodes(table["n_nodes"], where)
     if "corner_radius_m" in table:
         options["corner_radius"] = number(table["corner_radius_m"], f"{where}: corner_radius_m", nonnegative=True)
     if path not in tests:
@@ -300,24 +370,29 @@ def _test_vehicle(table, where, base, tests, law, inertia):
         except DataError as error:
             raise Problem(f"{where}: test {reference!r}: {error}") from None
     try:
-        vehicle, info = vehicle_from_test(tests[path], number, **options, **law, **overrides)
+        vehicle, info = vehicle_from_test(tests[path], vehicle_number, **options, **law, **overrides)
     except ContourError as error:
         raise Problem(f"{where}: test {reference!r}: {error}") from None
+    _mass(info["mass_kg"], where, f" ({info['source']['mass_kg']})")
     info = {"source": f"test {reference}", **info}
-    return vehicle, info, info["cg_from_front_m"], info["axles_m"], info["track_m"]
+    return _Built(vehicle, info, info["cg_from_front_m"], info["axles_m"], info["track_m"], info["width_m"])
 
 
-def _tyres(value, where, mass, cg_from_front, axles, default_track):
+def _tyres(value, where, mass, built: _Built):
     table = table_of(value, f"{where}: tyres")
     check_keys(table, TYRE_KEYS, f"{where}: tyres")
+    axles, cg_from_front = built.axles, built.cg_from_front
     if axles is None:
         raise Problem(f"{where}: tyres need axles_m = [front, rear] (the wheels' distances behind the front)")
     if "track_m" in table:
         track = number(table["track_m"], f"{where}: tyres.track_m", positive=True)
-    elif default_track is not None:
-        track = float(default_track)
+    elif built.track is not None:
+        track = float(built.track)
     else:
         raise Problem(f"{where}: tyres.track_m is required")
+    if not track <= built.width:
+        raise Problem(f"{where}: tyres.track_m {track:g} m must be at most the vehicle's width {built.width:g} m "
+                      "(the wheels lie within it)")
     values = {}
     for key, default in (("mu", 0.8), ("braking", 0.0)):
         raw = table.get(key, default)
@@ -346,11 +421,18 @@ def _initial_state(table: dict, where: str):
     heading = math.radians(number(table.get("heading_deg", 0.0), f"{where}: heading_deg"))
     if ("speed_kmh" in table) == ("velocity_mps" in table):
         raise Problem(f"{where}: give speed_kmh (along the heading) or velocity_mps = [vx, vy], exactly one")
+    top = SPEED_RANGE_MPS[1]  # the top only: a vehicle at rest (or reversing) is a scenario too
     if "speed_kmh" in table:
         speed = from_kmh(number(table["speed_kmh"], f"{where}: speed_kmh"))
+        if abs(speed) > top:
+            raise Problem(f"{where}: speed_kmh must be at most {to_kmh(top):g} km/h in magnitude, "
+                          f"got {table['speed_kmh']!r}")
         velocity = [speed * math.cos(heading), speed * math.sin(heading)]
     else:
         velocity = vector(table["velocity_mps"], f"{where}: velocity_mps")
+        if math.hypot(*velocity) > top:
+            raise Problem(f"{where}: velocity_mps must be at most {top:.4g} m/s ({to_kmh(top):g} km/h) in magnitude, "
+                          f"got {math.hypot(*velocity):.4g} m/s")
     yaw_rate = math.radians(number(table.get("yaw_rate_degps", 0.0), f"{where}: yaw_rate_degps"))
     return body(position, heading, velocity, yaw_rate)
 
@@ -361,9 +443,10 @@ def _one(table: dict, where: str, base: Path, tests: dict, cache: dict | None = 
     sweep of an initial state builds each contour once."""
     key = repr(sorted((k, v) for k, v in table.items() if k not in STATE_KEYS))
     if cache is None or key not in cache:
-        vehicle, info, cg_from_front, axles, track = _build_vehicle(table, where, base, tests)
+        built = _build_vehicle(table, where, base, tests)
+        vehicle, info = built.vehicle, built.info
         if "tyres" in table:
-            tyres = _tyres(table["tyres"], where, float(vehicle.mass), cg_from_front, axles, track)
+            tyres = _tyres(table["tyres"], where, float(vehicle.mass), built)
         else:
             tyres = no_tyres(vehicle.nodes.dtype)
         if cache is None:
@@ -383,11 +466,19 @@ def _simulation(table, where: str = "[simulation]"):
     dt = number(table["dt_s"], f"{where} dt_s", positive=True)
     if ("duration_s" in table) == ("steps" in table):
         raise Problem(f"{where}: give duration_s or steps, exactly one")
+    max_steps = integer(table.get("max_steps", MAX_STEPS), f"{where} max_steps")
+    raise_it = f"set [simulation] max_steps (default {MAX_STEPS}) to allow more"
     if "steps" in table:
         steps = integer(table["steps"], f"{where} steps")
+        if steps > max_steps:
+            raise Problem(f"{where} steps: {steps} is more than max_steps = {max_steps}; {raise_it}")
     else:
         duration = number(table["duration_s"], f"{where} duration_s", positive=True)
-        steps = max(1, int(math.ceil(duration / dt - 1e-9)))
+        count = duration / dt  # inf when it overflows: refused below, never made an int
+        if not count <= max_steps:
+            raise Problem(f"{where} duration_s: {duration:g} s in steps of dt_s = {dt:g} s is {count:.3g} steps, "
+                          f"more than max_steps = {max_steps}; raise dt_s, or {raise_it}")
+        steps = max(1, math.ceil(count - 1e-9))
     friction = number(table.get("contact_friction", 0.0), f"{where} contact_friction", nonnegative=True)
     tolerance = number(table.get("rod_tolerance", ROD_TOLERANCE), f"{where} rod_tolerance", nonnegative=True)
     return dt, steps, friction, tolerance
@@ -550,14 +641,36 @@ def _load(path: Path, document: dict) -> ScenarioFile:
         _check(sc, dt, steps)
     infos = tuple({"name": name, **info} for name, info in zip(names, infos))
     return ScenarioFile(path=path, title=title, scenario=sc, dt_s=dt, steps=steps, rod_tolerance=tolerance,
-                        names=names, vehicles=infos, sweep=sweep)
+                        names=names, vehicles=infos, sweep=sweep, tests=tuple(tests))
 
 
 # --------------------------------------------------------------------------- running
 
 
+def _memory_limit() -> int | None:
+    """Half the machine's physical memory (bytes), or None where the system does not say."""
+    try:
+        return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES") // 2
+    except (AttributeError, ValueError, OSError):  # no sysconf (Windows), or no such name
+        return None
+
+
+def _check_memory(scenario_file: ScenarioFile, run_bytes: int, runs: int) -> None:
+    """ScenarioError, before anything runs, when ``runs`` histories of ``run_bytes`` each need
+    more than :func:`_memory_limit`."""
+    need, limit = run_bytes * runs, _memory_limit()
+    if limit is not None and need > limit:
+        what = "the run's history" if runs == 1 else f"{runs} runs' histories (the sweep's rows and a chunk running)"
+        raise ScenarioError(scenario_file.path, (
+            f"[simulation]: {what} would need {need / 2**30:.1f} GiB ({scenario_file.steps} steps of dt_s = "
+            f"{scenario_file.dt_s:g} s), more than half this machine's memory ({limit / 2**30:.1f} GiB); "
+            "shorten duration_s (or steps), raise dt_s" + (", or sweep fewer values" if runs > 1 else "")))
+
+
 def run_scenario(scenario_file: ScenarioFile, *, record_nodes: bool = False) -> CollisionRun:
-    """The single run of a scenario file (for a sweep: its first value)."""
+    """The single run of a scenario file (for a sweep: its first value). Refused first
+    (:class:`ScenarioError`) when its history would not fit in half the machine's memory."""
+    _check_memory(scenario_file, history_bytes(scenario_file.scenario, scenario_file.steps, record_nodes=record_nodes), 1)
     return simulate(scenario_file.scenario, dt=scenario_file.dt_s, steps=scenario_file.steps,
                     rod_tolerance=scenario_file.rod_tolerance, record_nodes=record_nodes)
 
@@ -571,23 +684,29 @@ def run_sweep(scenario_file: ScenarioFile, *, chunk_size: int = 32, progress: bo
     """Every run of the file's [sweep], ``jax.vmap`` over the stacked scenarios in chunks of
     ``chunk_size`` (one compiled shape: the last chunk is padded); a :class:`CollisionRun` of
     NumPy arrays with a leading axis of one row per value. ``progress`` (default: when stderr is
-    a terminal and there is more than one chunk) draws a bar on stderr."""
+    a terminal and there is more than one chunk) draws a bar on stderr. Refused first
+    (:class:`ScenarioError`) when the rows and a running chunk would not fit in half the
+    machine's memory."""
     sweep = scenario_file.sweep
     if sweep is None:
         raise ValueError(f"{scenario_file.path} has no [sweep] table")
     n = len(sweep.values)
     chunk = max(1, min(int(chunk_size), n))
+    _check_memory(scenario_file, history_bytes(scenario_file.scenario, scenario_file.steps), n + chunk)
     show = progress if progress is not None else (sys.stderr.isatty() and n > chunk)
-    parts = []
+    batch = None
     for begin in range(0, n, chunk):
         index = np.minimum(np.arange(begin, begin + chunk), n - 1)  # pad with the last row
-        chunk_scenarios = jax.tree_util.tree_map(lambda leaf: leaf[index], sweep.scenarios)
+        chunk_scenarios = jax.tree_util.tree_map(operator.itemgetter(index), sweep.scenarios)
         run = _batch(chunk_scenarios, scenario_file.dt_s, scenario_file.rod_tolerance, steps=scenario_file.steps)
+        if batch is None:  # the rows are filled in place: memory for them and one chunk, as checked
+            batch = jax.tree_util.tree_map(lambda leaf: np.empty((n, *leaf.shape[1:]), leaf.dtype), run)
         keep = min(chunk, n - begin)
-        parts.append(jax.tree_util.tree_map(lambda leaf: np.asarray(leaf)[:keep], run))
+        for rows, leaf in zip(jax.tree_util.tree_leaves(batch), jax.tree_util.tree_leaves(run)):
+            rows[begin:begin + keep] = np.asarray(leaf)[:keep]
         if show:
             progress_bar("simulate", begin + keep, n, sys.stderr)
-    return jax.tree_util.tree_map(lambda *leaves: np.concatenate(leaves), *parts)
+    return batch
 
 
 def sweep_row(batch: CollisionRun, index: int) -> CollisionRun:

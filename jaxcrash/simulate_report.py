@@ -20,7 +20,6 @@ back, as in a frontal impact; 90 pushes it to its left).
 from __future__ import annotations
 
 import math
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -29,7 +28,6 @@ from matplotlib.figure import Figure
 from . import __version__
 from .contour import CollisionRun, deformed_contour, point_acceleration
 from .contour.collision import energy_error
-from .report import write_atomically
 from .scenarios import ScenarioFile, sweep_row
 from .signal import cfc_filter
 from .units import STANDARD_GRAVITY, to_kmh
@@ -240,7 +238,7 @@ def _instants(run_arrays, count: int = 5) -> list[int]:
     return sorted(set(np.linspace(0, last, count).round().astype(int).tolist()))
 
 
-def plot_simulation(scenario_file: ScenarioFile, run: CollisionRun, path, document: dict | None = None) -> None:
+def plot_simulation(scenario_file: ScenarioFile, run: CollisionRun, document: dict | None = None) -> Figure:
     """PNG of one run (needs ``record_nodes=True``): top view with the CG trajectories and the
     deformed contours at several instants; the CG pulses in each vehicle's frame (g); the contact
     force (kN) and the PDOF (deg)."""
@@ -323,10 +321,10 @@ def plot_simulation(scenario_file: ScenarioFile, run: CollisionRun, path, docume
         ax.grid(True, color="0.9")
     summary = "; ".join(f"{v['name']} ΔV {v['delta_v_kmh']:.1f} km/h" for v in document["vehicles"])
     figure.suptitle(f"{scenario_file.title}\n{summary}; {_ending(document)}", fontsize=11)
-    write_atomically(Path(path), lambda stream: figure.savefig(stream, format="png"))
+    return figure
 
 
-def plot_sweep(scenario_file: ScenarioFile, document: dict[str, Any], path) -> None:
+def plot_sweep(scenario_file: ScenarioFile, document: dict[str, Any]) -> Figure:
     """PNG of a sweep: each vehicle's ΔV (km/h) and peak CG acceleration (g) against the swept
     value; runs that had not separated by the end are hollow."""
     sweep = document["sweep"]
@@ -353,7 +351,7 @@ def plot_sweep(scenario_file: ScenarioFile, document: dict[str, Any], path) -> N
         ax.legend(fontsize=8, loc="best")
     note = "" if separated.all() else " (hollow: not separated by the end)"
     figure.suptitle(f"{scenario_file.title}\n{len(values)} runs{note}", fontsize=11)
-    write_atomically(Path(path), lambda stream: figure.savefig(stream, format="png"))
+    return figure
 
 
 __all__ = ["plot_simulation", "plot_sweep", "run_summary", "simulate_document", "simulate_text", "sweep_document",

@@ -13,11 +13,10 @@ import math
 from pathlib import Path
 
 import pytest
+from data_root import REPO
 
 from jaxcrash.cli import main
 from jaxcrash.scenarios import SWEEPABLE, load_scenario
-
-from data_root import REPO
 
 EXAMPLES = REPO / "examples"
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"

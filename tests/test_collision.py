@@ -30,8 +30,8 @@ STEPS = 1200
 K_NODE = 4.0e5
 
 # 28 nodes on a sharp 4.0 × 1.6 m rectangle (spacing 0.4 m): five front-plane nodes.
-FLAT = dict(length=4.0, width=1.6, mass=MASS, n_nodes=28, corner_radius=0.0,
-            stiffness={"front": (K_NODE, 2e5), "corner": (K_NODE, 2e5)})
+FLAT = {"length": 4.0, "width": 1.6, "mass": MASS, "n_nodes": 28, "corner_radius": 0.0,
+        "stiffness": {"front": (K_NODE, 2e5), "corner": (K_NODE, 2e5)}}
 
 
 def flat(unloading=1.0):
@@ -75,7 +75,7 @@ def contact_time(run):
 def test_pair_pressure_solves_the_congruence():
     """δ_node(p) + δ_partner(p) = h for random laws, against a bisection on the same equation."""
     rng = np.random.default_rng(2)
-    deflect = lambda p, c, s, u: np.maximum(p * c, s + u * p * c)  # noqa: E731
+    deflect = lambda p, c, s, u: np.maximum(p * c, s + u * p * c)
     for _ in range(200):
         c1, c2 = rng.uniform(1e-7, 1e-5, 2)
         u1, u2 = rng.uniform(0.1, 1.0, 2)
@@ -106,6 +106,30 @@ def test_in_or_on_matches_matplotlib_and_takes_the_boundary():
                                   Path(polygon).contains_points(points))
     on = 0.5 * (polygon + np.roll(polygon, -1, axis=0))  # edge midpoints, and the nodes themselves
     assert np.all(np.asarray(_in_or_on(jnp.asarray(np.concatenate([on, polygon])), jnp.asarray(polygon))))
+
+
+def test_in_or_on_counts_a_ray_through_a_vertex_once():
+    """A point level with a vertex (to rounding) deep inside is inside: the +x ray through the
+    vertex crosses one of its two edges, whichever way the point's y rounds. The case of the
+    head-on run: A's front (the flat car turned by ~1e-16 rad, shifted by ~1e-17 m, as rounding
+    leaves it mid-impact) and B's front nodes 0.16 m behind it, level with A's front nodes."""
+    from jaxcrash.contour.collision import _in_or_on, _rotate
+
+    # Recorded: A's front nodes 27, 0, 1 and B's front-centre node, one step before it fell "outside".
+    polygon = np.array([[1.0, -0.39999999999999947], [1.0, 1.9454913634799818e-16], [1.0, 0.4], [-1.0, 0.4], [-1.0, -0.4]])
+    assert polygon[0, 1] + (polygon[1, 1] - polygon[0, 1]) != polygon[1, 1]  # a_y + e_y rounds away from b_y
+    recorded = np.array([[0.0, 2.162180761087577e-16], [0.0, 1.9454913634799818e-16]])
+    assert np.all(np.asarray(_in_or_on(jnp.asarray(recorded), jnp.asarray(polygon))))
+    # Every vertex of the flat car, turned and shifted by rounding-sized amounts, against points
+    # 0.16 m behind its front and within a few ulps of each front vertex's y: all inside.
+    nodes = np.asarray(flat().nodes)
+    for angle, shift in ((8.3e-17, 2.9e-17), (-1.1e-16, 0.0), (2.2e-16, -3.1e-17)):
+        contour = np.asarray(_rotate(angle, jnp.asarray(nodes))) + np.array([0.0, shift])
+        front = contour[np.isclose(contour[:, 0], 2.0) & (np.abs(contour[:, 1]) < 0.7)]
+        ys = [y + offset for y in front[:, 1] for offset in np.linspace(-3e-16, 3e-16, 61)]
+        ys += [np.nextafter(y, towards) for y in front[:, 1] for towards in (-np.inf, np.inf)]
+        points = np.stack([np.full(len(ys), 1.84), np.array(ys)], axis=-1)
+        assert np.all(np.asarray(_in_or_on(jnp.asarray(points), jnp.asarray(contour))))
 
 
 def test_outward_normals_of_a_rectangle():
@@ -183,8 +207,8 @@ def oblique(friction=0.3, tyres=False, n_nodes=40, dt=DT, steps=STEPS):
     vehicle_b = car(0.3, n_nodes, mass=1200.0)
     kw = {}
     if tyres:
-        kw = dict(tyres_a=tyres_at_axles(mass=MASS, cg_from_front=2.25, axles=(0.9, 3.6), track=1.55, braking=1.0),
-                  tyres_b=tyres_at_axles(mass=1200.0, cg_from_front=2.25, axles=(0.9, 3.6), track=1.55, mu=0.7))
+        kw = {"tyres_a": tyres_at_axles(mass=MASS, cg_from_front=2.25, axles=(0.9, 3.6), track=1.55, braking=1.0),
+              "tyres_b": tyres_at_axles(mass=1200.0, cg_from_front=2.25, axles=(0.9, 3.6), track=1.55, mu=0.7)}
     return head_on(vehicle_a, vehicle_b, offset=0.6, angle=0.35, friction=friction, **kw)
 
 

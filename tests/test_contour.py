@@ -26,7 +26,7 @@ K_NODE = 4.0e5  # N/m per node on the flat front
 
 # 28 nodes on a 4.0 × 1.6 m sharp rectangle: spacing 0.4 m, so the flat front carries exactly five
 # nodes (3 front + 2 corner) and the nearest side nodes sit 0.4 m behind it, beyond the crush.
-FLAT = dict(length=4.0, width=1.6, mass=MASS, n_nodes=28, corner_radius=0.0)
+FLAT = {"length": 4.0, "width": 1.6, "mass": MASS, "n_nodes": 28, "corner_radius": 0.0}
 
 
 def flat_vehicle(unloading=1.0):
@@ -129,7 +129,7 @@ def test_full_width_frontal_elastic_is_the_campbell_half_sine():
     assert np.max(np.abs(a[in_pulse] + peak * np.sin(omega * t[in_pulse]))) < 1e-4 * peak
     # Campbell's model (plastic, ε = 0) is the same spring up to the dynamic crush t_X = π/(2ω).
     loading = t <= 0.5 * np.pi / omega
-    x_c, v_c, a_c = campbell.response(campbell.Params(k=k), t[loading], v0=SPEED, mass=MASS)
+    x_c, _v_c, a_c = campbell.response(campbell.Params(k=k), t[loading], v0=SPEED, mass=MASS)
     crush = np.asarray(run.position[:, 0] - run.position[0, 0])[loading]
     assert np.max(np.abs(a[loading] - np.asarray(a_c))) < 1e-4 * peak
     assert np.max(np.abs(crush - np.asarray(x_c))) < 1e-3 * SPEED / omega
@@ -238,7 +238,7 @@ def test_gradients_agree_with_finite_differences():
 def test_vmap_over_256_speeds_matches_a_loop():
     vehicle = rounded_vehicle()
     speeds = jnp.linspace(5.0, 20.0, 256)
-    run = lambda v: simulate_barrier(vehicle, speed=v, dt=2e-4, steps=600, heading=0.2)  # noqa: E731
+    run = lambda v: simulate_barrier(vehicle, speed=v, dt=2e-4, steps=600, heading=0.2)
     batch = jax.jit(jax.vmap(lambda v: (run(v).delta_v, run(v).delta_omega)))(speeds)
     for i in (0, 77, 255):
         single = run(speeds[i])
@@ -260,9 +260,9 @@ def test_bad_input():
     bowtie = [[0, 0], [2, 1], [2, 0], [0, 1]]
     with pytest.raises(ContourError, match="not a simple polygon"):
         vehicle_from_polygon(bowtie, mass=MASS)
-    with pytest.raises(ContourError, match="at least 3"):
+    with pytest.raises(ContourError, match="at least 4 points"):
         vehicle_from_polygon([[0, 0], [1, 0]], mass=MASS)
-    with pytest.raises(ContourError, match="at least 3"):
+    with pytest.raises(ContourError, match="n_nodes = 2 is too few"):
         vehicle_from_dimensions(4.0, 1.6, mass=MASS, n_nodes=2)
     with pytest.raises(ContourError, match="mass"):
         vehicle_from_dimensions(4.0, 1.6, mass=0.0)

@@ -9,8 +9,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from data_root import nhtsa_test_dir
+
 from jaxcrash.contour import ContourError
 from jaxcrash.contour import from_test as from_test_module
 from jaxcrash.contour.from_test import vehicle_from_test
@@ -33,7 +33,7 @@ def header(folder) -> dict:
     start = next(i for i, line in enumerate(lines) if line.strip() == "----- VEHICLE -----")
     fields = lines[start + 1].split("|")
     assert fields[0] == "1" and len(fields) >= 80
-    mm = lambda i: float(fields[i]) / 1000.0  # noqa: E731
+    mm = lambda i: float(fields[i]) / 1000.0
     return {"mass_kg": float(fields[VEHTWT]), "wheelbase_m": mm(WHLBAS), "length_m": mm(VEHLEN),
             "width_m": mm(VEHWID), "cg_behind_front_axle_m": mm(VEHCG)}
 

@@ -553,16 +553,13 @@ def test_bad_input_raises_one_line_errors():
 
 @pytest.mark.parametrize("name", sorted(TRUTH))
 def test_flat_pulse_is_refused(name):
-    """A record without a pulse (a ≡ 0): a FitError, never a result of NaNs. With the default
-    window the measured pulse has no end (t_end = 0); with an explicit one there is no
-    physical start."""
+    """A record without a pulse (a ≡ 0, so ΔV = 0): a FitError before any fit, whatever the
+    window, never a result of NaNs."""
     zeros = np.zeros_like(T_GRID)
-    with pytest.raises(FitError) as error:
-        fit_arrays(T_GRID, zeros, name, v0=SPEED, mass=MASS)
-    one_line(error)
-    with pytest.raises(FitError) as error:
-        fit_arrays(T_GRID, zeros, name, v0=SPEED, mass=MASS, window=(0.0, 0.15))
-    assert "start" in one_line(error)
+    for window in (None, (0.0, 0.15)):
+        with pytest.raises(FitError) as error:
+            fit_arrays(T_GRID, zeros, name, v0=SPEED, mass=MASS, window=window)
+        assert "never decelerates" in one_line(error)
 
 
 # --------------------------------------------------------------------------- 8. FitResult
@@ -596,25 +593,20 @@ def test_fit_result_reports(noisy_fit):
 # --------------------------------------------------------------------------- 9. rank
 
 
-def test_window_after_the_pulse_is_not_identifiable():
+def test_window_after_the_pulse_is_refused():
     """Fitted on 120–290 ms only, after the 80 ms half-sine has ended: model and data are 0
-    there for every (P, T) near the truth, so neither parameter has any influence."""
+    there for every (P, T) near the truth, so neither parameter has any influence; the fit is
+    refused before it can "converge" on nothing."""
     truth = TRUTH["halfsine"]
     window = (0.12, 0.29)
     mask = (T_GRID >= window[0]) & (T_GRID <= window[1])
     jacobian = fd_jacobian(lambda p: residual_g("halfsine", p, T_GRID[mask], 0.0 * T_GRID[mask]),
                            list(truth.values()), rel=1e-3)
     assert not jacobian.any()  # the oracle: no influence at all
-    result = fit_arrays(T_GRID, accel_of("halfsine"), "halfsine", v0=SPEED, window=window, initial=truth,
-                        multistart=False)
-    assert result.rank < len(result.free)
-    assert not result.identifiable
-    assert all(math.isnan(result.stderr[f]) for f in result.free)
-    assert result.at_bound == ()  # P = 350 and T = 0.08 are far from their bounds (0, ∞)
-    # Every derived quantity depends on P or T: its error is unknown too, not 0.
-    assert all(math.isnan(error) for _, error in result.derived.values()), result.derived
-    json.dumps(result.as_dict(), allow_nan=False)
-    assert "rank" in result.report()
+    with pytest.raises(FitError) as error:
+        fit_arrays(T_GRID, accel_of("halfsine"), "halfsine", v0=SPEED, window=window, initial=truth,
+                   multistart=False)
+    assert "(0.12, 0.29)" in one_line(error) and "after the end of the pulse" in one_line(error)
 
 
 @pytest.mark.parametrize("seed", [0, 10])
@@ -634,3 +626,4 @@ def test_rising_edge_only_is_rank_one(seed):
     assert not result.identifiable, (result.rank, result.stderr)
     assert all(math.isnan(result.stderr[f]) for f in result.free), result.stderr
     assert result.rank == 1, result.rank
+    assert not result.converged and "not identifiable" in result.reason  # NaN errors: no result

@@ -221,8 +221,9 @@ def test_velocity_units(tmp_path):
         assert read_mme(folder, velocity_unit="km/h").vehicles[0].speed_mps == pytest.approx(expected)
     header.write_text(text.replace(":56.0\n", ":NOVALUE\n"))
     assert read_mme(folder).vehicles[0].speed_mps is None
-    header.write_text(text.replace(f"{'Mass test object 1':<28}:", f"{'Mass test object 1 (t)':<28}:"))
-    assert read_mme(folder).vehicles[0].test_mass_kg == spec["objects"][0]["mass"] * 1000
+    mass_line = field("Mass test object 1", spec["objects"][0]["mass"])
+    header.write_text(text.replace(mass_line, field("Mass test object 1 (t)", 1.5)))
+    assert read_mme(folder).vehicles[0].test_mass_kg == 1500.0
     with pytest.raises(ValueError, match="velocity_unit"):
         read_mme(folder, velocity_unit="kg")
 

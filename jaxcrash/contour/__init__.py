@@ -30,7 +30,7 @@ from .vehicle import (
 )
 
 __all__ = [
-    "BarrierRun", "Body", "CLASS_NAMES", "CollisionRun", "ContourError", "Scenario", "Tyres", "Vehicle", "body",
+    "CLASS_NAMES", "BarrierRun", "Body", "CollisionRun", "ContourError", "Scenario", "Tyres", "Vehicle", "body",
     "collision_time_step_bound", "deformed_contour", "energy_error", "no_tyres", "point_acceleration",
     "point_in_polygon", "scenario", "simulate", "simulate_barrier", "stable_time_step", "tyre_forces",
     "tyres_at_axles", "vehicle_from_dimensions", "vehicle_from_polygon", "vehicle_from_test",

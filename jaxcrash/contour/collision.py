@@ -86,6 +86,15 @@ FRICTION_SPEED = 0.5
 PLANE_RELAXATION_S = 1e-3
 #: A vehicle whose CG speed is below this (m/s) and yaw rate below this/its size is at rest.
 REST_SPEED = 0.05
+#: The most contour nodes per vehicle: every step tests each node of either vehicle against
+#: every edge of the other (point in polygon, then the intrusion ray's exit), (n, n) arrays, so
+#: a step's time and memory grow as n² — ~12 ms a step on one CPU core at 1000 nodes, 4 times
+#: that at 2000 (0.2 ms at 50).
+MAX_NODES = 1000
+#: The most a vehicle may move relative to the other in one step, as a fraction of the smallest
+#: node spacing: contact is found at the nodes once a step, so a longer step could carry a node
+#: past the other's edge, or the vehicles through each other, unseen.
+MAX_STEP_TRAVEL = 0.5
 
 
 class Body(NamedTuple):
@@ -216,11 +225,18 @@ def _in_or_on(points, polygon):
     """Point in polygon (the crossing number of ``point_in_polygon``) or on its boundary (within
     1e-9 of its size): a node exactly on the other contour's edge — the corners of two aligned
     fronts — counts as touching from either side, which the half-open crossing rule alone would
-    decide by rounding. Coordinates are kept apart ((n, m) arrays, not (n, m, 2)): it is faster."""
+    decide by rounding. Coordinates are kept apart ((n, m) arrays, not (n, m, 2)): it is faster.
+
+    An edge straddles the point's y by its two vertices' own y (not a_y + e_y, which rounds away
+    from b_y): the half-open rule counts a ray through a vertex once only if both edges at it
+    compare the same number. (With a_y + e_y, a point a few 1e-16 m above a vertex — a node of
+    one front level with a node of the other, a head-on impact's rounding drift — could straddle
+    both edges there, count two crossings and fall outside while deep inside.)"""
     ax, ay = polygon[:, 0], polygon[:, 1]
-    ex, ey = jnp.roll(ax, -1) - ax, jnp.roll(ay, -1) - ay
+    bx, by = jnp.roll(ax, -1), jnp.roll(ay, -1)
+    ex, ey = bx - ax, by - ay
     ox, oy = points[:, None, 0] - ax, points[:, None, 1] - ay
-    straddle = (ay > points[:, None, 1]) != (ay + ey > points[:, None, 1])
+    straddle = (ay > points[:, None, 1]) != (by > points[:, None, 1])
     cross = ex * oy - ey * ox
     # The +x ray crosses a straddling edge when x < x_a + o_y·e_x/e_y, i.e. cross·e_y > 0.
     inside = jnp.sum(straddle & (cross * ey > 0.0), axis=-1) % 2 == 1
@@ -270,7 +286,7 @@ def pair_pressure(h, c_node, set_node, u_node, c_partner, set_partner, u_partner
                         u_node * c_node + c_partner, u_node * c_node + u_partner * c_partner])
     offsets = jnp.stack([0.0 * h, set_partner, set_node, set_node + set_partner])
     p = jnp.maximum(jnp.min((h - offsets) / slopes), 0.0)
-    deflect = lambda c, s, u: jnp.maximum(p * c, s + u * p * c)  # noqa: E731
+    deflect = lambda c, s, u: jnp.maximum(p * c, s + u * p * c)
     return p, deflect(c_node, set_node, u_node), deflect(c_partner, set_partner, u_partner)
 
 
@@ -356,8 +372,8 @@ def _rod_drag(side: _Side, deflection, direction, tolerance):
     backward = jnp.cumsum(lag_prev) - lag_prev
     loop_up, loop_down = jnp.sum(lag_next), jnp.sum(lag_prev)
     none = jnp.full(1, -jnp.inf, deflection.dtype)
-    before = lambda x: jnp.concatenate([none, lax.cummax(x)[:-1]])  # noqa: E731  max over j < i
-    after = lambda x: jnp.concatenate([lax.cummax(x, reverse=True)[1:], none])  # noqa: E731  j > i
+    before = lambda x: jnp.concatenate([none, lax.cummax(x)[:-1]])  # max over j < i
+    after = lambda x: jnp.concatenate([lax.cummax(x, reverse=True)[1:], none])  # j > i
     up, down = deflection + forward, deflection - backward
     from_up = jnp.maximum(before(up), after(up) - loop_up) - forward
     from_down = jnp.maximum(after(down), before(down) - loop_down) + backward
@@ -559,15 +575,15 @@ def _record(sc, state: _State, contact: _Contact, live, record_nodes):
     ])
     in_contact = live & contact.in_contact
     pdof = jnp.where(in_contact, jnp.arctan2(contact.direction[1], contact.direction[0]), jnp.nan)
-    record = dict(
-        position=jnp.stack([b.position for b in bodies]), heading=jnp.stack([b.heading for b in bodies]),
-        velocity=jnp.stack([b.velocity for b in bodies]), yaw_rate=jnp.stack([b.yaw_rate for b in bodies]),
-        acceleration=state.accel, yaw_acceleration=state.alpha,
-        contact_force=jnp.where(live, contact.force_on_b, 0.0), impact_centre=contact.centre, pdof=pdof,
-        in_contact=in_contact, done=state.done, kinetic_energy=kinetic,
-        tyre_energy=state.energy[3:], absorbed_energy=state.energy[0], recovered_energy=state.energy[1],
-        friction_energy=state.energy[2], stored_energy=jnp.where(live, contact.stored, 0.0),
-    )
+    record = {
+        "position": jnp.stack([b.position for b in bodies]), "heading": jnp.stack([b.heading for b in bodies]),
+        "velocity": jnp.stack([b.velocity for b in bodies]), "yaw_rate": jnp.stack([b.yaw_rate for b in bodies]),
+        "acceleration": state.accel, "yaw_acceleration": state.alpha,
+        "contact_force": jnp.where(live, contact.force_on_b, 0.0), "impact_centre": contact.centre, "pdof": pdof,
+        "in_contact": in_contact, "done": state.done, "kinetic_energy": kinetic,
+        "tyre_energy": state.energy[3:], "absorbed_energy": state.energy[0], "recovered_energy": state.energy[1],
+        "friction_energy": state.energy[2], "stored_energy": jnp.where(live, contact.stored, 0.0),
+    }
     if record_nodes:
         record["deflection"] = (
             _node_displacement(sc.vehicle_a, state.x_a, state.dir_a, contact.deflection_a, -contact.push, state.a.heading, in_contact),
@@ -597,7 +613,7 @@ def _simulate(sc: Scenario, dt, tolerance, *, steps: int, record_nodes: bool) ->
     powers = _powers(contact, tyres, tyre_moments, sc.initial_a, sc.initial_b)
     masses = jnp.stack([sc.vehicle_a.mass, sc.vehicle_b.mass])
     inertias = jnp.stack([sc.vehicle_a.yaw_inertia, sc.vehicle_b.yaw_inertia])
-    fresh_dir = lambda v: jnp.tile(jnp.array([-1.0, 0.0], dtype), (v.n_nodes, 1))  # noqa: E731
+    fresh_dir = lambda v: jnp.tile(jnp.array([-1.0, 0.0], dtype), (v.n_nodes, 1))
     state = _State(sc.initial_a, sc.initial_b, forces / masses[:, None], moments / inertias, zeros_a, zeros_b,
                    fresh_dir(sc.vehicle_a), fresh_dir(sc.vehicle_b), contact.normal, contact.direction, contact.in_contact,
                    jnp.asarray(False), powers, jnp.zeros(5, dtype))
@@ -645,11 +661,36 @@ def collision_time_step_bound(sc: Scenario) -> float:
     return 2.0 / float(np.sqrt(sum(bounds) * mobility))
 
 
+def check_node_count(n_nodes: int) -> None:
+    """``ContourError`` if a vehicle of ``n_nodes`` contour nodes is more than a collision run
+    takes (:data:`MAX_NODES`, with the reason)."""
+    if n_nodes > MAX_NODES:
+        raise ContourError(
+            f"{n_nodes} contour nodes: at most {MAX_NODES} per vehicle, as every step tests each node against every "
+            f"edge of the other vehicle, so its time and memory grow as n² ({n_nodes**2:.3g} node–edge pairs per "
+            f"step, {MAX_NODES**2:.3g} at {MAX_NODES})")
+
+
+def step_travel(sc: Scenario, dt) -> tuple[float, float, float]:
+    """From concrete values: (the most a node of either vehicle moves relative to the other in
+    the first step, m; the relative speed bounding it, m/s; the smallest node spacing, m). The
+    speed is |v_A − v_B| + Σ |ω|·R over both bodies, R a body's largest node radius."""
+    nodes = [np.asarray(v.nodes, dtype=float) for v in (sc.vehicle_a, sc.vehicle_b)]
+    speed = float(np.linalg.norm(np.asarray(sc.initial_a.velocity) - np.asarray(sc.initial_b.velocity)))
+    for state, points in zip((sc.initial_a, sc.initial_b), nodes):
+        speed += abs(float(state.yaw_rate)) * float(np.max(np.linalg.norm(points, axis=-1)))
+    spacing = min(float(np.min(np.linalg.norm(np.roll(p, -1, axis=0) - p, axis=-1))) for p in nodes)
+    return speed * float(dt), speed, spacing
+
+
 def check_scenario(sc: Scenario, dt, steps) -> None:
-    """The checks of concrete inputs (``ContourError``, one line): valid vehicles, a positive dt
-    below the stability bound, at least one step, friction ≥ 0, no overlap at t = 0."""
+    """The checks of concrete inputs (``ContourError``, one line): at most :data:`MAX_NODES`
+    nodes and valid vehicles, a positive dt below the stability bound and short enough for
+    contact to be seen (:data:`MAX_STEP_TRAVEL`), at least one step, friction ≥ 0, no overlap at t = 0."""
     if int(steps) < 1:
         raise ContourError(f"steps must be at least 1, got {steps}")
+    for vehicle in (sc.vehicle_a, sc.vehicle_b):
+        check_node_count(vehicle.n_nodes)
     if sc.vehicle_a.n_nodes != sc.vehicle_b.n_nodes:
         raise ContourError(f"both vehicles need the same number of contour nodes, got {sc.vehicle_a.n_nodes} and {sc.vehicle_b.n_nodes}")
     for name, vehicle in (("vehicle A", sc.vehicle_a), ("vehicle B", sc.vehicle_b)):
@@ -669,6 +710,14 @@ def check_scenario(sc: Scenario, dt, steps) -> None:
                 f"time step {float(dt):.3g} s exceeds the explicit stability bound 2/ω_max = {bound:.3g} s "
                 "(ω_max² = Σ k_i/u_i over both vehicles' nodes × Σ (1/m + R²/I) over both bodies)"
             )
+    if concrete(sc, dt):
+        travel, speed, spacing = step_travel(sc, dt)
+        if travel > MAX_STEP_TRAVEL * spacing:
+            raise ContourError(
+                f"time step {float(dt):.3g} s lets a node move {travel:.3g} m relative to the other vehicle in one step "
+                f"(relative speed {speed:.3g} m/s, with yaw rate × node radius), more than {MAX_STEP_TRAVEL:g} of the "
+                f"smallest node spacing {spacing:.3g} m, so contact could be missed; use a time step <= "
+                f"{MAX_STEP_TRAVEL * spacing / speed:.3g} s")
     if concrete(sc):
         a = sc.initial_a.position + _rotate(sc.initial_a.heading, sc.vehicle_a.nodes)
         b = sc.initial_b.position + _rotate(sc.initial_b.heading, sc.vehicle_b.nodes)
@@ -689,6 +738,16 @@ def simulate(sc: Scenario, *, dt: ArrayLike, steps: int, rod_tolerance: ArrayLik
     inputs are checked (:func:`check_scenario`)."""
     check_scenario(sc, dt, steps)
     return _simulate(sc, dt, rod_tolerance, steps=int(steps), record_nodes=bool(record_nodes))
+
+
+def history_bytes(sc: Scenario, steps: int, *, record_nodes: bool = False) -> int:
+    """The bytes of the :class:`CollisionRun` that ``simulate(sc, steps=steps, record_nodes=...)``
+    returns (its histories: ``steps + 1`` samples, and T·n·2 node displacements per vehicle with
+    ``record_nodes``), from the shapes alone (``jax.eval_shape``: nothing is computed)."""
+    # dt and ε as the Python floats simulate gets: the trace is then the one its run reuses.
+    shapes = jax.eval_shape(partial(_simulate, steps=int(steps), record_nodes=bool(record_nodes)), sc, 1.0,
+                            ROD_TOLERANCE)
+    return sum(leaf.size * leaf.dtype.itemsize for leaf in jax.tree_util.tree_leaves(shapes))
 
 
 def point_acceleration(run: CollisionRun, vehicle: int, point: ArrayLike) -> jax.Array:
@@ -725,6 +784,7 @@ def deformed_contour(vehicle: Vehicle, run: CollisionRun, index: int, step: int 
 
 
 __all__ = [
-    "Body", "CollisionRun", "Scenario", "body", "check_scenario", "collision_time_step_bound", "deformed_contour",
-    "energy_error", "outward_normals", "pair_pressure", "point_acceleration", "scenario", "simulate",
+    "MAX_NODES", "MAX_STEP_TRAVEL", "Body", "CollisionRun", "Scenario", "body", "check_node_count",
+    "check_scenario", "collision_time_step_bound", "deformed_contour", "energy_error", "history_bytes",
+    "outward_normals", "pair_pressure", "point_acceleration", "scenario", "simulate", "step_travel",
 ]

@@ -21,7 +21,8 @@ What is taken from where (all SI; EV5 field names of the NHTSA Test Reference Gu
 - ``cg_from_front_m`` (the rule): front overhang + VEHCG when the header gives VEHCG; else the
   wheelbase midpoint, front overhang + wheelbase/2; else (no wheelbase) half the length.
 - ``axles_m`` = (front overhang, front overhang + wheelbase) behind the front, when the
-  wheelbase is known; else ``None`` (no wheel nodes).
+  wheelbase is known; else ``None`` (no wheel nodes, so a ``wheel_radius_m`` override is an
+  error). The wheels (axle ± wheel radius) must lie within the length.
 - ``track_m`` ← a ``track_m`` attribute if the reader provides one (EV5 headers carry no track
   width), else ``None``.
 - ``yaw_inertia_kgm2``: ``vehicle_from_dimensions``' default m(L² + W²)/12 unless overridden.
@@ -35,9 +36,9 @@ from __future__ import annotations
 
 import inspect
 import math
+from collections.abc import Mapping
 from os import PathLike
 from pathlib import Path
-from typing import Mapping
 
 from ..io.trace import Test
 from .vehicle import ContourError, Vehicle, vehicle_from_dimensions
@@ -208,6 +209,9 @@ def vehicle_from_test(test: Test | str | PathLike, vehicle: int = 1, *, n_nodes:
     else:
         source["yaw_inertia_kgm2"] = "default: mass_kg (length_m² + width_m²)/12"
     if overrides.get("wheel_radius_m") is not None:
+        if axles is None:
+            raise ContourError(f"{where}: wheel_radius_m sizes the wheels at the axles, and there are none "
+                               f"({source['axles_m']})")
         options["wheel_radius"] = _number(where, "wheel_radius_m", overrides["wheel_radius_m"])
     try:
         built = vehicle_from_dimensions(

@@ -264,6 +264,6 @@ def _tyre_forces(tyres, velocity, yaw_rate, heading, slip_speed):
 
 
 __all__ = [
-    "G", "SLIP_SPEED", "Tyres", "contact_velocities", "friction_circle_force", "no_tyres", "tyre_forces",
+    "SLIP_SPEED", "G", "Tyres", "contact_velocities", "friction_circle_force", "no_tyres", "tyre_forces",
     "tyres_at_axles", "validate_tyres",
 ]

@@ -13,7 +13,9 @@ Construction and validation run on concrete values (NumPy) and raise :class:`Con
 
 from __future__ import annotations
 
-from typing import Mapping, NamedTuple
+import math
+from collections.abc import Mapping
+from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
@@ -34,6 +36,11 @@ DEFAULT_STIFFNESS_PER_METRE = {
     "corner": (3.2e5, 1.6e5),
     "wheel": (6.0e5, 3.0e5),
 }
+
+
+#: The fewest nodes of a contour vehicle: an outline with a front, a rear and two sides, each
+#: of them between two nodes, needs four (a rectangle's corners).
+MIN_NODES = 4
 
 
 class ContourError(ValueError):
@@ -79,10 +86,10 @@ def polygon_centroid(points: np.ndarray) -> np.ndarray:
     return np.array([cx, cy])
 
 
-def _orientation(p, q, r):
-    """Sign of the turn p → q → r, vectorised over leading axes."""
+def _orientation(p, q, r, scale):
+    """Sign of the turn p → q → r, vectorised over leading axes; 0 within 1e-12·scale² (collinear
+    up to rounding: ``scale`` is the size of the coordinates)."""
     value = (q[..., 0] - p[..., 0]) * (r[..., 1] - p[..., 1]) - (q[..., 1] - p[..., 1]) * (r[..., 0] - p[..., 0])
-    scale = np.maximum(1.0, np.abs(p).max())
     return np.where(np.abs(value) <= 1e-12 * scale**2, 0, np.sign(value))
 
 
@@ -94,10 +101,16 @@ def _on_segment(p, q, r):
     )
 
 
-def segments_intersect(a0, a1, b0, b1) -> np.ndarray:
-    """Whether segments a0–a1 and b0–b1 meet (touching and collinear overlap count), vectorised."""
-    o1, o2 = _orientation(a0, a1, b0), _orientation(a0, a1, b1)
-    o3, o4 = _orientation(b0, b1, a0), _orientation(b0, b1, a1)
+def _touches(p, q, r, scale):
+    """Point r lies on segment p–q (collinear within the tolerance, inside its bounding box)."""
+    return (_orientation(p, q, r, scale) == 0) & _on_segment(p, q, r)
+
+
+def segments_intersect(a0, a1, b0, b1, scale) -> np.ndarray:
+    """Whether segments a0–a1 and b0–b1 meet (touching and collinear overlap count), vectorised;
+    ``scale`` is the size of the coordinates (the collinearity tolerance is 1e-12·scale²)."""
+    o1, o2 = _orientation(a0, a1, b0, scale), _orientation(a0, a1, b1, scale)
+    o3, o4 = _orientation(b0, b1, a0, scale), _orientation(b0, b1, a1, scale)
     proper = (o1 * o2 < 0) & (o3 * o4 < 0)
     touch = (
         ((o1 == 0) & _on_segment(a0, a1, b0)) | ((o2 == 0) & _on_segment(a0, a1, b1))
@@ -106,19 +119,54 @@ def segments_intersect(a0, a1, b0, b1) -> np.ndarray:
     return proper | touch
 
 
-def is_simple_polygon(points: ArrayLike) -> bool:
-    """No two non-adjacent edges of the closed polygon meet, and no edge has zero length.
+#: Edge pairs :func:`is_simple_polygon` tests at once: its memory is O(n + PAIR_BLOCK) (a block
+#: takes some 30 temporary arrays of this length, ~16 MiB), whatever the polygon's size.
+PAIR_BLOCK = 1 << 16
+#: The axis the edges are sorted along (skew, so that no usual outline has many edges stacked
+#: across it: a vehicle's front and sides are axis-aligned).
+_SWEEP_AXIS = np.array([np.cos(0.4), np.sin(0.4)])
 
-    All edge pairs are tested at once (an n × n array of segment-intersection tests)."""
+
+def is_simple_polygon(points: ArrayLike, *, block: int = PAIR_BLOCK) -> bool:
+    """Whether the closed polygon (n, 2) is simple: at least 3 vertices, no edge of zero length,
+    and edges that meet only where two adjacent ones share their vertex (touching and collinear
+    overlap count as meeting, as in :func:`segments_intersect`).
+
+    Only pairs of edges whose bounding boxes overlap can meet. The edges are sorted by their
+    boxes' projections onto a skew axis, and the pairs whose projections overlap (found by
+    binary search: O(n log n), plus the pairs themselves, O(n) for a vehicle outline) are tested
+    ``block`` pairs at a time, so the memory stays bounded whatever n."""
     pts = np.asarray(points, dtype=float)
     n = len(pts)
+    if n < 3:
+        return False
     start, end = pts, np.roll(pts, -1, axis=0)
     if np.any(np.all(start == end, axis=1)):
         return False
-    i, j = np.triu_indices(n, k=2)
-    keep = ~((i == 0) & (j == n - 1))  # the first and last edges are adjacent too
-    i, j = i[keep], j[keep]
-    return not bool(np.any(segments_intersect(start[i], end[i], start[j], end[j])))
+    scale = max(1.0, float(np.abs(pts).max()))
+    # Adjacent edges u–v, v–w meet beyond v only folded back along one line: w on u–v or u on
+    # v–w (for n ≥ 4 that also makes a non-adjacent pair meet; for a triangle it is the only test).
+    before = np.roll(pts, 1, axis=0)
+    if np.any(_touches(before, pts, end, scale) | _touches(pts, end, before, scale)):
+        return False
+    low, high = np.minimum(start, end), np.maximum(start, end)
+    pad = 1e-12 * scale  # far above the projections' rounding (~1e-16·scale): no pair is missed
+    lower, upper = low @ _SWEEP_AXIS - pad, high @ _SWEEP_AXIS + pad
+    order = np.argsort(lower, kind="stable")
+    # Sorted edge k is paired with the later ones whose projections start within its own.
+    counts = np.searchsorted(lower[order], upper[order], side="right") - np.arange(n) - 1
+    first = np.cumsum(counts) - counts
+    total = int(first[-1] + counts[-1])
+    for begin in range(0, total, block):  # over blocks of pairs, not over edges
+        pair = np.arange(begin, min(begin + block, total))
+        k = np.searchsorted(first, pair, side="right") - 1
+        i, j = order[k], order[k + 1 + pair - first[k]]
+        gap = (i - j) % n
+        keep = ((gap != 1) & (gap != n - 1) & np.all(low[i] <= high[j], axis=1) & np.all(low[j] <= high[i], axis=1))
+        i, j = i[keep], j[keep]
+        if np.any(segments_intersect(start[i], end[i], start[j], end[j], scale)):
+            return False
+    return True
 
 
 def point_in_polygon(points: ArrayLike, polygon: ArrayLike) -> jax.Array:
@@ -193,12 +241,19 @@ def _positive(name: str, value) -> float:
     return value
 
 
+def _check_count(count: int, what: str) -> None:
+    if count < MIN_NODES:
+        raise ContourError(f"a contour vehicle needs at least {MIN_NODES} {what} (an outline with a front, a rear and "
+                           f"two sides), got {count}")
+
+
 def validate(vehicle: Vehicle) -> Vehicle:
-    """Check a vehicle made by hand (concrete values): at least 3 nodes, a simple polygon,
-    positive mass, inertia and stiffnesses, unloading ratios in (0, 1]. Returns it unchanged."""
+    """Check a vehicle made by hand (concrete values): at least ``MIN_NODES`` nodes, a simple
+    polygon, positive mass, inertia and stiffnesses, unloading ratios in (0, 1]. Returns it unchanged."""
     nodes = np.asarray(vehicle.nodes)
-    if nodes.ndim != 2 or nodes.shape[1] != 2 or nodes.shape[0] < 3:
-        raise ContourError(f"a contour needs at least 3 nodes of (x, y), got shape {nodes.shape}")
+    if nodes.ndim != 2 or nodes.shape[1] != 2:
+        raise ContourError(f"contour nodes must have shape (n, 2), got {nodes.shape}")
+    _check_count(len(nodes), "nodes")
     if not np.all(np.isfinite(nodes)):
         raise ContourError("contour nodes must be finite")
     if not is_simple_polygon(nodes):
@@ -304,27 +359,61 @@ def vehicle_from_dimensions(
     longitudinal stiffness of the front class, split evenly over its nodes (corner nodes are not
     included). ``unloading``: γ² for every node, or per class. The CG lies ``cg_from_front``
     (default L/2) behind the front on the centre line; yaw inertia defaults to m(L² + W²)/12.
+
+    ``n_nodes`` must give every side (front, rear, left, right, with half of each corner arc) at
+    least 2 nodes: the nodes at most half the shortest side apart. The axles lie within the
+    length, and each wheel (its axle ± ``wheel_radius``) too, the two apart.
     """
     length = _positive("length", length)
     width = _positive("width", width)
     mass = _positive("mass", mass)
-    if int(n_nodes) < 3:
-        raise ContourError(f"a contour needs at least 3 nodes, got n_nodes={n_nodes}")
     radius = float(corner_radius)
     if not 0.0 <= radius <= 0.5 * min(length, width):
         raise ContourError(f"corner_radius must lie in [0, min(L, W)/2] = [0, {0.5 * min(length, width)}] m, got {radius}")
     front_x = 0.5 * length if cg_from_front is None else float(cg_from_front)
     if not 0.0 < front_x < length:
         raise ContourError(f"cg_from_front must lie inside the vehicle (0, {length}) m, got {front_x}")
+    n_nodes = int(n_nodes)
+    # The contour keeps the outline only if each side (front, rear, left, right, each with half
+    # of its corner arcs) carries at least 2 nodes; nodes evenly spaced at most half the shortest
+    # side apart guarantee it (a stretch of two spacings holds two of them).
+    perimeter = 2.0 * (length + width) - (8.0 - 2.0 * np.pi) * radius
+    shortest = min(length, width) - (2.0 - 0.5 * np.pi) * radius
+    needed = math.ceil(2.0 * perimeter / shortest)
+    if n_nodes < needed:
+        raise ContourError(
+            f"n_nodes = {n_nodes} is too few for the {length:g} × {width:g} m outline: each side (front, rear, left, "
+            f"right, with half of each corner arc) needs 2 nodes, so nodes at most half the shortest side "
+            f"({shortest:.3g} m) apart along the {perimeter:.3g} m perimeter; give n_nodes >= {needed}")
     if yaw_inertia is None:
         yaw_inertia = mass * (length**2 + width**2) / 12.0
     _positive("yaw_inertia", yaw_inertia)
-    nodes, classes = _rounded_rectangle(length, width, radius, front_x, int(n_nodes))
+    nodes, classes = _rounded_rectangle(length, width, radius, front_x, n_nodes)
     if axles is not None:
-        axle_x = front_x - np.asarray(axles, dtype=float)
+        front, rear = check_axles(axles, length)
+        wheel_radius = _positive("wheel_radius", wheel_radius)
+        if not (wheel_radius <= front and rear + wheel_radius <= length and 2.0 * wheel_radius <= rear - front):
+            raise ContourError(
+                f"wheel_radius {wheel_radius:g} m: the wheels about the axles at {front:g} and {rear:g} m behind the "
+                f"front must lie within the length {length:g} m and apart (each overhang >= wheel_radius, "
+                f"the wheelbase >= 2 wheel_radius)")
+        axle_x = front_x - np.array([front, rear])
         near = np.min(np.abs(nodes[:, :1] - axle_x[None, :]), axis=1) <= wheel_radius
         classes[(classes == SIDE) & near] = WHEEL
     return _assemble(nodes, classes, mass, yaw_inertia, stiffness, stiffness_per_metre, front_stiffness, unloading)
+
+
+def check_axles(axles, length: float) -> tuple[float, float]:
+    """(front, rear): the axles' distances behind the front of a vehicle ``length`` long (m), or
+    ``ContourError`` unless 0 <= front < rear <= length (the wheels are on the vehicle)."""
+    values = np.asarray(axles, dtype=float)
+    if values.shape != (2,):
+        raise ContourError(f"axles must be (front, rear) distances behind the front, got shape {values.shape}")
+    front, rear = float(values[0]), float(values[1])
+    if not 0.0 <= front < rear <= length:
+        raise ContourError(f"axles (front, rear) must lie behind the front and within the length, "
+                           f"0 <= front < rear <= {length:g} m, got ({front:g}, {rear:g}) m")
+    return front, rear
 
 
 def classify_polygon(nodes: ArrayLike) -> np.ndarray:
@@ -359,10 +448,11 @@ def vehicle_from_polygon(
     The nodes are shifted so the CG (default: the polygon's area centroid) is the origin, and put
     counter-clockwise. Classes default to :func:`classify_polygon`; stiffness, stiffness_per_metre,
     front_stiffness and unloading as in :func:`vehicle_from_dimensions`; yaw inertia defaults to m(L² + W²)/12 of the
-    bounding box."""
+    bounding box. At least ``MIN_NODES`` points, a simple polygon with the CG inside."""
     pts = np.asarray(points, dtype=float)
-    if pts.ndim != 2 or pts.shape[1] != 2 or len(pts) < 3:
-        raise ContourError(f"a contour needs at least 3 points of (x, y), got shape {pts.shape}")
+    if pts.ndim != 2 or pts.shape[1] != 2:
+        raise ContourError(f"contour points must have shape (n, 2), got {pts.shape}")
+    _check_count(len(pts), "points")
     if not np.all(np.isfinite(pts)):
         raise ContourError("contour points must be finite")
     if not is_simple_polygon(pts):
@@ -384,7 +474,7 @@ def vehicle_from_polygon(
 
 def mirrored(vehicle: Vehicle) -> Vehicle:
     """The vehicle reflected y → −y (node order reversed to stay counter-clockwise)."""
-    flip = lambda a: jnp.flip(a, axis=0)  # noqa: E731
+    flip = lambda a: jnp.flip(a, axis=0)
     return vehicle._replace(
         nodes=flip(vehicle.nodes * jnp.array([1.0, -1.0], dtype=vehicle.nodes.dtype)),
         node_class=flip(vehicle.node_class),

@@ -20,10 +20,13 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..io import Trace
+from ..limits import MASS_RANGE_KG, SPEED_RANGE_MPS, out_of_range
 from ..models import MODELS, get as get_model
 from ..progress import progress_bar
-from ..signal import Pulse, cfc_filter, condition, kinematics, pulse_metrics
+from ..signal import Pulse, cfc_filter, condition, kinematics, pulse_check, pulse_metrics, violations
 from ..signal.iso18571 import iso18571_rating
+from ..signal.plausibility import INCONSISTENT
+from . import problem
 from .problem import (LOSSES, SOLVERS, Measured, Settings, compiled_batch_rounds, compiled_batch_solve,
                       bijections, compiled_solve, default_bounds, derived_keys, lm_start, pack_measured,
                       pack_state, state_reason)
@@ -35,6 +38,8 @@ from .solvers import REASONS, Tolerances
 WINDOW_END_FACTOR = 1.3
 #: Factors applied to the free parameters of the physical start for the extra starts of `fit`.
 START_FACTORS = ((1.0,), (0.5,), (2.0,), (0.7, 1.4), (1.4, 0.7))
+#: The fewest samples a fit window must hold, and of the measured pulse (0 to t_end) in it.
+MIN_WINDOW_SAMPLES = 10
 
 
 class FitError(ValueError):
@@ -81,10 +86,14 @@ def _settings(model_name, free, bounds, loss, loss_scale_g, velocity_weight, cru
 
 
 def _require(model, v0, mass, where: str):
-    if v0 is None or not (np.isfinite(v0) and v0 > 0):
-        raise FitError(f"{where}: no positive impact speed (got {v0!r}); pass v0= in m/s")
-    if model.NEEDS_MASS and (mass is None or not (np.isfinite(mass) and mass > 0)):
-        raise FitError(f"{where}: the {model.NAME} model needs the vehicle mass (got {mass!r}); pass mass= in kg")
+    if v0 is None or out_of_range(v0, SPEED_RANGE_MPS):
+        raise FitError(f"{where}: no impact speed in the accepted range, {SPEED_RANGE_MPS[0]:.3g} to "
+                       f"{SPEED_RANGE_MPS[1]:.4g} m/s (got {v0!r}); pass v0= in m/s")
+    if mass is None and model.NEEDS_MASS:
+        raise FitError(f"{where}: the {model.NAME} model needs the vehicle mass; pass mass= in kg")
+    if mass is not None and out_of_range(mass, MASS_RANGE_KG):
+        raise FitError(f"{where}: vehicle mass {mass!r} kg is outside the accepted range, "
+                       f"{MASS_RANGE_KG[0]:g} to {MASS_RANGE_KG[1]:g} kg")
 
 
 def _check_window(t: np.ndarray, window, where: str) -> tuple[float, float]:
@@ -95,18 +104,31 @@ def _check_window(t: np.ndarray, window, where: str) -> tuple[float, float]:
         raise FitError(f"{where}: fit window ({t0:g}, {t1:g}) s lies outside the record "
                        f"({t[0]:g} to {t[-1]:g} s)")
     inside = int(np.sum((t >= t0) & (t <= t1)))
-    if inside < 10:
-        raise FitError(f"{where}: fit window ({t0:g}, {t1:g}) s holds {inside} samples, need at least 10")
+    if inside < MIN_WINDOW_SAMPLES:
+        raise FitError(f"{where}: fit window ({t0:g}, {t1:g}) s holds {inside} samples, need at least "
+                       f"{MIN_WINDOW_SAMPLES}")
     return t0, t1
+
+
+def _pulse_samples(t, window, t_end):
+    """Which samples of the measured pulse (first contact at 0 to its end t_end) lie in the
+    window (operators only: NumPy for `fit`, traced for `fit_batch`)."""
+    return (t >= window[0]) & (t >= 0.0) & (t <= window[1]) & (t <= t_end)
 
 
 def _window_mask(t: np.ndarray, window, t_end: float, where: str) -> tuple[np.ndarray, tuple[float, float]]:
     if window is None:
-        if not (math.isfinite(t_end) and t_end > 0):
-            raise FitError(f"{where}: the record shows no crash pulse after t = 0 (the measured velocity "
-                           "never falls); check the channel and its sign, or pass window=")
         window = (0.0, float(min(WINDOW_END_FACTOR * t_end, t[-1])))
     t0, t1 = _check_window(t, window, where)
+    held = int(np.sum(_pulse_samples(t, (t0, t1), t_end)))
+    if held < MIN_WINDOW_SAMPLES:
+        # Model and data are both ~0 outside the pulse: a fit there "converges" at once to
+        # whatever it starts from, with no information on any parameter.
+        where_it_is = ("ends before first contact (t = 0)" if t1 <= 0.0 else
+                       f"starts after the end of the pulse (t_end = {t_end:g} s)" if t0 >= t_end else
+                       f"holds only {held} samples of the pulse (0 to t_end = {t_end:g} s), need at least "
+                       f"{MIN_WINDOW_SAMPLES}")
+        raise FitError(f"{where}: fit window ({t0:g}, {t1:g}) s holds no pulse to fit: it {where_it_is}")
     return ((t >= t0) & (t <= t1)).astype(float), (t0, t1)
 
 
@@ -229,6 +251,9 @@ def _fit_arrays(model, t, accel, velocity, crush, measured, *, v0, mass, where, 
                 loss="linear", loss_scale_g=1.0, solver="lm", max_steps=200,
                 tolerances=Tolerances(), multistart=True, rating=True, test=None, channels=()):
     _require(model, v0, mass, where)
+    inconsistent = pulse_check(measured, v0=v0, record_end_s=float(t[-1])).inconsistent
+    if inconsistent:  # the input is wrong: a fit would only dress it up as a result
+        raise FitError(f"{where}: the measured pulse cannot be fitted: " + "; ".join(inconsistent))
     mask, window = _window_mask(t, window, measured["t_end"], where)
     bounds_ = _bounds(model.NAME, bounds)
     fixed = dict(fixed or {})
@@ -283,12 +308,32 @@ def _result(model, settings, out, start, t, accel, velocity, crush, mask, window
         correlation=correlation, rank=int(out["rank"]),
         at_bound=tuple(name for name, flag in zip(settings.free, out["at_bound"]) if flag), derived=derived, rmse_g=float(out["rmse_g"]),
         r_squared=float(out["r_squared"]), iso18571=iso, converged=bool(out["converged"]),
-        reason=REASONS[int(out["reason"])], iterations=int(out["steps"]), cost=float(out["cost"]),
+        reason=_reason(int(out["reason"]), params, stderr, derived, settings.free, t[-1]),
+        iterations=int(out["steps"]), cost=float(out["cost"]),
         starts_tried=starts_tried, start=start, window_s=window, n_samples=int(inside.sum()),
         cfc=cfc, loss=settings.loss, solver=settings.solver, v0_mps=float(v0),
         mass_kg=None if mass is None else float(mass), test=test, channels=tuple(channels),
         time_s=t, measured_accel_mps2=accel, measured_velocity_mps=velocity, measured_crush_m=crush,
         fitted=fitted)
+
+
+def _reason(code: int, params, stderr: dict, derived: dict, free, record_end: float) -> str:
+    """``REASONS[code]``, with the numbers of the broken plausibility rule (``problem``)."""
+    value = {key: v for key, (v, _) in derived.items()}
+    details = {
+        problem.NONFINITE_PARAMS: lambda: f"{dict(params._asdict())}",
+        problem.NONFINITE_ERRORS: lambda: ", ".join(f"σ({name}) = {stderr[name]:g}" for name in free
+                                                     if not math.isfinite(stderr[name])),
+        problem.INFINITE_CHARACTERISTICS: lambda: ", ".join(f"{key} = {v:g}" for key, v in value.items()
+                                                             if math.isinf(v)),
+        problem.BAD_RESTITUTION: lambda: f"ε = {value['restitution']:.4g}",
+        problem.NEGATIVE_CRUSH: lambda: (f"C = {value['residual_crush'] * 1e3:.4g} mm "
+                                         f"(X = {value['dynamic_crush'] * 1e3:.4g} mm)"),
+        problem.EXCESS_DELTA_V: lambda: f"ΔV = {value['delta_v']:.4g} m/s",
+        problem.BEYOND_RECORD: lambda: (f"t_X = {value['t_dynamic_crush']:.4g} s, t_end = {value['t_end']:.4g} s; "
+                                        f"the record ends at {record_end:.4g} s"),
+    }
+    return REASONS[code] + (f": {details[code]()}" if code in details else "")
 
 
 @lru_cache(maxsize=None)
@@ -337,10 +382,16 @@ def fit_batch(t, accel, *, v0, mass=None, model: str, window: tuple[float, float
         raise FitError(f"t has shape {t.shape} but accel has {m} samples per trace")
     v0 = np.broadcast_to(np.asarray(v0, dtype), (n,))
     mass_array = np.broadcast_to(np.asarray(math.nan if mass is None else mass, dtype), (n,))
-    if not np.all(v0 > 0):
-        raise FitError("fit_batch: every impact speed v0 must be positive (m/s)")
-    if model_module.NEEDS_MASS and not np.all(mass_array > 0):
-        raise FitError(f"fit_batch: the {model} model needs a positive mass per trace (kg)")
+    bad = ~((v0 >= SPEED_RANGE_MPS[0]) & (v0 <= SPEED_RANGE_MPS[1]))
+    if bad.any():
+        raise FitError(f"fit_batch: impact speed v0 = {v0[np.argmax(bad)]!r} m/s (trace {int(np.argmax(bad))}) is "
+                       f"outside the accepted range, {SPEED_RANGE_MPS[0]:.3g} to {SPEED_RANGE_MPS[1]:.4g} m/s")
+    if mass is None and model_module.NEEDS_MASS:
+        raise FitError(f"fit_batch: the {model} model needs a vehicle mass per trace (kg)")
+    bad = ~((mass_array >= MASS_RANGE_KG[0]) & (mass_array <= MASS_RANGE_KG[1]))
+    if mass is not None and bad.any():
+        raise FitError(f"fit_batch: vehicle mass {mass_array[np.argmax(bad)]!r} kg (trace {int(np.argmax(bad))}) "
+                       f"is outside the accepted range, {MASS_RANGE_KG[0]:g} to {MASS_RANGE_KG[1]:g} kg")
     if cfc is not None:
         accel = np.asarray(cfc_filter(accel, 1.0 / float(np.mean(np.diff(t))), cfc), dtype)
 
@@ -361,7 +412,7 @@ def fit_batch(t, accel, *, v0, mass=None, model: str, window: tuple[float, float
     outputs, starts = [], []
     for begin in range(0, n, block):
         rows = np.arange(begin, min(begin + block, n))
-        scalars, start, state = _in_chunks(
+        scalars, start, state, refusal = _in_chunks(
             lambda idx, device: prepare(t_device.on(device), *jax.device_put(
                 (accel[idx], v0[idx], mass_array[idx]), device), window_array), rows, chunk, devices)
         block_accel = accel[rows]
@@ -372,6 +423,11 @@ def fit_batch(t, accel, *, v0, mass=None, model: str, window: tuple[float, float
             solve = compiled_batch_solve(settings)
             out = _in_chunks(lambda i, device: solve(t_device.on(device), *jax.device_put(
                 (block_accel[i], scalars[i], start[i]), device)), np.arange(rows.size), chunk, devices)
+        # A trace `fit` would refuse (no pulse, an impact speed the pulse contradicts, a window
+        # without pulse) is never converged; Levenberg–Marquardt already stopped it at its start.
+        refused = refusal != 0
+        out["converged"] = out["converged"] & ~refused
+        out["reason"] = np.where(refused, refusal, out["reason"])
         outputs.append(out)
         starts.append(start)
         if show:
@@ -453,8 +509,9 @@ def _scatter(whole: np.ndarray, idx: np.ndarray, part: np.ndarray) -> np.ndarray
 
 @lru_cache(maxsize=None)
 def _compiled_prepare(settings: Settings, default_window: bool, fixed: tuple):
-    """Per-chunk set-up under jit: measured kinematics, metrics, windows, physical starts and
-    (Levenberg–Marquardt) the solver's start states."""
+    """Per-chunk set-up under jit: measured kinematics, metrics, windows, physical starts,
+    (Levenberg–Marquardt) the solver's start states, and the code of the reason ``fit`` would
+    refuse each trace for (0 for none; its Levenberg–Marquardt state starts stopped there)."""
     model = get_model(settings.model)
 
     def one(t, accel, v0, mass, window):
@@ -471,7 +528,16 @@ def _compiled_prepare(settings: Settings, default_window: bool, fixed: tuple):
                                 jnp.max(jnp.abs(crush)))
         data = Measured(accel=accel, v0=v0, mass=mass, peak=peak, dynamic_crush=crush_scale,
                         window=jnp.stack([jnp.asarray(t0, accel.dtype), jnp.asarray(t1, accel.dtype)]))
-        state = pack_state(lm_start(settings, t, data, start)) if settings.solver == "lm" else None
-        return pack_measured(data)[1], jnp.stack(list(start)), state
+        broken = violations(measured, v0)
+        speed = jnp.any(jnp.stack([broken[rule] for rule in INCONSISTENT if rule != "no_deceleration"]))
+        held = jnp.sum(_pulse_samples(t, data.window, measured["t_end"]))
+        refusal = jnp.select(
+            [broken["no_deceleration"], speed, held < MIN_WINDOW_SAMPLES],
+            [problem.NO_DECELERATION, problem.INCONSISTENT_PULSE, problem.EMPTY_WINDOW], 0).astype(jnp.int32)
+        state = None
+        if settings.solver == "lm":
+            state = lm_start(settings, t, data, start)
+            state = pack_state(state._replace(reason=jnp.where(refusal != 0, refusal, state.reason)))
+        return pack_measured(data)[1], jnp.stack(list(start)), state, refusal
 
     return jax.jit(jax.vmap(one, in_axes=(None, 0, 0, 0, None)))

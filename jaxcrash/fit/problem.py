@@ -34,8 +34,8 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
-from ..models import get as get_model
-from ..signal import kinematics
+from ..models import CHARACTERISTIC_UNITS, get as get_model
+from ..signal import kinematics, violations
 from ..units import STANDARD_GRAVITY
 from .bijections import Bijection
 from .solvers import (LMState, SolverOutput, Tolerances, levenberg_marquardt, lm_init, lm_output,
@@ -51,6 +51,16 @@ SOLVERS = ("lm", "lbfgs", "adam")
 RANK_RTOL = 1e-5
 #: An unknown beyond ±this has pushed its parameter onto a bound (e^−25 ≈ 1e−11 relative).
 AT_BOUND_Z = 25.0
+#: A fitted t_X or t_end beyond this multiple of the record's end time is no pulse the record
+#: shows (a spring that never returns, a triangle that never ends).
+FAR_BEYOND_RECORD = 2.0
+
+# Reason codes (``solvers.REASONS``) of the fitter's plausibility checks: a measured pulse not
+# fitted (set before solving) ...
+NO_DECELERATION, INCONSISTENT_PULSE, EMPTY_WINDOW = -3, -4, -5
+# ... and a solver's optimum that is no physical result (set by :func:`summarise`).
+NONFINITE_PARAMS, NONFINITE_ERRORS, INFINITE_CHARACTERISTICS = -6, -7, -8
+BAD_RESTITUTION, NEGATIVE_CRUSH, EXCESS_DELTA_V, BEYOND_RECORD = -9, -10, -11, -12
 
 
 class Settings(NamedTuple):
@@ -110,6 +120,30 @@ def derived_quantities(model, params, *, v0, mass) -> dict[str, Array]:
     if extra is not None:
         values.update(extra(params, v0=v0, mass=mass))
     return values
+
+
+def implausibility(t: Array, data: Measured, z: Array, params, variances: Array, at_bound: Array,
+                   quantities: dict) -> Array:
+    """The reason code of the first plausibility rule a fit breaks, 0 if none: its unknowns or
+    parameters not finite; a free parameter off its bounds without a finite variance (not
+    identifiable; one on a bound has none by design); ε outside [0, 1] (3.62), C < 0 or
+    |ΔV| > 2·v0 (3.76; ``signal.plausibility.violations``); a characteristic infinite; t_X or
+    t_end beyond ``FAR_BEYOND_RECORD`` × the record's end. A NaN characteristic (t_X of a pulse
+    that only just fails to stop the vehicle) is undefined, reported as such, not a failure.
+    Traced, for a batch as for one fit."""
+    characteristics = jnp.stack([quantities[key] for key in CHARACTERISTIC_UNITS])
+    broken = violations(quantities, data.v0)
+    beyond = FAR_BEYOND_RECORD * t[-1]
+    return jnp.select(
+        [~(jnp.all(jnp.isfinite(z)) & jnp.all(jnp.isfinite(jnp.stack(list(params))))),
+         ~jnp.all(jnp.isfinite(variances) | at_bound),
+         broken["restitution"] | broken["no_deceleration"],
+         broken["residual_crush"],
+         broken["delta_v"],
+         jnp.any(jnp.isinf(characteristics)),
+         (quantities["t_dynamic_crush"] > beyond) | (quantities["t_end"] > beyond)],
+        [NONFINITE_PARAMS, NONFINITE_ERRORS, BAD_RESTITUTION, NEGATIVE_CRUSH, EXCESS_DELTA_V,
+         INFINITE_CHARACTERISTICS, BEYOND_RECORD], 0).astype(jnp.int32)
 
 
 def _robust(r: Array, loss: str, knee: float) -> Array:
@@ -207,7 +241,9 @@ def summarise(settings: Settings, t: Array, data: Measured, start, out: SolverOu
     ``covariance`` (p_free × p_free, physical), ``rank``, ``at_bound`` (per free parameter),
     ``cost`` (½Σr²), ``rmse_g`` and ``r_squared`` of the acceleration over the window,
     ``steps``, ``reason``, ``converged``, ``derived`` and ``derived_stderr`` (the model's
-    characteristics and extra quantities, and their standard errors)."""
+    characteristics and extra quantities, and their standard errors). A solver's convergence
+    to an optimum that breaks a rule of :func:`implausibility` is no convergence: ``converged``
+    is False and ``reason`` that rule's code."""
     model = get_model(settings.model)
     start, scales, _, residuals = _problem(settings, t, data, start)
     mask = window_mask(t, data)
@@ -257,12 +293,14 @@ def summarise(settings: Settings, t: Array, data: Measured, start, out: SolverOu
     covariance = jnp.where(undefined[:, None] | undefined[None, :], jnp.nan, dp_dz @ cov_z @ dp_dz.T)
     cov_z = jnp.where(unidentified[:, None] | unidentified[None, :], jnp.nan, cov_z)
 
-    derived = derived_of(out.z)
+    quantities = derived_quantities(model, params, v0=data.v0, mass=mass if mass is not None else data.mass)
+    derived = jnp.stack([quantities[key] for key in sorted(quantities)])
     gradients = jax.jacfwd(derived_of)(out.z)
     derived_var = jnp.einsum("ij,jk,ik->i", gradients, cov_z, gradients)
 
     mean = jnp.sum(mask * data.accel / STANDARD_GRAVITY) / n
     total = jnp.sum(mask * (data.accel / STANDARD_GRAVITY - mean) ** 2)
+    check = implausibility(t, data, out.z, params, jnp.diag(covariance), at_bound, quantities)
     return {
         "params": jnp.stack(list(params)),
         "covariance": covariance,
@@ -272,8 +310,8 @@ def summarise(settings: Settings, t: Array, data: Measured, start, out: SolverOu
         "rmse_g": jnp.sqrt(ss_res / n),
         "r_squared": 1.0 - ss_res / total,
         "steps": out.steps,
-        "reason": out.reason,
-        "converged": out.converged & jnp.all(jnp.isfinite(out.z)),
+        "reason": jnp.where(out.converged & (check != 0), check, out.reason),
+        "converged": out.converged & (check == 0),
         "derived": derived,
         "derived_stderr": jnp.sqrt(derived_var),
     }

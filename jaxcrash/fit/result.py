@@ -35,7 +35,10 @@ class FitResult:
     each characteristic (t_X, X, C, ε, t_C, peak, …, plus model extras such as Macmillan's
     K and K_r) to (value, standard error) by the delta method. ``rmse_g`` and ``r_squared``
     measure the acceleration fit over the window; ``iso18571`` is the ISO/TS 18571 rating of
-    the fitted against the measured acceleration over the window.
+    the fitted against the measured acceleration over the window. ``converged`` is True only
+    where the solver converged to a physical result (``problem.implausibility``: finite
+    parameters and errors, 0 ≤ ε ≤ 1, C ≥ 0, |ΔV| ≤ 2·v0, a pulse that ends near the record);
+    otherwise ``reason`` names what failed, with its numbers.
     """
 
     model: str
@@ -165,7 +168,9 @@ class BatchFitResult:
     """A model fitted to N traces: ``params[name]`` and ``stderr[name]`` are length-N arrays
     (SI), with ``rmse_g``, ``r_squared``, ``cost``, ``iterations``, ``converged`` and
     ``reason`` (codes of :data:`jaxcrash.fit.solvers.REASONS`) per trace, and ``derived[key]``
-    the model's characteristics."""
+    the model's characteristics. ``converged`` applies the plausibility rules of a single fit:
+    a trace `fit` would refuse, or whose optimum is no physical result, is not converged, with
+    that rule's code as its ``reason``."""
 
     model: str
     free: tuple[str, ...]

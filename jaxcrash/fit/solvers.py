@@ -24,7 +24,9 @@ from jax import lax
 Array = jax.Array
 ResidualFunction = Callable[[Array], Array]
 
-#: Stop reasons (``SolverOutput.reason``): positive values are convergence.
+#: Stop reasons (``SolverOutput.reason``): positive values are convergence. The solvers set 1
+#: to −2; the fitter sets −3 to −5 for a measured pulse it does not fit and −6 to −12 for a
+#: solver's optimum that is no physical result (``problem.summarise``), the codes named there.
 REASONS = {
     1: "predicted decrease below gtol",
     4: "gradient below sqrt(gtol) x cost",
@@ -33,6 +35,16 @@ REASONS = {
     0: "running",
     -1: "maximum number of steps reached",
     -2: "non-finite residuals or Jacobian",
+    -3: "the measured pulse never decelerates the vehicle (check the channel's sign and axis)",
+    -4: "the measured pulse is inconsistent with the impact speed (ε > 1 or |ΔV| > 2·v0)",
+    -5: "the fit window holds no part of the measured pulse",
+    -6: "fitted parameters not finite",
+    -7: "standard errors not finite: the parameters are not identifiable from the window",
+    -8: "fitted characteristics infinite",
+    -9: "fitted restitution outside [0, 1]",
+    -10: "fitted residual crush negative",
+    -11: "fitted |ΔV| beyond 2·v0",
+    -12: "fitted t_X or t_end far beyond the record",
 }
 
 

@@ -10,8 +10,8 @@ series, each into a :class:`Test`; ``Test.trace(curve)`` loads one channel as a 
 from __future__ import annotations
 
 import zipfile
-from pathlib import Path
 
+from ._source import display_name, locate
 from .errors import DataError
 from .ev5 import UNITS, read_ev5, si_unit
 from .mme import read_mme
@@ -43,14 +43,14 @@ def read_test(path, **options) -> Test:
     ``.tsv``, ``.dat`` → :func:`read_csv`. ``options`` go to that reader (e.g. ``units=`` for
     text, ``velocity_unit=`` for ISO-MME). Anything else raises :class:`DataError`.
     """
-    p = Path(path)
-    name = p.name or str(p)
-    if p.is_dir():
+    p, kind = locate(path)
+    name = display_name(p)
+    if kind == "dir":
         try:
             kinds = _kinds(c.name for c in p.iterdir() if c.is_file())
         except OSError as exc:
             raise DataError(name, f"cannot list folder: {exc.strerror}") from None
-    elif p.is_file():
+    elif kind == "file":
         suffix = p.suffix.lower()
         if suffix == ".ev5":
             return read_ev5(p, **options)

@@ -10,22 +10,47 @@ from __future__ import annotations
 import contextlib
 import math
 import zipfile
+from collections.abc import Iterator
 from pathlib import Path
-from typing import Iterator
 
 import numpy as np
 
+from ..limits import MASS_RANGE_KG, SPEED_RANGE_MPS, out_of_range
 from ..units import KMH as _KMH
 from ..units import STANDARD_GRAVITY as _G
+from ..units import to_kmh
 from .errors import DataError
 from .trace import Vehicle
 
-__all__ = ["Folder", "Zip", "decode", "text_unit", "plain_vehicle"]
+__all__ = ["Folder", "Zip", "checked_mass", "checked_speed", "decode", "locate", "plain_vehicle",
+           "text_unit", "to_si"]
 
 DEG = math.pi / 180.0
 
 
 # --------------------------------------------------------------------------- sources
+
+
+def display_name(path: Path) -> str:
+    """A path's name for a message: its base name, shortened in the middle when it is longer
+    than any real file name (a name the file system refuses is still named, on one line)."""
+    name = path.name or str(path)
+    return name if len(name) <= 100 else f"{name[:60]}…{name[-30:]}"
+
+
+def locate(path) -> tuple[Path, str]:
+    """``(path, kind)``, kind ``"dir"``, ``"file"`` or ``"missing"``. Any OSError while looking
+    (a name longer than the file system allows, a parent that cannot be searched) is a
+    :class:`DataError` naming the path: ``Path.is_dir`` lets those through."""
+    p = Path(path)
+    try:
+        if p.is_dir():
+            return p, "dir"
+        if p.is_file():
+            return p, "file"
+    except OSError as exc:
+        raise DataError(display_name(p), f"cannot open: {exc.strerror or exc}") from None
+    return p, "missing"
 
 
 class Folder:
@@ -187,6 +212,45 @@ def text_unit(spelling: str) -> tuple[str, str, float]:
     from .ev5 import si_unit  # ev5 imports this module: import late
 
     return si_unit(spelling)
+
+
+def to_si(values: np.ndarray, factor: float, fname: str, channel: str, unit: str, si_unit: str,
+          linenos: list[int] | None = None) -> np.ndarray:
+    """``values`` (as read, in ``unit``) × ``factor``: the conversion to SI of every reader's
+    samples, and the check that they stay finite there (a finite 1e308 g is inf in m/s²); a
+    sample that does not raises :class:`DataError` naming the file, the channel and its line."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        si = values * factor
+    bad = ~np.isfinite(si)
+    if bad.any():
+        k = int(np.argmax(bad))
+        raise DataError(fname, f"{channel}: sample {values[k]:g} {unit} is not finite in SI "
+                               f"({si_unit})", None if linenos is None else linenos[k])
+    return si
+
+
+# --------------------------------------------------------------------------- header values
+
+
+def checked_mass(mass_kg: float | None, fname: str, label: str, line: int | None = None) -> float | None:
+    """A vehicle mass from a header (kg): ``None`` (not given) stays ``None``; one outside
+    :data:`~jaxcrash.limits.MASS_RANGE_KG` (0, negative, 1e300) raises :class:`DataError`."""
+    if mass_kg is not None and out_of_range(mass_kg, MASS_RANGE_KG):
+        low, high = MASS_RANGE_KG
+        raise DataError(fname, f"{label} = {mass_kg:g} kg is not a vehicle mass (accepted: {low:g} "
+                               f"to {high:g} kg)", line)
+    return mass_kg
+
+
+def checked_speed(speed_mps: float | None, fname: str, label: str, line: int | None = None) -> float | None:
+    """A vehicle's (or the closing) speed from a header (m/s): ``None`` stays ``None`` and 0 is
+    kept (a struck vehicle at rest; the analysis refuses it as an impact speed); any other value
+    outside :data:`~jaxcrash.limits.SPEED_RANGE_MPS` raises :class:`DataError`."""
+    if speed_mps is not None and speed_mps != 0.0 and out_of_range(speed_mps, SPEED_RANGE_MPS):
+        low, high = (to_kmh(v) for v in SPEED_RANGE_MPS)
+        raise DataError(fname, f"{label} = {to_kmh(speed_mps):g} km/h is not an impact speed "
+                               f"(accepted: 0 for a vehicle at rest, or {low:g} to {high:g} km/h)", line)
+    return speed_mps
 
 
 # --------------------------------------------------------------------------- records

@@ -16,13 +16,20 @@ import datetime as _dt
 import math
 import re
 import zipfile
-from pathlib import Path
 
 import numpy as np
 
 from ..units import KMH as _KMH
 from ..units import STANDARD_GRAVITY as _G
-from ._source import Folder, Zip, numeric_table
+from ._source import (
+    Folder,
+    Zip,
+    checked_mass,
+    checked_speed,
+    locate,
+    numeric_table,
+    to_si,
+)
 from .errors import DataError
 from .trace import Barrier, Channel, Occupant, Restraint, Test, Trace, Vehicle
 
@@ -77,7 +84,7 @@ _NFIELDS = {"TEST": 20, "VEHICLE": 81, "BARRIER": 5, "OCCUPANT": 44, "RESTRAINT"
             "INSTRUMENTATION": 20}
 _SECTIONS = ("EV5", "TEST", "VEHICLE", "BARRIER", "OCCUPANT", "RESTRAINT", "INSTRUMENTATION", "END")
 _MARKER = re.compile(r"^-{3,}\s*([A-Za-z0-9_ ]+?)\s*-{3,}$")
-_NOVALID = re.compile(r"no\s+valid\s+data(?:\s+after\s+([-+]?\d+(?:\.\d*)?)\s*(ms|msec|s)?)?", re.I)
+_NOVALID = re.compile(r"no\s+valid\s+data(?:\s+after\s+([-+]?\d+(?:\.\d*)?)\s*(ms|msec|s)?)?", re.IGNORECASE)
 _MISSING = {"", "NA", "N/A", "UNK", "UN", "NONE", "-"}
 _MONTHS = {m: i for i, m in enumerate(
     ["JAN", "FEB", "MAR", "APR", "MAY", "JUN", "JUL", "AUG", "SEP", "OCT", "NOV", "DEC"], 1)}
@@ -95,12 +102,12 @@ def si_unit(code: str) -> tuple[str, str, float]:
 
 
 def _open_source(path) -> tuple[Folder | Zip, str]:
-    p = Path(path)
-    if p.is_dir():
+    p, kind = locate(path)
+    if kind == "dir":
         src = Folder(p)
-    elif p.is_file() and zipfile.is_zipfile(p):
+    elif kind == "file" and zipfile.is_zipfile(p):
         src = Zip(p)
-    elif p.is_file():
+    elif kind == "file":
         if p.suffix.lower() != ".ev5":
             raise DataError(p.name, "not an EV5 header (.EV5), a folder or a .zip")
         return Folder(p.parent), str(p)
@@ -143,6 +150,16 @@ class _Fields:
         if not math.isfinite(x):
             raise self.err(f"{name} (field {i + 1}) is not finite: {text!r}")
         return x * scale
+
+    def mass(self, i: int, name: str) -> float | None:
+        """A mass field (kg), checked against the accepted range."""
+        return checked_mass(self.f(i, name), self.fname, f"{self.section}: {name} (field {i + 1})",
+                            self.lineno)
+
+    def speed(self, i: int, name: str) -> float | None:
+        """A speed field (km/h in the header, m/s returned), checked against the accepted range."""
+        return checked_speed(self.f(i, name, _KMH), self.fname, f"{self.section}: {name} (field {i + 1})",
+                             self.lineno)
 
     def i(self, i: int, name: str, required: bool = False) -> int | None:
         x = self.f(i, name, required=required)
@@ -196,7 +213,7 @@ def _parse_header(text: str, fname: str) -> dict:
         if not stripped:
             continue
         if stripped.startswith("#"):
-            m = re.search(r"Test\s+Number\s*:\s*(\d+)", stripped, re.I)
+            m = re.search(r"Test\s+Number\s*:\s*(\d+)", stripped, re.IGNORECASE)
             if m:
                 test_id = int(m.group(1))
             continue
@@ -232,7 +249,7 @@ def _build_test(text: str, fname: str, stem: str) -> tuple[Test, list[Channel]]:
     sec = parsed["sections"]
     test_id = parsed["test_id"]
     if test_id is None:
-        m = re.fullmatch(r"v?(\d+)", stem, re.I)
+        m = re.fullmatch(r"v?(\d+)", stem, re.IGNORECASE)
         test_id = int(m.group(1)) if m else None
 
     if len(sec["TEST"]) != 1:
@@ -248,10 +265,10 @@ def _build_test(text: str, fname: str, stem: str) -> tuple[Test, list[Channel]]:
         vehicles.append(Vehicle(
             number=v.i(0, "VEHNO", required=True), make=v.s(1), model=v.s(2),
             year=v.i(3, "YEAR"), nhtsa_number=v.s(4), body=v.s(5), vin=v.s(6), engine=v.s(7),
-            test_mass_kg=v.f(10, "VEHTWT"), curb_mass_kg=v.f(11, "CURBWT"),
+            test_mass_kg=v.mass(10, "VEHTWT"), curb_mass_kg=v.f(11, "CURBWT"),
             wheelbase_m=v.f(12, "WHLBAS", 1e-3), length_m=v.f(13, "VEHLEN", 1e-3),
             width_m=v.f(14, "VEHWID", 1e-3), cg_m=v.f(15, "VEHCG", 1e-3),
-            speed_mps=v.f(41, "VEHSPD", _KMH), crab_angle_deg=v.f(42, "CRBANG"),
+            speed_mps=v.speed(41, "VEHSPD"), crab_angle_deg=v.f(42, "CRBANG"),
             pdof_deg=v.f(43, "PDOF"), vdi=v.s(53), crush_distance_m=v.f(56, "CRHDST", 1e-3),
             comment=v.s(80), fields=tuple(x.strip() for x in v.raw)))
     numbers = [v.number for v in vehicles]
@@ -303,14 +320,14 @@ def _build_test(text: str, fname: str, stem: str) -> tuple[Test, list[Channel]]:
             nfp=nfp, nlp=nlp, delt_s=delt, status=c.s(17).upper(), chstat=c.s(18).upper(),
             name=name, valid_until_s=_valid_until(name), header_line=lineno))
 
-    test = dict(
-        test_id=test_id, version=t.s(0), title=t.s(1), objective=t.s(2), date=_date(t.s(3)),
-        performer=t.s(4), contract=t.s(5), reference=t.s(6), test_type=t.s(7),
-        configuration=t.s(8), closing_speed_mps=t.f(14, "CLSSPD", _KMH),
-        impact_angle_deg=t.f(15, "IMPANG"), offset_m=t.f(16, "OFFSET", 1e-3),
-        impact_point=t.s(17), total_curves=t.i(18, "TOTCRV"), comment=t.s(19),
-        vehicles=tuple(vehicles), barrier=barrier, occupants=tuple(occupants),
-        restraints=tuple(restraints))
+    test = {
+        "test_id": test_id, "version": t.s(0), "title": t.s(1), "objective": t.s(2), "date": _date(t.s(3)),
+        "performer": t.s(4), "contract": t.s(5), "reference": t.s(6), "test_type": t.s(7),
+        "configuration": t.s(8), "closing_speed_mps": t.speed(14, "CLSSPD"),
+        "impact_angle_deg": t.f(15, "IMPANG"), "offset_m": t.f(16, "OFFSET", 1e-3),
+        "impact_point": t.s(17), "total_curves": t.i(18, "TOTCRV"), "comment": t.s(19),
+        "vehicles": tuple(vehicles), "barrier": barrier, "occupants": tuple(occupants),
+        "restraints": tuple(restraints)}
     return test, channels
 
 
@@ -379,7 +396,8 @@ def _load(src, test: Test, ch: Channel, header_name: str) -> Trace:
         valid_until = last if valid_until is None else valid_until
     mass, speed = test.mass_and_speed(ch.vehicle_number)
     return Trace(
-        time_s=t, values=y * factor, quantity=quantity, unit=unit, test_id=test.test_id,
+        time_s=t, values=to_si(y, factor, fname, f"curve {ch.curve}", ch.y_unit, unit, linenos),
+        quantity=quantity, unit=unit, test_id=test.test_id,
         vehicle_number=ch.vehicle_number, vehicle_mass_kg=mass, impact_speed_mps=speed,
         initial_velocity_mps=ch.initial_velocity_mps, channel=ch.curve, name=ch.name,
         location=ch.location, attachment=ch.attachment, sensor_type=ch.sensor_type,

@@ -48,7 +48,18 @@ from pathlib import Path
 
 import numpy as np
 
-from ._source import Folder, Zip, decode, numeric_table, plain_vehicle, text_unit
+from ._source import (
+    Folder,
+    Zip,
+    checked_mass,
+    checked_speed,
+    decode,
+    locate,
+    numeric_table,
+    plain_vehicle,
+    text_unit,
+    to_si,
+)
 from .errors import DataError
 from .trace import Channel, Test, Trace
 
@@ -154,7 +165,8 @@ class _Fields:
         return key[:1].upper() + key[1:]
 
     def physical(self, key: str, quantity: str, default_unit: str) -> float | None:
-        """A value with a unit after it, in the field name, or ``default_unit``; SI."""
+        """A mass or velocity with a unit after it, in the field name, or ``default_unit``;
+        SI, checked against the accepted range (``_source.checked_mass``/``checked_speed``)."""
         e = self.entry(key)
         if e is None or e[1] is None:
             return None
@@ -168,14 +180,14 @@ class _Fields:
             factor = _MASS_UNITS.get(unit.strip().lower())
             if factor is None:
                 raise DataError(self.fname, f"{self.label(key)}: unknown mass unit {unit!r}", lineno)
-            return x * factor
+            return checked_mass(x * factor, self.fname, self.label(key), lineno)
         try:
             q, _, factor = text_unit(unit)
         except KeyError:
             q, factor = None, 0.0
         if q != quantity:
             raise DataError(self.fname, f"{self.label(key)}: unknown {quantity} unit {unit!r}", lineno)
-        return x * factor
+        return checked_speed(x * factor, self.fname, self.label(key), lineno)
 
 
 def _parse_fields(lines, fname: str, *, data_follows: bool) -> tuple[_Fields, int | None]:
@@ -229,13 +241,13 @@ def _channel_dir(folder: Path) -> Folder | None:
 
 
 def _open_source(path) -> tuple[_Source, str]:
-    p = Path(path)
-    if p.is_dir():
+    p, kind = locate(path)
+    if kind == "dir":
         main = Folder(p)
         src = _Source(main, _channel_dir(p))
-    elif p.is_file() and zipfile.is_zipfile(p):
+    elif kind == "file" and zipfile.is_zipfile(p):
         src = _Source(Zip(p))
-    elif p.is_file():
+    elif kind == "file":
         if p.suffix.lower() != ".mme":
             raise DataError(p.name, "not an ISO-MME header (.mme), a folder or a .zip")
         return _Source(Folder(p.parent), _channel_dir(p.parent)), str(p)
@@ -304,15 +316,15 @@ def _parse_mme(text: str, fname: str, velocity_unit: str) -> dict:
         moving = [v.speed_mps for v in vehicles if v.speed_mps]
         closing = moving[0] if len(moving) == 1 else None
     ref = h.s("laboratory test ref. number")
-    return dict(
-        test_id=int(ref) if ref.isdigit() else None, version=h.s("version"), title=h.s("title"),
-        objective=h.s("regulation"), date=_date(h.s("date of the test")),
-        performer=h.s("laboratory name"), contract=h.s("customer test ref. number"),
-        reference=ref, test_type=h.s("type of the test"),
-        configuration=h.s("subtype of the test"), closing_speed_mps=closing,
-        impact_angle_deg=h.f("impact angle", strict=False), offset_m=None, impact_point="",
-        comment="; ".join(h.all("comments") + h.all("comment")), vehicles=tuple(vehicles),
-        barrier=None, occupants=(), restraints=())
+    return {
+        "test_id": int(ref) if ref.isdigit() else None, "version": h.s("version"), "title": h.s("title"),
+        "objective": h.s("regulation"), "date": _date(h.s("date of the test")),
+        "performer": h.s("laboratory name"), "contract": h.s("customer test ref. number"),
+        "reference": ref, "test_type": h.s("type of the test"),
+        "configuration": h.s("subtype of the test"), "closing_speed_mps": closing,
+        "impact_angle_deg": h.f("impact angle", strict=False), "offset_m": None, "impact_point": "",
+        "comment": "; ".join(h.all("comments") + h.all("comment")), "vehicles": tuple(vehicles),
+        "barrier": None, "occupants": (), "restraints": ()}
 
 
 def _parse_chn(text: str, fname: str) -> tuple[list[tuple[int, str, str, int]], int | None]:
@@ -346,9 +358,9 @@ def _split_code(code: str) -> dict:
     """Parts of an ISO channel code; read from both ends so 14-character codes work too."""
     code = code.strip()
     if len(code) < 10:
-        return dict(obj="", location="", fine="", dimension="", direction="")
-    return dict(obj=code[0], location=code[2:6], fine=code[6:-4], dimension=code[-4:-2],
-                direction=code[-2])
+        return {"obj": "", "location": "", "fine": "", "dimension": "", "direction": ""}
+    return {"obj": code[0], "location": code[2:6], "fine": code[6:-4], "dimension": code[-4:-2],
+                "direction": code[-2]}
 
 
 def _channel_meta(h: _Fields, fname: str) -> dict:
@@ -368,7 +380,7 @@ def _channel_meta(h: _Fields, fname: str) -> dict:
     if dt <= 0:
         raise DataError(fname, f"Sampling interval must be positive, got {h.s('sampling interval')!r}",
                         h.line("sampling interval"))
-    return dict(n=n, dt=dt, t0=t0, unit=h.s("unit"))
+    return {"n": n, "dt": dt, "t0": t0, "unit": h.s("unit")}
 
 
 def _peek(src: _Source, ref: str) -> _Fields:
@@ -406,7 +418,7 @@ def _describe(number: int, code: str, name: str, ref: str | None, chn_line: int 
     if meta is None:
         nfp, nlp, dt, unit = 0, -1, math.nan, h.s("unit") if h is not None else ""
     else:
-        nfp = int(round(meta["t0"] / meta["dt"]))
+        nfp = round(meta["t0"] / meta["dt"])
         nlp, dt, unit = nfp + meta["n"] - 1, meta["dt"], meta["unit"]
     return Channel(
         curve=number, vehicle_number=obj, sensor_type=dimension, location=parts["location"],
@@ -416,8 +428,8 @@ def _describe(number: int, code: str, name: str, ref: str | None, chn_line: int 
         name=name or code, file=ref, header_line=chn_line)
 
 
-def _samples(lines: list[str], start: int | None, fname: str) -> tuple[np.ndarray, int]:
-    """The samples after the header (one per line) and the last sample's line number."""
+def _samples(lines: list[str], start: int | None, fname: str) -> tuple[np.ndarray, list[int]]:
+    """The samples after the header (one per line) and their line numbers."""
     rows, linenos = [], []
     if start is not None:
         for idx in range(start, len(lines)):
@@ -430,7 +442,7 @@ def _samples(lines: list[str], start: int | None, fname: str) -> tuple[np.ndarra
             rows.append(text)
             linenos.append(idx + 1)
     y = numeric_table([[text] for text in rows], linenos, fname)[:, 0] if rows else np.zeros(0)
-    return y, (linenos[-1] if linenos else 0)
+    return y, linenos
 
 
 def _load(src: _Source, test: Test, ch: Channel, chn_name: str) -> Trace:
@@ -448,14 +460,18 @@ def _load(src: _Source, test: Test, ch: Channel, chn_name: str) -> Trace:
         quantity, unit, factor = text_unit(meta["unit"])
     except KeyError:
         raise DataError(fname, f"unknown unit {meta['unit']!r}", h.line("unit")) from None
-    y, _ = _samples(lines, start, fname)
+    y, linenos = _samples(lines, start, fname)
     if len(y) != meta["n"]:
         raise DataError(fname, f"{len(y)} samples, but Number of samples is {meta['n']}",
                         h.line("number of samples"))
     t = meta["t0"] + meta["dt"] * np.arange(meta["n"], dtype=np.float64)
+    if not np.isfinite(t[-1]):
+        raise DataError(fname, f"time of the last sample overflows: Sampling interval {meta['dt']:g} s "
+                               f"x Number of samples {meta['n']}", h.line("sampling interval"))
     mass, speed = test.mass_and_speed(ch.vehicle_number)
     return Trace(
-        time_s=t, values=y * factor, quantity=quantity, unit=unit, test_id=test.test_id,
+        time_s=t, values=to_si(y, factor, fname, f"channel {ch.curve}", meta["unit"], unit, linenos),
+        quantity=quantity, unit=unit, test_id=test.test_id,
         vehicle_number=ch.vehicle_number, vehicle_mass_kg=mass, impact_speed_mps=speed,
         initial_velocity_mps=speed if test.vehicle(ch.vehicle_number) is not None else None, channel=ch.curve,
         name=ch.name, location=ch.location, attachment=ch.attachment, sensor_type=ch.sensor_type,
@@ -503,7 +519,7 @@ def read_mme(path, *, velocity_unit: str = "m/s") -> Test:
         listed, declared = _parse_chn(decode(src.read(chn_ref)), chn_name)
     else:  # no channel list: the channel files present, in number order
         chn_name, chn_stem, declared = fname, stem, None
-        pattern = re.compile(rf"^{re.escape(stem)}\.(\d{{3,4}})$", re.I)
+        pattern = re.compile(rf"^{re.escape(stem)}\.(\d{{3,4}})$", re.IGNORECASE)
         numbers = set()
         for r in src.channel_refs():
             m = pattern.match(src.display(r).rsplit("!", 1)[-1])

@@ -32,20 +32,28 @@ single :class:`~jaxcrash.io.trace.Vehicle` number 1 and into every trace.
 from __future__ import annotations
 
 import csv
-import math
 import re
-from pathlib import Path
 
 import numpy as np
 
-from ._source import decode, numeric_table, plain_vehicle, text_unit
+from ._source import (
+    checked_mass,
+    checked_speed,
+    decode,
+    display_name,
+    locate,
+    numeric_table,
+    plain_vehicle,
+    text_unit,
+    to_si,
+)
 from .errors import DataError
 from .trace import Channel, Test, Trace
 
 __all__ = ["read_csv"]
 
 _BRACKET = re.compile(r"^(.*?)\s*[\(\[\{]\s*([^\)\]\}]*?)\s*[\)\]\}]\s*$")
-_TIME_SUFFIX = re.compile(r"^(.*?)[\s_]+(s|sec|ms|msec|us)$", re.I)
+_TIME_SUFFIX = re.compile(r"^(.*?)[\s_]+(s|sec|ms|msec|us)$", re.IGNORECASE)
 _DECIMAL = re.compile(r"^[+-]?(\d*)(?:\.(\d*))?(?:[eE]([+-]?\d+))?$")
 _SENSOR = {"acceleration": "AC", "force": "FO", "displacement": "DS", "velocity": "VE",
            "moment": "MO", "angle": "AN", "angular velocity": "AV",
@@ -157,12 +165,12 @@ def read_csv(path, *, units=None, time_unit: str | None = None, delimiter: str |
     the header. ``delimiter``: ``None`` detects ``,`` ``;`` TAB or whitespace. Raises
     :class:`DataError` on malformed input.
     """
-    mass = _checked(vehicle_mass_kg, "vehicle_mass_kg", positive=True)
-    speed = _checked(impact_speed_mps, "impact_speed_mps")
-    p = Path(path)
-    fname = p.name or str(p)
-    if not p.is_file():
-        raise DataError(fname, "no such file" if not p.exists() else "not a file")
+    p, kind = locate(path)
+    fname = display_name(p)
+    mass = checked_mass(_number(vehicle_mass_kg, fname, "vehicle_mass_kg"), fname, "vehicle_mass_kg")
+    speed = checked_speed(_number(impact_speed_mps, fname, "impact_speed_mps"), fname, "impact_speed_mps")
+    if kind != "file":
+        raise DataError(fname, "no such file" if kind == "missing" else "not a file")
     try:
         data = p.read_bytes()
     except OSError as exc:
@@ -276,7 +284,7 @@ def read_csv(path, *, units=None, time_unit: str | None = None, delimiter: str |
 
     t_s = t * t_factor
     step_s = step * t_factor
-    nfp = int(round(t_s[0] / step_s))
+    nfp = round(t_s[0] / step_s)
     channels = []
     for i, (u, quantity, _, _) in enumerate(ch_units):
         channels.append(Channel(
@@ -287,9 +295,11 @@ def read_csv(path, *, units=None, time_unit: str | None = None, delimiter: str |
     vehicles = (plain_vehicle(1, mass, speed),) if (mass is not None or speed is not None) else ()
 
     def loader(ch: Channel) -> Trace:
-        _, quantity, si, factor = ch_units[ch.curve - 1]
+        unit, quantity, si, factor = ch_units[ch.curve - 1]
+        values = to_si(arr[:, ch.curve], factor, fname, f"column {ch.curve + 1} ({ch.name})", unit, si,
+                       linenos)
         return Trace(
-            time_s=t_s.copy(), values=arr[:, ch.curve] * factor, quantity=quantity, unit=si,
+            time_s=t_s.copy(), values=values, quantity=quantity, unit=si,
             test_id=None, vehicle_number=1, vehicle_mass_kg=mass, impact_speed_mps=speed,
             initial_velocity_mps=speed, channel=ch.curve, name=ch.name, location="",
             attachment="", sensor_type=ch.sensor_type, axis="", original_unit=ch.y_unit,
@@ -311,10 +321,10 @@ def _normalise_cell(cell: str) -> str | None:
     return s or None
 
 
-def _checked(x, name: str, positive: bool = False) -> float | None:
+def _number(x, fname: str, name: str) -> float | None:
     if x is None:
         return None
-    x = float(x)
-    if not math.isfinite(x) or (positive and x <= 0):
-        raise ValueError(f"{name} must be a finite{' positive' if positive else ''} number, got {x!r}")
-    return x
+    try:
+        return float(x)
+    except (TypeError, ValueError):
+        raise DataError(fname, f"{name} must be a number, got {x!r}") from None

@@ -138,6 +138,9 @@ BOUNDS = {"k": (0.0, math.inf)}
 
 def initial_params(measured: dict, *, v0: ArrayLike, mass: ArrayLike | None = None) -> Params:
     """A start for fitting: the spring whose quarter period is the measured t_X,
-    k = m(π/(2 t_X))² (3.26)."""
+    k = m(π/(2 t_X))² (3.26); the measured end of the pulse in place of t_X when the velocity
+    never reaches zero in the record (for the plastic spring t_end = t_X)."""
     mass = require_mass(NAME, mass)
-    return Params(k=mass * (jnp.pi / (2.0 * jnp.asarray(measured["t_dynamic_crush"]))) ** 2)
+    t_x = jnp.asarray(measured["t_dynamic_crush"])
+    t_x = jnp.where(jnp.isfinite(t_x), t_x, measured["t_end"])
+    return Params(k=mass * (jnp.pi / (2.0 * t_x)) ** 2)

@@ -159,10 +159,16 @@ def peak_force(params: Params, *, v0: ArrayLike, mass: ArrayLike) -> jax.Array:
 BOUNDS = {"beta": (1.0, math.inf), "T": (0.0, math.inf), "eps": (0.0, 1.0)}
 
 
+#: How far above its bound β = 1 a start is kept: a start on the bound of the open domain
+#: (1, ∞) has no reparametrised value (log 0), and the fitter refuses it.
+START_BETA_MARGIN = 0.01
+
+
 def initial_params(measured: dict, *, v0: ArrayLike, mass: ArrayLike | None = None) -> Params:
     """A start for fitting from the measured restitution ε, duration t_end = T and residual
-    crush C: β from C = V·T(2(1 + ε)/(β + 3) − ε) (3.135), kept in [1, 2/ε − 1); without a
-    measured ε or C (the record ends first) ε = 0.1 and β from the peak time T/(β + 1) (3.143)."""
+    crush C: β from C = V·T(2(1 + ε)/(β + 3) − ε) (3.135), kept in [1.01, 0.99(2/ε − 1)] (strictly
+    inside the domain β > 1, and C > 0); without a measured ε or C (the record ends first)
+    ε = 0.1 and β from the peak time T/(β + 1) (3.143)."""
     T = jnp.asarray(measured["t_end"])
     measured_eps = jnp.asarray(measured["restitution"])
     eps = jnp.clip(jnp.where(jnp.isfinite(measured_eps), measured_eps, 0.1), 0.01, 0.9)
@@ -170,7 +176,7 @@ def initial_params(measured: dict, *, v0: ArrayLike, mass: ArrayLike | None = No
     from_crush = 2.0 * (1.0 + eps) / (crush_fraction + eps) - 3.0
     from_peak = T / measured["t_peak"] - 1.0
     beta = jnp.where(jnp.isfinite(from_crush), from_crush, from_peak)
-    beta = jnp.clip(jnp.nan_to_num(beta, nan=1.5), 1.0, 0.99 * (2.0 / eps - 1.0))
+    beta = jnp.clip(jnp.nan_to_num(beta, nan=1.5), 1.0 + START_BETA_MARGIN, 0.99 * (2.0 / eps - 1.0))
     return Params(beta=beta, T=T, eps=eps)
 
 #: Units of :func:`extra_quantities`.

@@ -2,7 +2,8 @@
 
 ``filters`` (CFC filters after SAE J211-1 and ISO 6487, bias removal, resampling,
 integration) and ``metrics`` (ΔV, crush, restitution, centroid, OLC, …) are pure JAX on arrays
-and import only ``jaxcrash.models`` helpers; ``pulses`` applies them to the readers' records
+and import only ``jaxcrash.models`` helpers; ``plausibility`` says which of a pulse's
+quantities its input leaves meaningless; ``pulses`` applies them to the readers' records
 (``jaxcrash.io``), which never import this layer.
 """
 
@@ -19,7 +20,15 @@ from .filters import (
     resample,
 )
 from .metrics import METRIC_UNITS, detect_time_zero, kinematics, olc, pulse_metrics
-from .pulses import BarrierForce, Pulse, barrier_force, combine_traces, condition, force_crush
+from .plausibility import PulseCheck, pulse_check, violations
+from .pulses import (
+    BarrierForce,
+    Pulse,
+    barrier_force,
+    combine_traces,
+    condition,
+    force_crush,
+)
 
 __all__ = [
     "CFC_CLASSES",
@@ -28,6 +37,7 @@ __all__ = [
     "PADDING_MODES",
     "BarrierForce",
     "Pulse",
+    "PulseCheck",
     "barrier_force",
     "cfc_coefficients",
     "cfc_filter",
@@ -40,7 +50,9 @@ __all__ = [
     "kinematics",
     "minimum_samples",
     "olc",
+    "pulse_check",
     "pulse_metrics",
     "remove_bias",
     "resample",
+    "violations",
 ]

@@ -11,6 +11,7 @@ returns are NumPy (float64), values SI. Problems with the data raise
 from __future__ import annotations
 
 import dataclasses
+import math
 import os
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -18,9 +19,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..io import DataError, Test, Trace
-from ..units import STANDARD_GRAVITY
+from ..limits import MASS_RANGE_KG, SPEED_RANGE_MPS, out_of_range
+from ..units import STANDARD_GRAVITY, to_kmh
 from .filters import cfc_filter, minimum_samples, remove_bias
 from .metrics import detect_time_zero, kinematics, pulse_metrics
+from .plausibility import PulseCheck, pulse_check
 
 __all__ = ["BarrierForce", "Pulse", "barrier_force", "combine_traces", "condition",
            "force_crush"]
@@ -67,6 +70,12 @@ class Pulse:
     def at(self, time_s: float) -> float:
         """Filtered acceleration at ``time_s`` (linear interpolation), m/s²."""
         return float(np.interp(time_s, self.time_s, self.accel_mps2))
+
+    @property
+    def check(self) -> PulseCheck:
+        """The plausibility of the metrics: findings and the metrics they leave undefined
+        (:func:`~jaxcrash.signal.plausibility.pulse_check`)."""
+        return pulse_check(self.metrics, v0=self.impact_speed_mps, record_end_s=float(self.time_s[-1]))
 
 
 def combine_traces(traces: Sequence[Trace]) -> Trace:
@@ -130,7 +139,8 @@ def condition(traces: Trace | Sequence[Trace], *, cfc: int | None = 60, standard
     t = 0 as bias (skipped when the record starts at or after 0); CFC filter (``cfc=None``:
     none), phaseless with reflect start-up; optionally move t = 0 (``time_zero="detect"``:
     :func:`~jaxcrash.signal.detect_time_zero` at 1 g on the filtered signal); integrate and
-    measure. The impact speed and mass default to those of the channel's vehicle.
+    measure. The impact speed and mass default to those of the channel's vehicle; either,
+    given or from the header, outside :mod:`jaxcrash.limits` raises :class:`DataError`.
     """
     traces = [traces] if isinstance(traces, Trace) else list(traces)
     combined = combine_traces(traces)
@@ -141,10 +151,17 @@ def condition(traces: Trace | Sequence[Trace], *, cfc: int | None = 60, standard
     if time_zero not in ("record", "detect"):
         raise ValueError(f"time_zero must be 'record' or 'detect', got {time_zero!r}")
     v0 = impact_speed_mps if impact_speed_mps is not None else combined.impact_speed_mps
-    if v0 is None or not np.isfinite(v0) or v0 <= 0:
+    if v0 is None or not v0 > 0:  # a struck vehicle at rest has 0
         raise DataError(name, f"no positive impact speed for vehicle {combined.vehicle_number} "
                         f"(got {v0!r}); give it explicitly")
+    if out_of_range(v0, SPEED_RANGE_MPS):
+        low, high = (to_kmh(limit) for limit in SPEED_RANGE_MPS)
+        raise DataError(name, f"impact speed {v0:g} m/s ({to_kmh(v0):g} km/h) is outside the accepted "
+                        f"range, {low:g} to {high:g} km/h")
     mass = mass_kg if mass_kg is not None else combined.vehicle_mass_kg
+    if mass is not None and out_of_range(mass, MASS_RANGE_KG):
+        raise DataError(name, f"vehicle mass {mass:g} kg is outside the accepted range, "
+                        f"{MASS_RANGE_KG[0]:g} to {MASS_RANGE_KG[1]:g} kg")
 
     t = np.asarray(combined.time_s, float)
     raw = np.asarray(combined.values, float)
@@ -162,6 +179,11 @@ def condition(traces: Trace | Sequence[Trace], *, cfc: int | None = 60, standard
     if not t[0] <= 0.0 < t[-1]:
         raise DataError(name, f"the record ({t[0]:g} to {t[-1]:g} s) does not contain t = 0")
     velocity, displacement = (np.asarray(q) for q in kinematics(t, filtered, v0=v0))
+    # Finite samples may still overflow here (the bias sum, the filter, the integrals): never
+    # pass inf or NaN on as a metric.
+    if not (math.isfinite(bias) and np.all(np.isfinite(filtered)) and np.all(np.isfinite(displacement))):
+        raise DataError(name, f"curve {combined.channel}: the conditioned signal overflows (samples up to "
+                        f"{np.max(np.abs(raw)):g} {combined.unit}); check the channel's unit")
     metrics = {key: (bool(value) if key == "pulse_complete" else float(value))
                for key, value in pulse_metrics(t, filtered, v0=v0).items()}
     return Pulse(

@@ -1,0 +1,190 @@
+"""Application layer: the files a command writes — checked before any work, written all or none.
+
+A command names its outputs (:class:`Output`) and its inputs (the case or scenario file, the
+test's path, the data root) up front. :func:`check_outputs` refuses, before anything is
+computed, an output that cannot be created, or that resolves (symlinks and ``..`` followed) to
+an input or into an input folder: jaxcrash never modifies what it reads. :func:`write_outputs`
+renders every output to a temporary file beside its target and renames them into place only
+when all of them succeeded, so a failure leaves none behind. The temporary name has a fixed
+length, so any legal output name stays legal.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import tempfile
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import IO, Any
+
+#: Default limits where the file system does not say (Linux's NAME_MAX and PATH_MAX).
+_NAME_MAX = 255
+_PATH_MAX = 4096
+#: Suffixes of test files that are read together with the other files of their folder.
+_HEADER_SUFFIXES = (".ev5", ".mme")
+
+
+class OutputPathError(Exception):
+    """An output that cannot or must not be written; ``str()`` is ``"<path>: <problem>"``."""
+
+    def __init__(self, path: str, problem: str):
+        super().__init__(f"{path}: {problem}")
+
+
+@dataclass(frozen=True)
+class Output:
+    """A file a command will write: ``path`` as the user gave it, ``option`` naming where it was
+    given (``--plot``, ``[output] json``) and the ``suffix`` its name must end in."""
+
+    path: str
+    option: str
+    suffix: str
+
+
+@dataclass(frozen=True)
+class Input:
+    """Something a command reads: a file, or a folder whose whole tree is read (``what``
+    names it in messages: "the case file", "the test", "the data root")."""
+
+    path: Path
+    what: str
+
+
+def test_inputs(path: str | os.PathLike[str]) -> list[Input]:
+    """What reading the test at ``path`` reads: a folder's whole tree; a header file (EV5,
+    ISO-MME) and the folder of channel files beside it; any other file (zip, CSV) itself."""
+    path = Path(path)
+    inputs = [Input(path, "the test")]
+    if path.suffix.lower() in _HEADER_SUFFIXES:
+        inputs.append(Input(path.parent, "the test's folder"))
+    return inputs
+
+
+def _resolved(path: Path) -> Path:
+    return Path(os.path.realpath(path))
+
+
+def _limit(directory: Path, name: str, default: int) -> int:
+    try:
+        return os.pathconf(directory, name)
+    except (OSError, ValueError):
+        return default
+
+
+def _within(path: Path, folder: Path) -> bool:
+    return path == folder or folder in path.parents
+
+
+def _check_one(output: Output, inputs: Sequence[tuple[Path, Input]]) -> Path:
+    """The resolved target of ``output``, or OutputPathError."""
+    raw = output.path
+    if not raw:
+        raise OutputPathError(raw, f"{output.option}: empty file name")
+    target = Path(raw)
+    if target.suffix.lower() != output.suffix:
+        raise OutputPathError(raw, f"{output.option}: file name must end in {output.suffix}")
+    directory = target.parent
+    name_max = _limit(directory if directory.is_dir() else Path("."), "PC_NAME_MAX", _NAME_MAX)
+    if len(os.fsencode(target.name)) > name_max:
+        raise OutputPathError(raw[:60] + "…", f"{output.option}: file name is {len(os.fsencode(target.name))} "
+                                             f"bytes; the file system allows at most {name_max}")
+    try:
+        resolved = _resolved(target)
+        if len(os.fsencode(str(resolved))) > _limit(Path("."), "PC_PATH_MAX", _PATH_MAX):
+            raise OutputPathError(raw[:60] + "…", f"{output.option}: path is longer than the file system allows")
+        for resolved_input, source in inputs:
+            if _within(resolved, resolved_input) or (resolved.exists() and resolved_input.exists()
+                                                     and os.path.samefile(resolved, resolved_input)):
+                where = "is" if resolved == resolved_input else "lies inside"
+                raise OutputPathError(raw, f"{output.option}: {where} {source.what} ({source.path}), which "
+                                           "jaxcrash only reads; choose another output path")
+        if resolved.is_dir():
+            raise OutputPathError(raw, f"{output.option}: is a directory")
+        if not resolved.parent.is_dir():
+            raise OutputPathError(raw, f"{output.option}: directory {str(directory)!r} does not exist")
+        if not os.access(resolved.parent, os.W_OK | os.X_OK):
+            raise OutputPathError(raw, f"{output.option}: directory {str(directory)!r} is not writable")
+    except OSError as error:
+        raise OutputPathError(raw[:60], f"{output.option}: {error.strerror or error}") from None
+    return resolved
+
+
+def check_outputs(outputs: Iterable[Output], inputs: Iterable[Input]) -> None:
+    """Refuses (OutputPathError) any output that cannot be created where it is named, that is
+    or lies inside one of ``inputs``, or that two options name at once."""
+    resolved_inputs = []
+    for source in inputs:
+        try:
+            resolved_inputs.append((_resolved(source.path), source))
+        except OSError:  # an input too long to resolve is reported by its reader
+            continue
+    seen: dict[Path, Output] = {}
+    for output in outputs:
+        target = _check_one(output, resolved_inputs)
+        if target in seen:
+            raise OutputPathError(output.path, f"{output.option}: is also the {seen[target].option} file")
+        seen[target] = output
+
+
+def write_outputs(files: Sequence[tuple[Output, Callable[[IO[bytes]], None]]]) -> None:
+    """Writes each ``(output, render)``: ``render(stream)`` into a temporary file beside the
+    target, for all of them, then renames them into place. On any failure no output (and no
+    temporary) remains, and the error propagates (an OSError as OutputPathError)."""
+    temporaries: list[tuple[Output, str, Path]] = []
+    placed: list[Path] = []
+    current = None
+    try:
+        for current, render in files:
+            target = _resolved(Path(current.path))
+            descriptor, temporary = tempfile.mkstemp(dir=target.parent, prefix=".jaxcrash-", suffix=".tmp")
+            temporaries.append((current, temporary, target))
+            with os.fdopen(descriptor, "wb") as stream:
+                render(stream)
+            os.chmod(temporary, _default_file_mode())
+        for current, temporary, target in temporaries:
+            os.replace(temporary, target)
+            placed.append(target)
+    except BaseException as error:
+        for _, temporary, _ in temporaries:
+            _remove(Path(temporary))
+        for target in placed:
+            _remove(target)
+        if isinstance(error, OSError) and current is not None:
+            raise OutputPathError(current.path, f"{current.option}: cannot write: {error.strerror or error}") from None
+        raise
+
+
+def json_text(document: Any) -> str:
+    """Strict JSON of ``document`` (indented, newline-terminated): NaN and ±inf become null, so
+    an undefined quantity is written as undefined, never as an invalid token."""
+    return json.dumps(_finite(document), indent=2, allow_nan=False) + "\n"
+
+
+def _finite(value: Any) -> Any:
+    if isinstance(value, dict):
+        return {key: _finite(item) for key, item in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_finite(item) for item in value]
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+def _remove(path: Path) -> None:
+    try:
+        path.unlink()
+    except FileNotFoundError:
+        pass
+
+
+def _default_file_mode() -> int:
+    """0o666 less the process umask: the mode ``open`` would give a new file."""
+    umask = os.umask(0)
+    os.umask(umask)
+    return 0o666 & ~umask
+
+
+__all__ = ["Input", "Output", "OutputPathError", "check_outputs", "json_text", "test_inputs", "write_outputs"]

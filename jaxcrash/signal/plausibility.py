@@ -1,0 +1,162 @@
+"""Signal layer, plausibility: whether a pulse's quantities can belong to a vehicle that struck
+an obstacle at v0, so that a number the input makes meaningless is reported as what it is (a
+finding, an undefined quantity) and never as a result.
+
+For a vehicle stopped by a barrier and rebounding (MODELS.md, 3.62 and 3.76), ΔV = v(t_end) − v0
+= −v0(1 + ε) with 0 ≤ ε ≤ 1, so v0 ≤ |ΔV| ≤ 2·v0; the residual crush C = x(t_end) ≥ 0 (the
+front cannot end longer than it began); and a crash pulse decelerates (ΔV < 0). ε, C, X, t_X
+and the OLC scale with the impact speed v0 while ΔV, t_end and the peak do not, so a quantity
+that breaks these rules points at a wrong input: the impact speed, the channel's sign or axis,
+or the channel itself.
+
+- :func:`violations`: the rules as pure JAX on a dict of pulse quantities (the keys of
+  ``pulse_metrics`` or of a model's ``characteristics``), jit- and vmap-able; NaN (a quantity
+  the record does not reach) breaks no rule. The fitter applies them to fitted models.
+- :func:`pulse_check`: the findings on a measured pulse's metrics, one line each, and the
+  metrics that they leave undefined.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import jax
+import numpy as np
+
+from ..units import to_kmh
+from .metrics import METRIC_UNITS
+
+Array = jax.Array
+
+#: ε may leave [0, 1] by this much before it counts (integration and rounding of a recorded
+#: pulse at ε ≈ 0 or 1).
+RESTITUTION_TOLERANCE = 0.01
+#: C may be negative by this fraction of the dynamic crush X before it counts.
+CRUSH_TOLERANCE = 0.01
+#: A pulse whose |ΔV| is below this fraction of v0 does not decelerate the vehicle at all
+#: (a sign-flipped channel's ΔV is the noise before its rise, a few mm/s).
+MIN_DELTA_V_FRACTION = 0.01
+
+#: The rules of :func:`violations` that make the pulse, as given, meaningless to fit: the
+#: impact speed, the sign or the channel must be corrected first. Not ``residual_crush``: a
+#: measured C is x at the velocity minimum, which noise on the rebound plateau can put long
+#: after the end of contact, so C < 0 alone does not prove the input wrong.
+INCONSISTENT = ("no_deceleration", "restitution", "delta_v")
+
+#: Metrics that scale with the impact speed: undefined when the speed is inconsistent with
+#: the pulse (v = v0 + ∫a, x = ∫v).
+SPEED_DEPENDENT = frozenset({"t_dynamic_crush", "dynamic_crush", "rebound_velocity", "restitution",
+                             "residual_crush", "centroid_time", "centroid_ratio", "olc",
+                             "t_olc_free_flight", "t_olc_end"})
+#: Metrics of the end of the pulse: undefined when the record ends first.
+END_DEPENDENT = frozenset({"t_end", "rebound_velocity", "delta_v", "restitution", "residual_crush",
+                           "mean_accel"})
+#: Metrics that need the vehicle to stop (v = 0 at t_X).
+STOP_DEPENDENT = frozenset({"t_dynamic_crush", "dynamic_crush", "rebound_velocity", "restitution",
+                            "residual_crush", "centroid_time", "centroid_ratio"})
+#: Every metric that describes the pulse (all but the plain integral to the record end).
+PULSE_DEPENDENT = frozenset(METRIC_UNITS) - {"delta_v_record_end", "pulse_complete"}
+
+
+def violations(quantities: dict, v0) -> dict[str, Array]:
+    """The rules broken by pulse quantities (``delta_v``, ``restitution``, ``residual_crush``,
+    ``dynamic_crush``: SI) of a vehicle that struck at ``v0`` > 0 (m/s), as boolean arrays:
+
+    - ``no_deceleration``: ΔV ≥ −1 % of v0 (or NaN): the pulse does not slow the vehicle;
+    - ``restitution``: ε outside [0, 1] (3.62);
+    - ``residual_crush``: C < 0 (beyond 1 % of X);
+    - ``delta_v``: |ΔV| > 2·v0, more than any rebound allows (ΔV = −v0(1 + ε), 3.76).
+
+    Operators only, so the same rules run on traced arrays and on NumPy scalars (not on
+    Python floats, whose ``~`` is not a logical not).
+    """
+    delta_v, eps = quantities["delta_v"], quantities["restitution"]
+    crush, dynamic = quantities["residual_crush"], quantities["dynamic_crush"]
+    return {
+        "no_deceleration": ~(delta_v < -MIN_DELTA_V_FRACTION * v0),
+        "restitution": (eps < -RESTITUTION_TOLERANCE) | (eps > 1.0 + RESTITUTION_TOLERANCE),
+        "residual_crush": crush < -CRUSH_TOLERANCE * abs(dynamic),
+        "delta_v": -delta_v > (2.0 + RESTITUTION_TOLERANCE) * v0,
+    }
+
+
+class PulseCheck(NamedTuple):
+    """What :func:`pulse_check` found: ``findings`` (one line each: the quantity, its numbers,
+    the likely cause), ``rules`` (the name of each finding's rule: those of :func:`violations`,
+    ``"record_end"``, ``"never_stops"``) and ``undefined`` (the metric keys they leave without
+    a meaningful value)."""
+
+    findings: tuple[str, ...]
+    rules: tuple[str, ...]
+    undefined: frozenset[str]
+
+    @property
+    def inconsistent(self) -> tuple[str, ...]:
+        """The findings that make the input itself wrong (see :data:`INCONSISTENT`)."""
+        return tuple(text for text, rule in zip(self.findings, self.rules) if rule in INCONSISTENT)
+
+    def shown(self, metrics: dict) -> dict:
+        """``metrics`` with every undefined one replaced by NaN, for reports."""
+        return {key: (math.nan if key in self.undefined else value) for key, value in metrics.items()}
+
+
+def _speed(value: float) -> str:
+    return f"{value:.3g} m/s ({to_kmh(value):.3g} km/h)"
+
+
+def pulse_check(metrics: dict, *, v0: float, record_end_s: float) -> PulseCheck:
+    """Findings on a measured pulse's ``metrics`` (``pulse_metrics``, as floats) at impact
+    speed ``v0`` (m/s), of a record that ends at ``record_end_s``; none for a plausible barrier
+    pulse. See the module docstring for the rules."""
+    scalars = {key: np.float64(value) for key, value in metrics.items()}
+    broken = {rule: bool(flag) for rule, flag in violations(scalars, np.float64(v0)).items()}
+    delta_v, eps = metrics["delta_v"], metrics["restitution"]
+    impact = f"the impact speed ({to_kmh(v0):.3g} km/h) is likely wrong"
+    found: list[tuple[str, str, frozenset[str]]] = []
+
+    def finding(rule: str, undefined: frozenset[str], *parts: str) -> None:
+        found.append((rule, "".join(parts), undefined))
+
+    if broken["no_deceleration"]:  # everything else would only repeat it
+        finding("no_deceleration", PULSE_DEPENDENT,
+                f"ΔV = {_speed(delta_v)}: the pulse never decelerates the vehicle (|ΔV| under ",
+                f"{MIN_DELTA_V_FRACTION:.0%} of v0 = {_speed(v0)}); the channel's sign or axis is likely ",
+                "wrong, or it is not the vehicle's longitudinal acceleration")
+        return _check(found)
+    if metrics["t_end"] >= record_end_s:
+        finding("record_end", END_DEPENDENT,
+                "the record ends before the pulse does (the velocity still falls at its last sample, ",
+                f"{record_end_s * 1e3:.1f} ms): t_end, ΔV, C and ε are undefined (ΔV to the record end, ",
+                f"{_speed(delta_v)}, is a lower bound)")
+    if math.isnan(metrics["t_dynamic_crush"]):
+        finding("never_stops", STOP_DEPENDENT,
+                f"the velocity never reaches zero (its minimum is {_speed(metrics['rebound_velocity'])} ",
+                f"at {metrics['t_end'] * 1e3:.1f} ms): the vehicle does not stop, so t_X, X, t_C, C and ε ",
+                "are undefined; the impact speed may be too high, or this is not a barrier pulse")
+    if broken["restitution"]:
+        finding("restitution", SPEED_DEPENDENT,
+                f"restitution ε = {eps:.4g} is outside [0, 1] (ΔV = {_speed(delta_v)} against v0 = ",
+                f"{_speed(v0)}): ",
+                "a rebound faster than the impact is impossible; " if eps > 1 else
+                "the vehicle still moves forward after the pulse; ", impact)
+    elif broken["delta_v"]:  # with ε defined, the same fact as ε > 1
+        finding("delta_v", SPEED_DEPENDENT,
+                f"|ΔV| = {_speed(-delta_v)} exceeds 2·v0 = {_speed(2 * v0)}, more than any rebound ",
+                f"allows: {impact}, or the channel (its unit or range) is")
+    if broken["residual_crush"]:
+        finding("residual_crush", frozenset({"residual_crush"}),
+                f"residual crush C = {metrics['residual_crush'] * 1e3:.0f} mm is negative (dynamic crush ",
+                f"X = {metrics['dynamic_crush'] * 1e3:.0f} mm): the vehicle would leave the barrier ",
+                f"longer than it met it; {impact}, or the time zero, or the velocity minimum (at ",
+                f"{metrics['t_end'] * 1e3:.1f} ms) is noise long after the end of contact")
+    return _check(found)
+
+
+def _check(found) -> PulseCheck:
+    return PulseCheck(findings=tuple(text for _, text, _ in found), rules=tuple(rule for rule, _, _ in found),
+                      undefined=frozenset().union(*(keys for _, _, keys in found)))
+
+
+__all__ = ["CRUSH_TOLERANCE", "INCONSISTENT", "MIN_DELTA_V_FRACTION", "RESTITUTION_TOLERANCE",
+           "PulseCheck", "pulse_check", "violations"]
