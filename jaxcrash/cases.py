@@ -31,11 +31,20 @@ import numpy as np
 from .demo import DemoCase
 from .fit import fittable_models
 from .fit.problem import LOSSES
-from .inputs import InputFileError, Problem, check_keys, integer, read_toml, resolve_data_path, string, table_of, vector
+from .inputs import (
+    InputFileError,
+    Problem,
+    check_keys,
+    integer,
+    load_toml,
+    resolve_data_path,
+    string,
+    table_of,
+    vector,
+)
 from .models import mchenry
 from .signal import Pulse, cfc_filter, kinematics, pulse_metrics
 from .units import STANDARD_GRAVITY
-
 
 
 class CaseError(InputFileError):
@@ -68,12 +77,7 @@ CFC_CLASSES = (60, 180, 600, 1000)
 def load_case(path) -> FitCase:
     """Reads and checks a case file (see the module docstring); :class:`CaseError`, naming the
     key, for a missing or unknown key or a value of the wrong type or range."""
-    path = Path(path)
-    document = read_toml(path, CaseError, "case")
-    try:
-        return _load(path, document)
-    except Problem as problem:
-        raise CaseError(path, str(problem)) from None
+    return load_toml(path, CaseError, "case", _load)
 
 
 def _load(path: Path, document: dict) -> FitCase:

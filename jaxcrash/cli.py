@@ -83,17 +83,25 @@ def _write(files: Sequence[tuple[Output, Callable[[], Callable[[IO[bytes]], None
         print(f"wrote {output.path}", file=notice)
 
 
-def _plot_output(path: str | None) -> list[Output]:
-    return [] if path is None else [Output(path, "--plot", ".png")]
+def _show(text: str) -> None:
+    """A command's report on stdout (JSON text ends in a newline already)."""
+    print(text, end="" if text.endswith("\n") else "\n")
+
+
+def _output(path: str | None, option: str, suffix: str) -> Output | None:
+    return None if path is None else Output(str(path), option, suffix)
+
+
+def _given(*outputs: Output | None) -> list[Output]:
+    return [output for output in outputs if output is not None]
 
 
 # --------------------------------------------------------------------------- commands
 
 
 def _run_compare_command(args: argparse.Namespace) -> int:
-    plot = Output(args.plot, "--plot", ".png")
-    outputs = [plot] + ([Output(args.json, "--json", ".json")] if args.json is not None else [])
-    check_outputs(outputs, _protected())
+    plot, json_output = Output(args.plot, "--plot", ".png"), _output(args.json, "--json", ".json")
+    check_outputs(_given(plot, json_output), _protected())
 
     case = DemoCase()
     result = run_demo(case)
@@ -103,8 +111,8 @@ def _run_compare_command(args: argparse.Namespace) -> int:
     )
     print(characteristics_table({name: run.characteristics for name, run in result.runs.items()}))
     files = [(plot, lambda: _png(plot_comparison(result)))]
-    if args.json is not None:
-        files.append((outputs[1], lambda: _json(json_document(result))))
+    if json_output is not None:
+        files.append((json_output, lambda: _json(json_document(result))))
     _write(files, sys.stdout)
     return 0
 
@@ -113,7 +121,7 @@ def _run_info_command(args: argparse.Namespace) -> int:
     from .pulse_report import info_document, info_text
 
     test = read_test(args.path)
-    print(json_text(info_document(test)) if args.json else info_text(test), end="\n" * (not args.json))
+    _show(json_text(info_document(test)) if args.json else info_text(test))
     return 0
 
 
@@ -125,8 +133,8 @@ def _run_pulse_command(args: argparse.Namespace) -> int:
     from .pulse_report import plot_pulse, pulse_document, pulse_text
     from .signal import barrier_force, condition
 
-    outputs = _plot_output(args.plot)
-    check_outputs(outputs, _protected(*test_inputs(args.path)))
+    plot = _output(args.plot, "--plot", ".png")
+    check_outputs(_given(plot), _protected(*test_inputs(args.path)))
     test = read_test(args.path)
     traces = [test.trace(curve) for curve in args.channel]
     cfc = None if args.cfc == "none" else int(args.cfc)
@@ -136,10 +144,9 @@ def _run_pulse_command(args: argparse.Namespace) -> int:
     )
     # The barrier's load cells belong to a barrier test's vehicle; skip them for a struck car.
     barrier = barrier_force(test, cfc=cfc, standard=args.standard) if test.barrier is not None else None
-    print(json_text(pulse_document(pulse, barrier)) if args.json else pulse_text(pulse, barrier),
-          end="\n" * (not args.json))
-    if outputs:
-        _write([(outputs[0], lambda: _png(plot_pulse(pulse, barrier)))], sys.stderr if args.json else sys.stdout)
+    _show(json_text(pulse_document(pulse, barrier)) if args.json else pulse_text(pulse, barrier))
+    if plot is not None:
+        _write([(plot, lambda: _png(plot_pulse(pulse, barrier)))], sys.stderr if args.json else sys.stdout)
     return 0
 
 
@@ -189,7 +196,7 @@ def _report_fits(results, refused, pulse, *, as_json: bool, json_output, plot_ou
         document["not_fitted"] = dict(refused)
     if as_json:
         only = next(iter(results))
-        print(json_text(document if len(results) > 1 or refused else {**document, **document["fits"][only]}), end="")
+        _show(json_text(document if len(results) > 1 or refused else {**document, **document["fits"][only]}))
     else:
         print(title or f"Test {pulse.test_id}, curves {', '.join(map(str, pulse.channels))}")
         print(fit_table(results, pulse))
@@ -223,18 +230,18 @@ def _run_fit_command(args: argparse.Namespace) -> int:
         window, loss, title = case.window_s, case.loss, case.title
         inputs = [Input(case.path, "the case file"), *test_inputs(case.data)]
         if args.json or args.plot:  # the command line's outputs replace the case's
-            json_output, plot_output = None, (_plot_output(args.plot) or [None])[0]
+            json_output, plot_output = None, _output(args.plot, "--plot", ".png")
         else:
-            json_output = None if case.json_path is None else Output(str(case.json_path), "[output] json", ".json")
-            plot_output = None if case.plot_path is None else Output(str(case.plot_path), "[output] plot", ".png")
+            json_output = _output(case.json_path, "[output] json", ".json")
+            plot_output = _output(case.plot_path, "[output] plot", ".png")
     else:
         if not args.channel:
             raise UsageError("jaxcrash fit PATH needs --channel N (or give a CASE.toml)")
         source, channels, cfc, models = args.path, args.channel, 60, fittable_models()
         window, loss, title, json_output = None, "linear", "", None
-        plot_output = (_plot_output(args.plot) or [None])[0]
+        plot_output = _output(args.plot, "--plot", ".png")
         inputs = test_inputs(args.path)
-    check_outputs([o for o in (json_output, plot_output) if o is not None], _protected(*inputs))
+    check_outputs(_given(json_output, plot_output), _protected(*inputs))
     if args.cfc is not None:
         cfc = None if args.cfc == "none" else int(args.cfc)
     if args.model is not None and args.model != "all":
@@ -257,9 +264,8 @@ def _run_demo_command(args: argparse.Namespace) -> int:
     from .cases import DEMO_TEST, synthetic_pulse
     from .signal import condition
 
-    plot = Output(args.plot, "--plot", ".png")
-    json_output = None if args.json is None else Output(args.json, "--json", ".json")
-    check_outputs([plot] + ([json_output] if json_output else []), _protected())
+    plot, json_output = Output(args.plot, "--plot", ".png"), _output(args.json, "--json", ".json")
+    check_outputs(_given(plot, json_output), _protected())
     folder, channels, cfc = DEMO_TEST
     if (data_root() / folder).is_dir():
         test = read_test(data_root() / folder)
@@ -280,11 +286,12 @@ def _run_simulate_command(args: argparse.Namespace) -> int:
     from .simulate_report import (plot_simulation, plot_sweep, simulate_document, simulate_text, sweep_document,
                                   sweep_text)
 
-    outputs = _plot_output(args.plot)
+    plot = _output(args.plot, "--plot", ".png")
     scenario_input = Input(Path(args.scenario), "the scenario file")
-    check_outputs(outputs, _protected(scenario_input))
+    check_outputs(_given(plot), _protected(scenario_input))
     scenario_file = load_scenario(args.scenario)
-    check_outputs(outputs, _protected(scenario_input, *(i for path in scenario_file.tests for i in test_inputs(path))))
+    tests = (source for path in scenario_file.tests for source in test_inputs(path))
+    check_outputs(_given(plot), _protected(scenario_input, *tests))
     try:
         if scenario_file.sweep is not None:
             batch = run_sweep(scenario_file)
@@ -292,15 +299,15 @@ def _run_simulate_command(args: argparse.Namespace) -> int:
             text = sweep_text(document)
             figure = lambda: plot_sweep(scenario_file, document)  # noqa: E731
         else:
-            run = run_scenario(scenario_file, record_nodes=bool(outputs))
+            run = run_scenario(scenario_file, record_nodes=plot is not None)
             document = simulate_document(scenario_file, run)
             text = simulate_text(document)
             figure = lambda: plot_simulation(scenario_file, run, document)  # noqa: E731
     except ContourError as error:  # the loader checks first; kept as a backstop
         raise ScenarioError(args.scenario, str(error)) from None
-    print(json_text(document) if args.json else text, end="\n" * (not args.json))
-    if outputs:
-        _write([(outputs[0], lambda: _png(figure()))], sys.stderr if args.json else sys.stdout)
+    _show(json_text(document) if args.json else text)
+    if plot is not None:
+        _write([(plot, lambda: _png(figure()))], sys.stderr if args.json else sys.stdout)
     return 0
 
 

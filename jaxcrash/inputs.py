@@ -12,8 +12,11 @@ from __future__ import annotations
 import math
 import os
 import sys
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from pathlib import Path
+from typing import TypeVar
+
+T = TypeVar("T")
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -55,6 +58,17 @@ def _exists(path: Path) -> bool:
         return path.exists()
     except OSError:  # a name longer than the file system allows
         return False
+
+
+def load_toml(path, error: type[InputFileError], kind: str, parse: Callable[[Path, dict], T]) -> T:
+    """``parse(path, document)`` of the TOML file at ``path``; a :class:`Problem` it raises, and
+    any problem reading the file, become ``error(path, problem)``, one line naming the file."""
+    path = Path(path)
+    document = read_toml(path, error, kind)
+    try:
+        return parse(path, document)
+    except Problem as problem:
+        raise error(path, str(problem)) from None
 
 
 def read_toml(path: Path, error: type[InputFileError], kind: str) -> dict:

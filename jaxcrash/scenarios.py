@@ -109,8 +109,8 @@ from .inputs import (
     check_keys,
     data_root,
     integer,
+    load_toml,
     number,
-    read_toml,
     resolve_data_path,
     string,
     table_of,
@@ -604,12 +604,7 @@ def _sweep(table, tables, names, friction, base: Path, tests: dict, dt, steps):
 
 def load_scenario(path) -> ScenarioFile:
     """Reads and checks a scenario file (see the module docstring); :class:`ScenarioError`."""
-    path = Path(path)
-    document = read_toml(path, ScenarioError, "scenario")
-    try:
-        return _load(path, document)
-    except Problem as problem:
-        raise ScenarioError(path, str(problem)) from None
+    return load_toml(path, ScenarioError, "scenario", _load)
 
 
 def _load(path: Path, document: dict) -> ScenarioFile:

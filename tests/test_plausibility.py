@@ -366,7 +366,7 @@ def test_fit_refuses_a_pulse_that_never_decelerates(camry, model):
     flipped = condition(dataclasses.replace(trace, values=-trace.values), cfc=None)
     with pytest.raises(FitError) as error:
         jaxcrash.fit(flipped, model)
-    assert one_line(error).startswith("test 10146 curve(s) 93:") and "never decelerates" in one_line(error)
+    assert one_line(error).startswith("v10146.093 (test 10146) curve(s) 93:") and "never decelerates" in one_line(error)
 
 
 def test_fit_refuses_step_inputs(camry):

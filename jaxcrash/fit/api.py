@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 import sys
+from pathlib import Path
 from functools import lru_cache
 from collections.abc import Mapping, Sequence
 from typing import Any
@@ -243,7 +244,10 @@ def fit_arrays(t, accel, model: str, *, v0: float, mass: float | None = None, cf
 
 
 def _describe(pulse: Pulse) -> str:
-    return f"test {pulse.test_id} curve(s) {', '.join(map(str, pulse.channels))}"
+    """Where a fit's problem lies, for its one-line message: the channel files and curves."""
+    files = ", ".join(dict.fromkeys(Path(source).name for source in pulse.sources))
+    test = "" if pulse.test_id is None else f" (test {pulse.test_id})"
+    return f"{files}{test} curve(s) {', '.join(map(str, pulse.channels))}"
 
 
 def _fit_arrays(model, t, accel, velocity, crush, measured, *, v0, mass, where, window=None, cfc=None,
