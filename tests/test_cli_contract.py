@@ -92,25 +92,27 @@ def test_a_pulse_plot_into_the_test_folder_is_refused(capsys, workspace, scratch
 # --------------------------------------------------------------------------- 1. all outputs or none
 
 
-def _failing_png(figure):
+def _failing(content):
+    """A renderer that writes part of its file, then finds the disk full."""
     def render(stream):
-        stream.write(b"\x89PNG partial")
+        stream.write(b"partial")
         raise OSError(errno.ENOSPC, "No space left on device")
     return render
 
 
 @pytest.mark.parametrize("command", ["compare", "demo"])
-def test_a_failed_output_leaves_no_other_output(capsys, monkeypatch, scratch, command):
-    monkeypatch.setattr(cli, "_png", _failing_png)
+@pytest.mark.parametrize("failing", ["_png", "_json"])
+def test_a_failed_output_leaves_no_other_output(capsys, monkeypatch, scratch, command, failing):
+    monkeypatch.setattr(cli, failing, _failing)
     plot, document = scratch / "p.png", scratch / "p.json"
     line = assert_one_line_error(*_drop_stdout(run(capsys, command, "--plot", plot, "--json", document)),
                                  "No space left on device")
-    assert str(plot) in line
+    assert str(plot if failing == "_png" else document) in line
     assert list(scratch.iterdir()) == []
 
 
 def test_a_failed_case_plot_leaves_no_json(capsys, monkeypatch, workspace, scratch):
-    monkeypatch.setattr(cli, "_png", _failing_png)
+    monkeypatch.setattr(cli, "_png", _failing)
     case = scratch / "case.toml"
     case.write_text(_case(workspace / "v10146", 'json = "fit.json"\nplot = "fit.png"'), encoding="utf-8")
     assert_one_line_error(*_drop_stdout(run(capsys, "fit", case)), "fit.png", "[output] plot")
