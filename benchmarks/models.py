@@ -25,7 +25,7 @@ jax.config.update("jax_enable_x64", True)
 import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 
-from jaxcrash.demo import DemoCase  # noqa: E402
+from jaxcrash.app.barrier_case import DemoCase  # noqa: E402
 from jaxcrash.models import MODELS  # noqa: E402
 
 RESULTS = Path(__file__).parent / "results" / "models.json"

@@ -14,7 +14,7 @@ jax.config.update("jax_enable_x64", True)
 
 import jax.numpy as jnp  # noqa: E402
 
-from jaxcrash.demo import DemoCase  # noqa: E402
+from jaxcrash.app.barrier_case import DemoCase  # noqa: E402
 from jaxcrash.models import MODELS  # noqa: E402
 
 QUANTITIES = ("dynamic_crush", "peak_accel", "delta_v")

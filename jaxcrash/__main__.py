@@ -1,6 +1,6 @@
-"""CLI layer: ``python -m jaxcrash``, the same as the ``jaxcrash`` command."""
+"""``python -m jaxcrash``, the same as the ``jaxcrash`` command."""
 
-from .cli import main
+from .app.cli import main
 
 if __name__ == "__main__":
     raise SystemExit(main())

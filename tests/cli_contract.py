@@ -7,7 +7,7 @@ from __future__ import annotations
 import hashlib
 from pathlib import Path
 
-from jaxcrash.cli import main
+from jaxcrash.app.cli import main
 
 
 def run(capsys, *argv) -> tuple[int, str, str]:

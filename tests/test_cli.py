@@ -15,7 +15,7 @@ import pytest
 from matplotlib import image
 
 import jaxcrash
-from jaxcrash.demo import DemoCase, run_demo
+from jaxcrash.app.barrier_case import DemoCase, run_demo
 from jaxcrash.models import MODELS
 from jaxcrash.units import STANDARD_GRAVITY, to_g
 

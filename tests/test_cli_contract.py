@@ -15,7 +15,10 @@ import warnings
 import numpy as np
 import pytest
 
-import jaxcrash.cli as cli
+import jaxcrash.app.cli as cli
+from jaxcrash.app import compare, fitting, measured
+from jaxcrash.app.inputs import data_root
+from jaxcrash.io import DataError
 from jaxcrash.units import STANDARD_GRAVITY
 
 from cli_contract import assert_one_line_error, run, snapshot, temporaries
@@ -68,7 +71,7 @@ def test_an_output_on_an_input_is_refused_before_any_work(capsys, workspace, scr
     (scratch / "link.json").symlink_to(workspace / "v10146" / "v10146.093")
     (scratch / "b.png").symlink_to(scratch / "a.json")
     case = scratch / "case.toml"
-    case.write_text(_case(workspace / "v10146", output.format(ws=workspace, data=cli.data_root())),
+    case.write_text(_case(workspace / "v10146", output.format(ws=workspace, data=data_root())),
                     encoding="utf-8")
     inputs = snapshot(scratch)
     assert_one_line_error(*run(capsys, "fit", case), where)
@@ -101,18 +104,18 @@ def _failing(content):
 
 
 @pytest.mark.parametrize("command", ["compare", "demo"])
-@pytest.mark.parametrize("failing", ["_png", "_json"])
+@pytest.mark.parametrize("failing", ["png", "json_content"])
 def test_a_failed_output_leaves_no_other_output(capsys, monkeypatch, scratch, command, failing):
-    monkeypatch.setattr(cli, failing, _failing)
+    monkeypatch.setattr(compare if command == "compare" else fitting, failing, _failing)
     plot, document = scratch / "p.png", scratch / "p.json"
     line = assert_one_line_error(*_drop_stdout(run(capsys, command, "--plot", plot, "--json", document)),
                                  "No space left on device")
-    assert str(plot if failing == "_png" else document) in line
+    assert str(plot if failing == "png" else document) in line
     assert list(scratch.iterdir()) == []
 
 
 def test_a_failed_case_plot_leaves_no_json(capsys, monkeypatch, workspace, scratch):
-    monkeypatch.setattr(cli, "_png", _failing)
+    monkeypatch.setattr(fitting, "png", _failing)
     case = scratch / "case.toml"
     case.write_text(_case(workspace / "v10146", 'json = "fit.json"\nplot = "fit.png"'), encoding="utf-8")
     assert_one_line_error(*_drop_stdout(run(capsys, "fit", case)), "fit.png", "[output] plot")
@@ -233,17 +236,17 @@ def test_help_still_prints_the_usage(capsys):
 
 
 def test_one_refused_model_does_not_stop_the_others(capsys, monkeypatch, workspace):
-    real_fit = cli.fit_pulse
+    real_fit = fitting.fit_pulse
 
     def fit_refusing_halfsine(pulse, name, **options):
         if name == "halfsine":
-            raise cli.FitError("sled.csv: halfsine: no physical start (for this test)")
+            raise fitting.FitError("sled.csv: halfsine: no physical start (for this test)")
         return real_fit(pulse, name, **options)
 
-    monkeypatch.setattr(cli, "fit_pulse", fit_refusing_halfsine)
-    monkeypatch.setattr(cli, "fittable_models", lambda: ["halfsine", "triangular"])
+    monkeypatch.setattr(fitting, "fit_pulse", fit_refusing_halfsine)
+    monkeypatch.setattr(fitting, "fittable_models", lambda: ["halfsine", "triangular"])
     status, out, err = run(capsys, "fit", workspace / "sled.csv", "--channel", 1, "--speed-kmh", 56, "--cfc", "none")
-    assert status == cli.NOT_CONVERGED
+    assert status == fitting.NOT_CONVERGED
     assert "halfsine: not fitted: sled.csv: halfsine: no physical start" in out
     assert any(line.split()[:2] == ["triangular", "yes"] for line in out.splitlines())
     assert err.strip().splitlines() == ["jaxcrash: fit did not converge: halfsine: not fitted "
@@ -257,20 +260,20 @@ def test_warnings_do_not_lengthen_an_error(capsys, monkeypatch, workspace):
     def noisy_read(path):
         np.float64(1e308) * np.float64(10.0)  # an overflow RuntimeWarning
         warnings.warn("a library warning", UserWarning, stacklevel=1)
-        raise cli.DataError(str(path), "unusable for this test")
+        raise DataError(str(path), "unusable for this test")
 
-    monkeypatch.setattr(cli, "read_test", noisy_read)
+    monkeypatch.setattr(measured, "read_test", noisy_read)
     assert_one_line_error(*run(capsys, "info", workspace / "sled.csv"), "unusable for this test")
 
 
 def test_a_warning_after_a_command_that_ran_is_one_line(capsys, monkeypatch, workspace):
-    real_read = cli.read_test
+    real_read = measured.read_test
 
     def read_with_warning(path):
         warnings.warn("first line\nsecond line", UserWarning, stacklevel=1)
         return real_read(path)
 
-    monkeypatch.setattr(cli, "read_test", read_with_warning)
+    monkeypatch.setattr(measured, "read_test", read_with_warning)
     status, out, err = run(capsys, "info", workspace / "sled.csv")
     assert status == 0 and "sled accel" in out
     assert err.splitlines() == ["jaxcrash: warning: first line second line"]
@@ -280,7 +283,7 @@ def test_an_internal_error_is_one_line_with_the_traceback_on_request(capsys, mon
     def broken(path):
         raise ZeroDivisionError("division by zero")
 
-    monkeypatch.setattr(cli, "read_test", broken)
+    monkeypatch.setattr(measured, "read_test", broken)
     status, out, err = run(capsys, "info", workspace / "sled.csv")
     assert status == cli.INTERNAL_ERROR and out == ""
     assert err.strip().splitlines() == [

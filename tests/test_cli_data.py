@@ -13,7 +13,7 @@ import sys
 import numpy as np
 import pytest
 
-from jaxcrash.cli import main
+from jaxcrash.app.cli import main
 from jaxcrash.io import read_ev5
 from jaxcrash.signal import barrier_force, condition
 from jaxcrash.units import STANDARD_GRAVITY

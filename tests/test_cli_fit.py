@@ -14,7 +14,7 @@ import sys
 import numpy as np
 import pytest
 
-from jaxcrash.cli import main
+from jaxcrash.app.cli import main
 from jaxcrash.fit import fittable_models
 
 from data_root import REPO, nhtsa_test_dir

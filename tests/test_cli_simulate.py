@@ -15,8 +15,8 @@ from pathlib import Path
 import pytest
 from data_root import REPO
 
-from jaxcrash.cli import main
-from jaxcrash.scenarios import SWEEPABLE, load_scenario
+from jaxcrash.app.cli import main
+from jaxcrash.app.scenarios import SWEEPABLE, load_scenario
 
 EXAMPLES = REPO / "examples"
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"

@@ -33,8 +33,8 @@ def test_batch_fit_example_tracks_the_macmillan_peak_time():
 
 
 def _contour_example(name):
-    from jaxcrash.scenarios import load_scenario, run_scenario
-    from jaxcrash.simulate_report import simulate_document
+    from jaxcrash.app.scenarios import load_scenario, run_scenario
+    from jaxcrash.app.simulate import simulate_document
 
     scenario_file = load_scenario(EXAMPLES / f"{name}.toml")
     return scenario_file, simulate_document(scenario_file, run_scenario(scenario_file))

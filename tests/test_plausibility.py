@@ -34,13 +34,13 @@ from test_mme import channel_lines, field, write_mme
 from test_mme import make_spec as mme_spec
 
 import jaxcrash
-from jaxcrash.cli import main
+from jaxcrash.app.cli import main
 from jaxcrash.fit import REASONS, FitError, fit_arrays, fittable_models
 from jaxcrash.io import DataError, read_csv, read_ev5, read_mme, read_test
 from jaxcrash.limits import MASS_RANGE_KG, SPEED_RANGE_MPS
 from jaxcrash.models import get as get_model
 from jaxcrash.models import halfsine
-from jaxcrash.pulse_report import pulse_document, pulse_text
+from jaxcrash.app.measured import pulse_document, pulse_text
 from jaxcrash.signal import condition, pulse_check, pulse_metrics
 from jaxcrash.signal.plausibility import RESTITUTION_TOLERANCE
 

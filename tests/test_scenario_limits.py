@@ -19,7 +19,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from test_cli_simulate import _vehicle_b, small
 
-from jaxcrash.cli import main
+from jaxcrash.app.cli import main
 from jaxcrash.contour import (
     ContourError,
     body,
@@ -47,7 +47,7 @@ from jaxcrash.contour.vehicle import (
 )
 from jaxcrash.io import read_ev5
 from jaxcrash.limits import MASS_RANGE_KG, SPEED_RANGE_MPS
-from jaxcrash.scenarios import ScenarioError, load_scenario, run_scenario, run_sweep
+from jaxcrash.app.scenarios import ScenarioError, load_scenario, run_scenario, run_sweep
 
 MASS = 1500.0
 #: The lines of small()'s vehicle B that make it a rounded rectangle (to swap for a polygon).

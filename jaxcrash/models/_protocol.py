@@ -8,7 +8,12 @@ A model is a module with
 - ``response(params, t, *, v0, mass=None) -> (x, v, a)``: crush, velocity and acceleration at
   the times ``t`` (s), before, during and after contact;
 - ``characteristics(params, *, v0, mass=None) -> dict``: the pulse quantities of
-  ``CHARACTERISTIC_UNITS``, closed forms where they exist.
+  ``CHARACTERISTIC_UNITS``, closed forms where they exist;
+- ``barrier_params(*, v0, mass, restitution) -> Params``: a representative rigid-barrier pulse
+  of that impact (``jaxcrash compare`` and the sensitivity examples evaluate every model on it);
+- to be fittable, ``BOUNDS`` (the (low, high) domain of each parameter) and
+  ``initial_params(measured, *, v0, mass=None) -> Params`` (a physical start from a measured
+  pulse's characteristics); optionally ``extra_quantities``/``EXTRA_UNITS``.
 
 Sign convention (the one place it is defined; docs/ARCHITECTURE.md repeats it):
 x is the crush, the vehicle's displacement into the barrier along its direction of travel, and
@@ -58,6 +63,8 @@ class Model(Protocol):
     def response(self, params: Any, t: Any, *, v0: Any, mass: Any = None) -> Kinematics: ...
 
     def characteristics(self, params: Any, *, v0: Any, mass: Any = None) -> dict[str, Array]: ...
+
+    def barrier_params(self, *, v0: float, mass: float, restitution: float) -> Any: ...
 
 
 def require_mass(model_name: str, mass: Any) -> Array:

@@ -16,7 +16,12 @@ import jax
 import jax.numpy as jnp
 from jax.typing import ArrayLike
 
-from ._protocol import Kinematics, assemble_characteristics, extend_beyond_contact, require_mass
+from ._protocol import (
+    Kinematics,
+    assemble_characteristics,
+    extend_beyond_contact,
+    require_mass,
+)
 
 NAME = "campbell"
 NEEDS_MASS = True
@@ -130,6 +135,17 @@ def pair_restitution_linear(k1: ArrayLike, eps1: ArrayLike, k2: ArrayLike, eps2:
 def equivalent_test_speed(ees: ArrayLike, restitution: ArrayLike) -> jax.Array:
     """ETS = EES/√(1 − ε²) (3.34)."""
     return jnp.asarray(ees) / jnp.sqrt(1.0 - jnp.asarray(restitution) ** 2)
+
+
+#: The plastic front of the representative barrier pulse reaches its dynamic crush at 70 ms.
+BARRIER_T_DYNAMIC_CRUSH_S = 0.070
+
+
+def barrier_params(*, v0: float, mass: float, restitution: float) -> Params:
+    """A representative rigid-barrier pulse (70 ms to dynamic crush): k = m·ω² with
+    t_X = π/(2ω) (3.26). Campbell is plastic (ε = 0) whatever ``restitution`` asks."""
+    omega = 0.5 * math.pi / BARRIER_T_DYNAMIC_CRUSH_S
+    return Params(k=mass * omega**2)
 
 
 #: Physical domain of each parameter, for the fitter's smooth reparametrisation.

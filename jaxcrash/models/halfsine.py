@@ -79,6 +79,15 @@ def params_from_delta_v(delta_v: ArrayLike, duration: ArrayLike) -> Params:
     return Params(P=jnp.pi * jnp.abs(delta_v) / (2.0 * duration), T=duration)
 
 
+#: Duration of the representative barrier pulse.
+BARRIER_T_S = 0.080
+
+
+def barrier_params(*, v0: float, mass: float, restitution: float) -> Params:
+    """A representative rigid-barrier pulse: ΔV = −V(1 + ε) over 80 ms (3.98)."""
+    return params_from_delta_v(-v0 * (1.0 + restitution), BARRIER_T_S)
+
+
 #: Physical domain of each parameter, for the fitter's smooth reparametrisation.
 BOUNDS = {"P": (0.0, math.inf), "T": (0.0, math.inf)}
 

@@ -23,7 +23,12 @@ import numpy as np
 from jax.typing import ArrayLike
 
 from ._numerics import as_inexact, bracketed_root, polynomial
-from ._protocol import Kinematics, assemble_characteristics, extend_beyond_contact, require_mass
+from ._protocol import (
+    Kinematics,
+    assemble_characteristics,
+    extend_beyond_contact,
+    require_mass,
+)
 from .campbell import effective_mass, series_stiffness
 
 NAME = "kelvin"
@@ -244,6 +249,16 @@ def effective_params(first: Params, second: Params) -> Params:
     :func:`jaxcrash.models.campbell.effective_mass`. Exact only when c1/k1 = c2/k2."""
     return Params(k=series_stiffness(first.k, second.k), c=series_stiffness(first.c, second.c))
 
+
+
+#: Kelvin's pulse jumps to its peak at t = 0, so the representative barrier pulse gets a long
+#: contact (110 ms) to keep that peak near 55 g at 56 km/h.
+BARRIER_T_END_S = 0.110
+
+
+def barrier_params(*, v0: float, mass: float, restitution: float) -> Params:
+    """A representative rigid-barrier pulse of restitution ε over 110 ms (3.62, 3.72)."""
+    return params_from_restitution(restitution, BARRIER_T_END_S, mass)
 
 
 #: Physical domain of each parameter, for the fitter's smooth reparametrisation.

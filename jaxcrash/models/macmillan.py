@@ -154,6 +154,18 @@ def peak_force(params: Params, *, v0: ArrayLike, mass: ArrayLike) -> jax.Array:
     return mass * peak_magnitude(params, v0)
 
 
+#: Duration and structural index β0 ≈ 2 of the representative barrier pulse.
+BARRIER_T_S = 0.080
+BARRIER_BETA0 = 2.0
+
+
+def barrier_params(*, v0: float, mass: float, restitution: float) -> Params:
+    """A representative rigid-barrier pulse of restitution ε over 80 ms, with the shape
+    exponent β = β0 − (β0 − 1)ε (3.136)."""
+    beta = BARRIER_BETA0 - (BARRIER_BETA0 - 1.0) * restitution
+    return Params(beta=beta, T=BARRIER_T_S, eps=restitution)
+
+
 #: Physical domain of each parameter, for the fitter's smooth reparametrisation (the upper
 #: bound β < 2/ε − 1 is not imposed: beyond it C < 0, still a valid pulse shape).
 BOUNDS = {"beta": (1.0, math.inf), "T": (0.0, math.inf), "eps": (0.0, 1.0)}

@@ -13,13 +13,19 @@ Pure JAX; sign convention in ``jaxcrash.models._protocol``.
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
 from jax.typing import ArrayLike
 
-from ._protocol import Kinematics, assemble_characteristics, extend_beyond_contact, require_mass
+from ._protocol import (
+    Kinematics,
+    assemble_characteristics,
+    extend_beyond_contact,
+    require_mass,
+)
 
 NAME = "mchenry"
 NEEDS_MASS = True
@@ -119,3 +125,21 @@ def characteristics(params: Params, *, v0: ArrayLike, mass: ArrayLike | None = N
         peak_accel=-v0 * omega_load,
         t_peak=t_x,
     )
+
+
+#: The representative barrier pulse: the chapter's defaults γ ≈ 0.6–0.8, β ≈ 1; its rebound on
+#: the softer unloading spring lasts t_X/γ, so t_X = 48 ms ends contact at 108 ms.
+BARRIER_GAMMA = 0.8
+BARRIER_BETA = 1.0
+BARRIER_T_DYNAMIC_CRUSH_S = 0.048
+
+
+def barrier_params(*, v0: float, mass: float, restitution: float) -> Params:
+    """A representative rigid-barrier pulse of restitution ε: k1 = m·ω1² with t_X = π/(2ω1),
+    and x0 from ε = γ(1 − C/X) (3.36) with C = β(X − x0) (3.42)."""
+    omega_load = 0.5 * math.pi / BARRIER_T_DYNAMIC_CRUSH_S
+    dynamic_crush = v0 / omega_load
+    residual_fraction = 1.0 - restitution / BARRIER_GAMMA  # C/X
+    x0 = dynamic_crush * (1.0 - residual_fraction / BARRIER_BETA)
+    return Params(k1=mass * omega_load**2, gamma=BARRIER_GAMMA, beta=BARRIER_BETA, x0=x0)
+

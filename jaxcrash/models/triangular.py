@@ -87,6 +87,16 @@ def params_from_delta_v(delta_v: ArrayLike, duration: ArrayLike, k_peak: ArrayLi
     return Params(P=2.0 * jnp.abs(delta_v) / duration, T=duration, k_peak=k_peak)
 
 
+#: Duration and peak position of the representative barrier pulse.
+BARRIER_T_S = 0.090
+BARRIER_K_PEAK = 0.4
+
+
+def barrier_params(*, v0: float, mass: float, restitution: float) -> Params:
+    """A representative rigid-barrier pulse: ΔV = −V(1 + ε) over 90 ms, peak at 0.4·T."""
+    return params_from_delta_v(-v0 * (1.0 + restitution), BARRIER_T_S, BARRIER_K_PEAK)
+
+
 #: Physical domain of each parameter, for the fitter's smooth reparametrisation.
 BOUNDS = {"P": (0.0, math.inf), "T": (0.0, math.inf), "k_peak": (0.0, 1.0)}
 

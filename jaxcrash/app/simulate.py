@@ -19,18 +19,33 @@ back, as in a frontal impact; 90 pushes it to its left).
 
 from __future__ import annotations
 
+import argparse
 import math
+import sys
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 from matplotlib.figure import Figure
 
-from . import __version__
-from .contour import CollisionRun, deformed_contour, point_acceleration
-from .contour.collision import energy_error
+from .. import __version__
+from ..contour import CollisionRun, deformed_contour, point_acceleration
+from ..contour.collision import energy_error
+from ..signal import cfc_filter
+from ..units import STANDARD_GRAVITY, to_kmh
+from .outputs import (
+    Input,
+    check_outputs,
+    given,
+    json_text,
+    optional,
+    png,
+    protected,
+    show,
+    test_inputs,
+    write_all,
+)
 from .scenarios import ScenarioFile, sweep_row
-from .signal import cfc_filter
-from .units import STANDARD_GRAVITY, to_kmh
 
 
 def _number(value: Any) -> Any:
@@ -352,6 +367,50 @@ def plot_sweep(scenario_file: ScenarioFile, document: dict[str, Any]) -> Figure:
     note = "" if separated.all() else " (hollow: not separated by the end)"
     figure.suptitle(f"{scenario_file.title}\n{len(values)} runs{note}", fontsize=11)
     return figure
+
+
+
+# --------------------------------------------------------------------------- the command
+
+
+def run_simulate(args: argparse.Namespace) -> int:
+    from ..contour import ContourError
+    from .scenarios import ScenarioError, load_scenario, run_scenario, run_sweep
+    from .simulate import (
+        plot_simulation,
+        plot_sweep,
+        simulate_document,
+        simulate_text,
+        sweep_document,
+        sweep_text,
+    )
+
+    plot = optional(args.plot, "--plot", ".png")
+    scenario_input = Input(Path(args.scenario), "the scenario file")
+    check_outputs(given(plot), protected(scenario_input))
+    scenario_file = load_scenario(args.scenario)
+    tests = (source for path in scenario_file.tests for source in test_inputs(path))
+    check_outputs(given(plot), protected(scenario_input, *tests))
+    try:
+        if scenario_file.sweep is not None:
+            batch = run_sweep(scenario_file)
+            document = sweep_document(scenario_file, batch)
+            text = sweep_text(document)
+            figure = lambda: plot_sweep(scenario_file, document)  # noqa: E731
+        else:
+            run = run_scenario(scenario_file, record_nodes=plot is not None)
+            document = simulate_document(scenario_file, run)
+            text = simulate_text(document)
+            figure = lambda: plot_simulation(scenario_file, run, document)  # noqa: E731
+    except ContourError as error:  # the loader checks first; kept as a backstop
+        raise ScenarioError(args.scenario, str(error)) from None
+    show(json_text(document) if args.json else text)
+    if plot is not None:
+        write_all([(plot, lambda: png(figure()))], sys.stderr if args.json else sys.stdout)
+    return 0
+
+
+# --------------------------------------------------------------------------- arguments
 
 
 __all__ = ["plot_simulation", "plot_sweep", "run_summary", "simulate_document", "simulate_text", "sweep_document",

@@ -28,9 +28,12 @@ from pathlib import Path
 
 import numpy as np
 
-from .demo import DemoCase
-from .fit import fittable_models
-from .fit.problem import LOSSES
+from ..fit import fittable_models
+from ..fit.problem import LOSSES
+from ..models import mchenry
+from ..signal import Pulse, cfc_filter, kinematics, pulse_metrics
+from ..units import STANDARD_GRAVITY
+from .barrier_case import DemoCase
 from .inputs import (
     InputFileError,
     Problem,
@@ -42,9 +45,6 @@ from .inputs import (
     table_of,
     vector,
 )
-from .models import mchenry
-from .signal import Pulse, cfc_filter, kinematics, pulse_metrics
-from .units import STANDARD_GRAVITY
 
 
 class CaseError(InputFileError):
@@ -149,7 +149,7 @@ def synthetic_pulse(seed: int = 2026) -> Pulse:
     metrics = {k: (bool(v) if k == "pulse_complete" else float(v))
                for k, v in pulse_metrics(t, filtered, v0=case.speed_mps).items()}
     return Pulse(test_id="SYNTHETIC (McHenry bilinear front + 1 g noise, not a real test)", channels=(1,),
-                 names=("synthetic McHenry pulse",), sources=("jaxcrash.cases.synthetic_pulse",),
+                 names=("synthetic McHenry pulse",), sources=("jaxcrash.app.fit_cases.synthetic_pulse",),
                  vehicle_number=1, mass_kg=case.mass_kg, impact_speed_mps=case.speed_mps,
                  sample_rate_hz=1e4, cfc=60, standard="j211", time_zero_s=0.0, bias_mps2=0.0,
                  time_s=t, raw_accel_mps2=raw, accel_mps2=filtered, velocity_mps=velocity,

@@ -1,22 +1,34 @@
 """Report layer: tables, JSON documents and comparison plots of model results.
 
-Results arrive in SI (``jaxcrash.models`` characteristics, :class:`jaxcrash.demo.DemoResult`);
+Results arrive in SI (``jaxcrash.models`` characteristics, :class:`jaxcrash.app.barrier_case.DemoResult`);
 this layer is where times become ms, crush mm, accelerations g and speeds km/h, and it labels
 every number with its unit. Figures are returned, not written:
-the command line writes every output of a command at once (:mod:`jaxcrash.outputs`).
+the command line writes every output of a command at once (:mod:`jaxcrash.app.outputs`).
 """
 
 from __future__ import annotations
 
+import argparse
+import sys
 from collections.abc import Callable, Mapping
 from typing import Any
 
 from matplotlib.figure import Figure
 
-from . import __version__
-from .demo import DemoResult
-from .models import CHARACTERISTIC_UNITS, MODELS
-from .units import to_g, to_kmh
+from .. import __version__
+from ..models import CHARACTERISTIC_UNITS, MODELS
+from ..units import to_g, to_kmh
+from .barrier_case import DemoCase, DemoResult, run_demo
+from .outputs import (
+    Output,
+    check_outputs,
+    given,
+    json_content,
+    optional,
+    png,
+    protected,
+    write_all,
+)
 
 
 def _to_ms(seconds: float) -> float:
@@ -153,3 +165,24 @@ def plot_comparison(result: DemoResult) -> Figure:
     )
 
     return figure
+
+
+# --------------------------------------------------------------------------- the command
+
+
+def run_compare(args: argparse.Namespace) -> int:
+    plot, json_output = Output(args.plot, "--plot", ".png"), optional(args.json, "--json", ".json")
+    check_outputs(given(plot, json_output), protected())
+
+    case = DemoCase()
+    result = run_demo(case)
+    print(
+        f"Rigid barrier: {case.mass_kg:.0f} kg at {to_kmh(case.speed_mps):.1f} km/h, "
+        f"target restitution {case.restitution:.2f} (dV = {to_kmh(case.delta_v_mps):.1f} km/h)"
+    )
+    print(characteristics_table({name: run.characteristics for name, run in result.runs.items()}))
+    files = [(plot, lambda: png(plot_comparison(result)))]
+    if json_output is not None:
+        files.append((json_output, lambda: json_content(json_document(result))))
+    write_all(files, sys.stdout)
+    return 0

@@ -24,6 +24,10 @@ else:  # pragma: no cover - exercised on Python 3.10 only
     import tomli as tomllib
 
 
+class UsageError(Exception):
+    """Bad arguments found after parsing (a --fix value, a window); one line."""
+
+
 class InputFileError(ValueError):
     """An input file that cannot be used; ``str()`` is ``"<file>: <problem>"`` (one line)."""
 

@@ -10,17 +10,30 @@ them as "—" below a ``warning:`` line per finding.
 
 from __future__ import annotations
 
+import argparse
 import math
+import sys
 import textwrap
 from typing import Any
 
 import numpy as np
 from matplotlib.figure import Figure
 
-from . import __version__
-from .io import Test
-from .signal import BarrierForce, Pulse, force_crush
-from .units import STANDARD_GRAVITY, to_g, to_kmh
+from .. import __version__
+from ..io import Test, read_test
+from ..signal import BarrierForce, Pulse, force_crush
+from ..units import STANDARD_GRAVITY, from_kmh, to_g, to_kmh
+from .outputs import (
+    check_outputs,
+    given,
+    json_text,
+    optional,
+    png,
+    protected,
+    show,
+    test_inputs,
+    write_all,
+)
 
 
 def _number(value: Any) -> Any:
@@ -305,3 +318,39 @@ def plot_pulse(pulse: Pulse, barrier: BarrierForce | None = None) -> Figure:
         f"{to_kmh(pulse.impact_speed_mps):.1f} km/h, {_text(pulse.mass_kg, '{:.0f}')} kg{warnings}",
         fontsize=12 if not warnings else 9)
     return figure
+
+
+# --------------------------------------------------------------------------- the command
+
+
+def run_info(args: argparse.Namespace) -> int:
+    from .measured import info_document, info_text
+
+    test = read_test(args.path)
+    show(json_text(info_document(test)) if args.json else info_text(test))
+    return 0
+
+
+def speed_mps(args: argparse.Namespace) -> float | None:
+    return None if args.speed_kmh is None else from_kmh(args.speed_kmh)
+
+
+def run_pulse(args: argparse.Namespace) -> int:
+    from ..signal import barrier_force, condition
+    from .measured import plot_pulse, pulse_document, pulse_text
+
+    plot = optional(args.plot, "--plot", ".png")
+    check_outputs(given(plot), protected(*test_inputs(args.path)))
+    test = read_test(args.path)
+    traces = [test.trace(curve) for curve in args.channel]
+    cfc = None if args.cfc == "none" else int(args.cfc)
+    pulse = condition(
+        traces, cfc=cfc, standard=args.standard, time_zero=args.time_zero,
+        remove_pre_impact_bias=not args.no_bias, impact_speed_mps=speed_mps(args), mass_kg=args.mass_kg,
+    )
+    # The barrier's load cells belong to a barrier test's vehicle; skip them for a struck car.
+    barrier = barrier_force(test, cfc=cfc, standard=args.standard) if test.barrier is not None else None
+    show(json_text(pulse_document(pulse, barrier)) if args.json else pulse_text(pulse, barrier))
+    if plot is not None:
+        write_all([(plot, lambda: png(plot_pulse(pulse, barrier)))], sys.stderr if args.json else sys.stdout)
+    return 0

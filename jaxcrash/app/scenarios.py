@@ -82,7 +82,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .contour import (
+from ..contour import (
     CLASS_NAMES,
     ContourError,
     Scenario,
@@ -95,14 +95,18 @@ from .contour import (
     vehicle_from_polygon,
     vehicle_from_test,
 )
-from .contour.collision import (
+from ..contour.collision import (
     ROD_TOLERANCE,
     CollisionRun,
     check_node_count,
     check_scenario,
     history_bytes,
 )
-from .contour.vehicle import check_axles, polygon_centroid
+from ..contour.vehicle import check_axles, polygon_centroid
+from ..io import DataError
+from ..limits import MASS_RANGE_KG, SPEED_RANGE_MPS, out_of_range
+from ..progress import progress_bar
+from ..units import from_kmh, to_kmh
 from .inputs import (
     InputFileError,
     Problem,
@@ -116,10 +120,6 @@ from .inputs import (
     table_of,
     vector,
 )
-from .io import DataError
-from .limits import MASS_RANGE_KG, SPEED_RANGE_MPS, out_of_range
-from .progress import progress_bar
-from .units import from_kmh, to_kmh
 
 TOP_KEYS = ("title", "simulation", "vehicle", "sweep")
 SIMULATION_KEYS = ("dt_s", "duration_s", "steps", "max_steps", "contact_friction", "rod_tolerance")
@@ -363,7 +363,7 @@ def _test_vehicle(table, where, base, tests, law, inertia) -> _Built:
         if not path.exists():
             raise Problem(f"{where}: test {reference!r}: {path} does not exist (the data root is "
                            f"{data_root()}; set JAXCRASH_DATA, or give a path relative to this file)")
-        from .io import read_test
+        from ..io import read_test
 
         try:
             tests[path] = read_test(path)

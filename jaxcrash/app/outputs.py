@@ -20,6 +20,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import IO, Any
 
+from .inputs import data_root
+
 #: Default limits where the file system does not say (Linux's NAME_MAX and PATH_MAX).
 _NAME_MAX = 255
 _PATH_MAX = 4096
@@ -187,4 +189,46 @@ def _default_file_mode() -> int:
     return 0o666 & ~umask
 
 
-__all__ = ["Input", "Output", "OutputPathError", "check_outputs", "json_text", "test_inputs", "write_outputs"]
+# --------------------------------------------------------------------------- for the commands
+
+
+def protected(*inputs: Input) -> list[Input]:
+    """The inputs of a command, and the data root, which every command may read."""
+    return [*inputs, Input(data_root(), "the data root (JAXCRASH_DATA)")]
+
+
+def png(figure) -> Callable[[IO[bytes]], None]:
+    """A renderer of ``figure`` (matplotlib) as PNG, for :func:`write_outputs`."""
+    return lambda stream: figure.savefig(stream, format="png")
+
+
+def json_content(document: dict) -> Callable[[IO[bytes]], None]:
+    """A renderer of ``document`` as strict JSON (:func:`json_text`)."""
+    text = json_text(document)
+    return lambda stream: stream.write(text.encode("utf-8"))
+
+
+def write_all(files: Sequence[tuple[Output, Callable[[], Callable[[IO[bytes]], None]]]], notice: IO[str]) -> None:
+    """Renders and writes every output at once (none on failure), then says what was written."""
+    write_outputs([(output, make()) for output, make in files])
+    for output, _ in files:
+        print(f"wrote {output.path}", file=notice)
+
+
+def show(text: str) -> None:
+    """A command's report on stdout (JSON text ends in a newline already)."""
+    print(text, end="" if text.endswith("\n") else "\n")
+
+
+def optional(path, option: str, suffix: str) -> Output | None:
+    """The :class:`Output` of an option given, or None."""
+    return None if path is None else Output(str(path), option, suffix)
+
+
+def given(*outputs: Output | None) -> list[Output]:
+    """The outputs that were asked for."""
+    return [output for output in outputs if output is not None]
+
+
+__all__ = ["Input", "Output", "OutputPathError", "check_outputs", "given", "json_content", "json_text", "optional",
+           "png", "protected", "show", "test_inputs", "write_all", "write_outputs"]

@@ -1,0 +1,272 @@
+"""Application layer, the command line: the parser of ``jaxcrash``, ``main``, and the one-line
+error contract; each command runs in the module of its family (imported only when it runs).
+
+- ``jaxcrash demo`` fits every model to NHTSA test 10146 (or a labelled synthetic pulse when
+  the data root lacks it) and prints the comparison (:mod:`.fitting`, :mod:`.fit_cases`).
+- ``jaxcrash fit PATH --channel N [--model NAME|all]`` or ``jaxcrash fit CASE.toml`` fits
+  models to measured data; exit status 3 when a fit does not converge.
+- ``jaxcrash compare`` runs every model on the default rigid-barrier case (:mod:`.compare`),
+  prints the characteristics table and writes the comparison plot and, on request, a JSON
+  file.
+- ``jaxcrash info PATH`` summarises a measured test (header, vehicles, channel table).
+- ``jaxcrash pulse PATH --channel N [...]`` conditions one channel or the mean of several and
+  prints the pulse metrics (:mod:`.measured`).
+- ``jaxcrash simulate SCENARIO.toml [--plot FILE.png] [--json]`` runs a two-vehicle contour
+  crash (or the batch of its ``[sweep]``) from a scenario file (:mod:`.simulate`,
+  :mod:`.scenarios`).
+
+Output paths are checked before anything is computed, and bad data is reported as it is
+found; either ends the command with one line ``jaxcrash: error: <file>: <problem>`` on stderr
+and exit status 2, with nothing written. The command enables float64 in JAX at start-up.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import math
+import os
+import sys
+import warnings
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+import jax
+
+from .. import __version__
+from ..fit import FitError, fittable_models
+from ..fit.problem import LOSSES, SOLVERS
+from ..io import DataError
+from ..limits import MASS_RANGE_KG, SPEED_RANGE_MPS
+from ..units import to_kmh
+from .inputs import InputFileError, UsageError
+from .outputs import OutputPathError
+
+#: Exit status for bad input, as argparse uses for usage errors.
+USAGE_ERROR = 2
+#: Exit status of an error in jaxcrash itself (a bug: please report it).
+INTERNAL_ERROR = 1
+#: The most solver steps ``--max-steps`` may ask for.
+MAX_SOLVER_STEPS = 100_000
+
+
+class _Parser(argparse.ArgumentParser):
+    """Usage errors as one line (the usage itself is on ``--help``), exit status 2."""
+
+    def error(self, message: str):  # type: ignore[override]
+        self.exit(USAGE_ERROR, f"jaxcrash: error: {self.prog}: {_one_line(message)} (see '{self.prog} --help')\n")
+
+
+def _number_in(low: float, high: float, unit: str, to_unit: Callable[[float], float] = float):
+    """An argparse type: a finite number within [low, high] (given in SI, shown in ``unit``)."""
+    low, high = to_unit(low), to_unit(high)
+
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+        if not math.isfinite(value):
+            raise argparse.ArgumentTypeError(f"must be a finite number, got {text!r}")
+        if not low <= value <= high:
+            raise argparse.ArgumentTypeError(f"must lie in [{low:g}, {high:g}] {unit}, got {text}")
+        return value
+
+    return parse
+
+
+def _count(least: int, most: int):
+    """An argparse type: an integer within [least, most]."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+        if not least <= value <= most:
+            raise argparse.ArgumentTypeError(f"must lie in [{least}, {most}], got {value}")
+        return value
+
+    return parse
+
+
+_finite = _number_in(-math.inf, math.inf, "s")
+_speed_kmh = _number_in(*SPEED_RANGE_MPS, "km/h", to_kmh)
+_mass_kg = _number_in(*MASS_RANGE_KG, "kg")
+_curve = _count(1, 1_000_000)
+
+
+def _build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(
+        prog="jaxcrash",
+        description="Vehicle crash-pulse models in JAX.",
+        epilog=("jaxcrash computes in float64: it enables jax_enable_x64 at start-up, and keeps "
+                "compiled code in JAXCRASH_CACHE (default ~/.cache/jaxcrash/jax)."),
+    )
+    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
+    commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    demo = commands.add_parser(
+        "compare",
+        help="compare every model on a 1500 kg, 56 km/h rigid-barrier impact",
+        description=(
+            "Runs every model on a 1500 kg car hitting a rigid barrier at 56 km/h with "
+            "restitution 0.15, prints their pulse characteristics and plots the pulses."
+        ),
+        epilog="Computed in float64 (jax_enable_x64 is enabled at start-up).",
+    )
+    demo.add_argument(
+        "--plot", default="jaxcrash_compare.png", metavar="FILE.png",
+        help="comparison plot of acceleration, velocity and crush (default: %(default)s)",
+    )
+    demo.add_argument(
+        "--json", metavar="FILE.json",
+        help="also write each model's parameters and characteristics, with units in the keys",
+    )
+    demo.set_defaults(run="compare:run_compare")
+
+    fit = commands.add_parser(
+        "fit", help="fit crash-pulse models to a measured channel, or run a stored fit case",
+        description=("Fits one model, or every fittable one (--model all), to the bias-removed, "
+                     "CFC-filtered mean of the given channel(s) of PATH, or runs the fit case "
+                     "CASE.toml (see fits/README.md). Prints a comparison table; exit status 3 "
+                     "when a fit does not converge."))
+    fit.add_argument("path", metavar="PATH|CASE.toml")
+    fit.add_argument("--channel", type=_curve, action="append", metavar="N",
+                     help="curve number; repeat to average channels (needed unless PATH is a case)")
+    fit.add_argument("--model", default=None, metavar="NAME",
+                     help=f"one of {', '.join(fittable_models())}, or all (default: all)")
+    fit.add_argument("--cfc", choices=("60", "180", "600", "1000", "none"), default=None,
+                     help="filter class of the measurement (default: 60, or the case's)")
+    fit.add_argument("--window", type=_finite, nargs=2, metavar=("T0", "T1"),
+                     help="fit window in s (default: 0 to 1.3 x the measured end of the pulse)")
+    fit.add_argument("--loss", choices=LOSSES, default=None, help="least squares (linear) or robust")
+    fit.add_argument("--solver", choices=SOLVERS, default="lm", help="solver (default: %(default)s)")
+    fit.add_argument("--max-steps", type=_count(1, MAX_SOLVER_STEPS), default=200, metavar="N",
+                     help="solver step limit (default: %(default)s)")
+    fit.add_argument("--fix", action="append", default=[], metavar="NAME=VALUE",
+                     help="hold a parameter at a value (SI units); repeatable")
+    fit.add_argument("--speed-kmh", type=_speed_kmh, metavar="V", help="impact speed, km/h (default: the header's)")
+    fit.add_argument("--mass-kg", type=_mass_kg, metavar="M", help="vehicle mass, kg (default: the header's)")
+    fit.add_argument("--json", action="store_true", help="print JSON (SI, units in the keys) instead of the table")
+    fit.add_argument("--plot", metavar="FILE.png", help="overlay of measured and fitted pulses with residuals")
+    fit.set_defaults(run="fitting:run_fit")
+
+    demo = commands.add_parser(
+        "demo", help="fit every model to NHTSA test 10146 (or a labelled synthetic pulse)",
+        description=("The fitting demo: fits every fittable model to NHTSA test 10146 (rear-seat "
+                     "crossmembers, CFC 60) when the data root holds it (JAXCRASH_DATA, default "
+                     "../shared/data), otherwise to a synthetic McHenry pulse that jaxcrash "
+                     "generates and labels as such; prints the comparison, writes the plot."))
+    demo.add_argument("--plot", default="jaxcrash_demo.png", metavar="FILE.png",
+                      help="fit overlay plot (default: %(default)s)")
+    demo.add_argument("--json", metavar="FILE.json", help="also write every fit's results")
+    demo.set_defaults(run="fitting:run_demo_command")
+
+    formats = ("an NHTSA EV5 download (folder, .zip or .EV5), an ISO-MME test (folder, .zip or "
+               ".mme) or a CSV/text time series")
+    info = commands.add_parser(
+        "info", help="summarise a measured crash test: header, vehicles, channel table",
+        description=f"Reads PATH, {formats}, and prints its header and channel table.")
+    info.add_argument("path", metavar="PATH")
+    info.add_argument("--json", action="store_true", help="print JSON (SI, units in the keys) instead")
+    info.set_defaults(run="measured:run_info")
+
+    pulse = commands.add_parser(
+        "pulse", help="pulse metrics of a measured acceleration channel (dV, crush, OLC, ...)",
+        description=(f"Reads PATH, {formats}; removes the pre-impact bias of the channel(s), "
+                     "filters them (SAE J211-1 CFC, phaseless), averages several, integrates, "
+                     "and prints peak, dV, dynamic and residual crush, restitution, centroid "
+                     "time and OLC; for a load-cell barrier test also the barrier force."))
+    pulse.add_argument("path", metavar="PATH")
+    pulse.add_argument("--channel", type=_curve, action="append", required=True, metavar="N",
+                       help="curve number; repeat to average channels (e.g. left and right crossmember)")
+    pulse.add_argument("--cfc", choices=("60", "180", "600", "1000", "none"), default="60",
+                       help="channel frequency class of the filter (default: %(default)s)")
+    pulse.add_argument("--standard", choices=("j211", "iso6487"), default="j211",
+                       help="filter design: SAE J211-1 or ISO 6487 (default: %(default)s)")
+    pulse.add_argument("--time-zero", choices=("record", "detect"), default="record",
+                       help="t = 0 as recorded (first contact) or detected at 1 g (default: %(default)s)")
+    pulse.add_argument("--no-bias", action="store_true", help="keep the pre-impact offset")
+    pulse.add_argument("--speed-kmh", type=_speed_kmh, metavar="V",
+                       help="impact speed, km/h (default: the vehicle's, from the header)")
+    pulse.add_argument("--mass-kg", type=_mass_kg, metavar="M",
+                       help="vehicle mass, kg (default: the vehicle's test mass)")
+    pulse.add_argument("--json", action="store_true", help="print JSON (SI, units in the keys) instead")
+    pulse.add_argument("--plot", metavar="FILE.png",
+                       help="write acceleration, velocity, crush (and barrier force-crush) plot")
+    pulse.set_defaults(run="measured:run_pulse")
+
+    simulate = commands.add_parser(
+        "simulate", help="two contour vehicles colliding in the plane, from a scenario file",
+        description=("Runs the two-vehicle contour crash model (MODELS.md §3.4) on SCENARIO.toml "
+                     "(see examples/head-on.toml and jaxcrash.app.scenarios): prints each vehicle's ΔV, "
+                     "Δω, peak CG acceleration and crush, the peak contact force and PDOF, and the "
+                     "energy balance; with a [sweep] table, one row per swept value (a batch "
+                     "vmapped in chunks). Bad input ends with one line on stderr and exit status 2."))
+    simulate.add_argument("scenario", metavar="SCENARIO.toml")
+    simulate.add_argument("--plot", metavar="FILE.png",
+                          help="top view with deformed contours, pulses, contact force and PDOF "
+                               "(a sweep: ΔV against the swept value)")
+    simulate.add_argument("--json", action="store_true", help="print JSON (SI, units in the keys) instead")
+    simulate.set_defaults(run="simulate:run_simulate")
+    return parser
+
+
+def _command(target: str) -> Callable[[argparse.Namespace], int]:
+    """The function of a command, ``"module:function"`` in this package, imported only when run."""
+    module, name = target.split(":")
+    return getattr(importlib.import_module(f".{module}", __package__), name)
+
+
+def _one_line(text: str) -> str:
+    return " ".join(str(text).split())
+
+
+def _run(argv: Sequence[str] | None) -> int:
+    parser = _build_parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exit_request:  # --help, --version, or a usage error already reported
+        return int(exit_request.code or 0)
+    jax.config.update("jax_enable_x64", True)
+    # Compiled fits are kept between runs, so a second `jaxcrash fit` starts in well under 5 s.
+    cache = os.environ.get("JAXCRASH_CACHE") or str(Path.home() / ".cache" / "jaxcrash" / "jax")
+    jax.config.update("jax_compilation_cache_dir", cache)
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
+    try:
+        return _command(args.run)(args)
+    except (OutputPathError, DataError, FitError, UsageError, InputFileError) as error:
+        problem = _one_line(error)
+    except BrokenPipeError:  # stdout closed early (``| head``): nothing more to say
+        sys.stderr.close()
+        return 0
+    except OSError as error:  # a file no reader owns, or a full disk
+        problem = _one_line(f"{error.filename or 'jaxcrash'}: {error.strerror or error}")
+    except MemoryError:
+        problem = "out of memory: the run needs more memory than this machine has"
+    except KeyboardInterrupt:
+        print("jaxcrash: interrupted", file=sys.stderr)
+        return 130
+    except Exception as error:  # a bug in jaxcrash: one line, the traceback on request
+        if os.environ.get("JAXCRASH_DEBUG"):
+            raise
+        print(f"jaxcrash: internal error: {type(error).__name__}: {_one_line(error)[:300]} "
+              "(please report it; JAXCRASH_DEBUG=1 shows the traceback)", file=sys.stderr)
+        return INTERNAL_ERROR
+    print(f"jaxcrash: error: {problem}", file=sys.stderr)
+    return USAGE_ERROR
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Runs the command line ``argv`` (default: ``sys.argv[1:]``) and returns the exit status.
+
+    Warnings raised while it runs are one line each (``jaxcrash: warning: …``) after a command
+    that ran, and dropped after an input error, whose one line says what matters; NumPy's
+    floating-point RuntimeWarnings are never shown (results are checked for finiteness)."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("ignore", RuntimeWarning)
+        status = _run(argv)
+    if status != USAGE_ERROR:
+        for message in dict.fromkeys(_one_line(w.message) for w in caught):
+            print(f"jaxcrash: warning: {message}", file=sys.stderr)
+    return status
