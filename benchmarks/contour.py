@@ -166,11 +166,11 @@ def main():
 
     # (c) the baseline; first checked to be the same step as the JAX run.
     sc_np = jax.tree_util.tree_map(np.asarray, sc64)
-    base = simulate_numpy(sc_np, DT, STEPS)
+    base = simulate_numpy(sc_np, dt=DT, steps=STEPS)
     np.testing.assert_allclose(base.delta_v, reference.delta_v, rtol=1e-9, atol=1e-9 * SPEED)
     np.testing.assert_allclose(base.contact_force, reference.contact_force, rtol=1e-9,
                                atol=1e-9 * float(np.max(np.abs(reference.contact_force))))
-    numpy_s = timed(lambda: simulate_numpy(sc_np, DT, STEPS), args.numpy_repeats)
+    numpy_s = timed(lambda: simulate_numpy(sc_np, dt=DT, steps=STEPS), args.numpy_repeats)
     numpy_rate = 1.0 / numpy_s
     load_after = os.getloadavg()[0]
 

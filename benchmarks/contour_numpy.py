@@ -156,7 +156,7 @@ def _ratio(numerator, denominator):
     return numerator / denominator if denominator != 0.0 else 0.0 * numerator
 
 
-def _pair_pressure(h, c_node, set_node, u_node, c_partner, set_partner, u_partner):
+def _pair_pressure(h, *, c_node, set_node, u_node, c_partner, set_partner, u_partner):
     slopes = np.stack([c_node + c_partner, c_node + u_partner * c_partner,
                        u_node * c_node + c_partner, u_node * c_node + u_partner * c_partner])
     offsets = np.stack([0.0 * h, set_partner, set_node, set_node + set_partner])
@@ -176,7 +176,7 @@ class _Side(NamedTuple):
     share: np.ndarray
 
 
-def _side(vehicle, position, heading, x_max, d):
+def _side(vehicle, *, position, heading, x_max, d):
     points = position + _rotate(heading, vehicle.nodes)
     local = _rotate(-heading, d)
     k_d = 1.0 / (local[0] ** 2 / vehicle.k_long + local[1] ** 2 / vehicle.k_trans)
@@ -197,7 +197,8 @@ def _pairs(side, other, inside, direction):
     h, edge, lam = _ray_exit(side.points, direction, other.points)
     c_p, s_p, u_p = (_interpolate(v, edge, lam) for v in (other.compliance, other.permanent_set, other.unloading))
     c, s, u, w = side.compliance, side.permanent_set, side.unloading, side.width
-    p, d_node, d_partner = _pair_pressure(np.where(inside, h, 0.0), c, s, u, c_p, s_p, u_p)
+    p, d_node, d_partner = _pair_pressure(np.where(inside, h, 0.0), c_node=c, set_node=s, u_node=u, c_partner=c_p,
+                                          set_partner=s_p, u_partner=u_p)
     p = np.where(inside, p, 0.0)
     stored = 0.5 * w * (u * c + u_p * c_p) * p**2
     bearing = inside & (w > 0.0)
@@ -239,7 +240,7 @@ def _spring(side, deflection):
     return np.minimum(side.k_d * deflection, side.k_d / side.unloading * np.maximum(deflection - side.permanent_set, 0.0))
 
 
-def _rods(side_a, side_b, deflection_a, deflection_b, direction, tolerance, pressure_force, work_a, work_b):
+def _rods(side_a, side_b, *, deflection_a, deflection_b, direction, tolerance, pressure_force, work_a, work_b):
     results = []
     for side, deflection, sign, work in ((side_a, deflection_a, 1.0, work_a), (side_b, deflection_b, -1.0, work_b)):
         dragged = _rod_drag(side, deflection, sign * direction, tolerance)
@@ -255,7 +256,7 @@ def _velocity_at(position, velocity, yaw_rate, point):
     return velocity + yaw_rate * _perp(point - position)
 
 
-def _contact(sc, normals, pos, heading, vel, yaw, x_a, x_b, last_normal, last_direction, blend, tolerance):
+def _contact(sc, normals, *, pos, heading, vel, yaw, x_a, x_b, last_normal, last_direction, blend, tolerance):
     """Stages (1)–(5). ``normals``: each vehicle's outward node normals in its own frame."""
     va, vb = sc.vehicle_a, sc.vehicle_b
     points_a = pos[0] + _rotate(heading[0], va.nodes)
@@ -265,8 +266,8 @@ def _contact(sc, normals, pos, heading, vel, yaw, x_a, x_b, last_normal, last_di
     any_inside = bool(np.any(inside_a) or np.any(inside_b))
     # (4)–(5) along the last step's PDOF.
     push = last_direction
-    side_a = _side(va, pos[0], heading[0], x_a, push)
-    side_b = _side(vb, pos[1], heading[1], x_b, push)
+    side_a = _side(va, position=pos[0], heading=heading[0], x_max=x_a, d=push)
+    side_b = _side(vb, position=pos[1], heading=heading[1], x_max=x_b, d=push)
     force_a, own_a, partner_a, edge_a, lam_a, stored_a, engaged_a = _pairs(side_a, side_b, inside_a, -push)
     force_b, own_b, partner_b, edge_b, lam_b, stored_b, engaged_b = _pairs(side_b, side_a, inside_b, push)
     power_a, power_b = np.sum(engaged_a) ** 4, np.sum(engaged_b) ** 4
@@ -298,9 +299,10 @@ def _contact(sc, normals, pos, heading, vel, yaw, x_a, x_b, last_normal, last_di
     deflection_a = np.where(inside_a, own_a, _partner_deflection(len(va.nodes), edge_b, lam_b, partner_b))
     deflection_b = np.where(inside_b, own_b, _partner_deflection(len(vb.nodes), edge_a, lam_a, partner_a))
     force_rods, stored_rods, deflection_a, deflection_b = _rods(
-        side_a, side_b, deflection_a, deflection_b, push, tolerance, pressure_force,
-        weight_a * np.sum(own_a * force_a) + weight_b * np.sum(partner_b * force_b),
-        weight_a * np.sum(partner_a * force_a) + weight_b * np.sum(own_b * force_b),
+        side_a, side_b, deflection_a=deflection_a, deflection_b=deflection_b, direction=push, tolerance=tolerance,
+        pressure_force=pressure_force,
+        work_a=weight_a * np.sum(own_a * force_a) + weight_b * np.sum(partner_b * force_b),
+        work_b=weight_a * np.sum(partner_a * force_a) + weight_b * np.sum(own_b * force_b),
     )
     magnitude = pressure_force + force_rods if any_inside else 0.0
     stored = weight_a * np.sum(stored_a) + weight_b * np.sum(stored_b) + stored_rods if any_inside else 0.0
@@ -324,7 +326,7 @@ def _friction_circle_force(u, capacity, braking, slip_speed):
     return np.stack([fbx, fy], axis=-1)
 
 
-def _tyre_forces(tyres, velocity, yaw_rate, heading, slip_speed):
+def _tyre_forces(tyres, velocity, yaw_rate, heading, *, slip_speed):
     """Force (2,) global and moment about the CG of the road on one vehicle."""
     r = tyres.wheels
     u = _rotate(-heading, velocity) + yaw_rate * np.stack([-r[:, 1], r[:, 0]], axis=-1)
@@ -336,14 +338,15 @@ def _tyre_forces(tyres, velocity, yaw_rate, heading, slip_speed):
 # --------------------------------------------------------------------------- the step
 
 
-def _loads(sc, normals, pos, heading, vel, yaw, x_a, x_b, last_normal, last_direction, blend, tolerance, active, slip_speed):
-    contact = _contact(sc, normals, pos, heading, vel, yaw, x_a, x_b, last_normal, last_direction, blend, tolerance)
+def _loads(sc, normals, *, pos, heading, vel, yaw, x_a, x_b, last_normal, last_direction, blend, tolerance, active, slip_speed):
+    contact = _contact(sc, normals, pos=pos, heading=heading, vel=vel, yaw=yaw, x_a=x_a, x_b=x_b, last_normal=last_normal,
+                       last_direction=last_direction, blend=blend, tolerance=tolerance)
     force_b = contact["force_on_b"] if active else np.zeros_like(contact["force_on_b"])
     contact["force_on_b"] = force_b
     arm_a = contact["centre"] - pos[0]
     arm_b = contact["centre"] - pos[1]
-    tyre_a, moment_a = _tyre_forces(sc.tyres_a, vel[0], yaw[0], heading[0], slip_speed)
-    tyre_b, moment_b = _tyre_forces(sc.tyres_b, vel[1], yaw[1], heading[1], slip_speed)
+    tyre_a, moment_a = _tyre_forces(sc.tyres_a, vel[0], yaw[0], heading[0], slip_speed=slip_speed)
+    tyre_b, moment_b = _tyre_forces(sc.tyres_b, vel[1], yaw[1], heading[1], slip_speed=slip_speed)
     tyres = np.stack([tyre_a, tyre_b])
     tyre_moments = np.array([moment_a, moment_b])
     forces = np.stack([-force_b, force_b]) + tyres
@@ -351,7 +354,7 @@ def _loads(sc, normals, pos, heading, vel, yaw, x_a, x_b, last_normal, last_dire
     return forces, moments, contact, tyres, tyre_moments
 
 
-def _powers(contact, tyres, tyre_moments, pos, vel, yaw):
+def _powers(contact, *, tyres, tyre_moments, pos, vel, yaw):
     centre, normal, force = contact["centre"], contact["normal"], contact["force_on_b"]
     relative = _velocity_at(pos[0], vel[0], yaw[0], centre) - _velocity_at(pos[1], vel[1], yaw[1], centre)
     tangent = _perp(normal)
@@ -359,7 +362,7 @@ def _powers(contact, tyres, tyre_moments, pos, vel, yaw):
     return np.array([(force @ normal) * (relative @ normal), (force @ tangent) * (relative @ tangent), *tyre_power])
 
 
-def _advance(x_max, directions, deflection, local_direction, active):
+def _advance(x_max, directions, *, deflection, local_direction, active):
     if not active:
         return x_max, directions
     grow = deflection > x_max
@@ -374,7 +377,7 @@ def _accumulate(energy, power, old_power, dt):
     ])
 
 
-def simulate_numpy(sc, dt, steps, rod_tolerance=ROD_TOLERANCE, slip_speed=SLIP_SPEED) -> NumpyRun:
+def simulate_numpy(sc, *, dt, steps, rod_tolerance=ROD_TOLERANCE, slip_speed=SLIP_SPEED) -> NumpyRun:
     """Run ``steps`` leapfrog steps of the scenario ``sc`` (a ``Scenario`` with NumPy leaves), as
     :func:`jaxcrash.contour.collision.simulate` does (no input checks here). Histories have
     ``steps + 1`` samples, t = 0 first; every step is computed, as in the JAX ``lax.scan`` (the
@@ -400,7 +403,7 @@ def simulate_numpy(sc, dt, steps, rod_tolerance=ROD_TOLERANCE, slip_speed=SLIP_S
     history["in_contact"] = np.zeros(steps + 1, bool)
     history["done"] = np.zeros(steps + 1, bool)
 
-    def record(i, pos, heading, vel, yaw, accel, alpha, energy, done, contact, live):
+    def record(i, *, pos, heading, vel, yaw, accel, alpha, energy, done, contact, live):
         history["position"][i], history["heading"][i] = pos, heading
         history["velocity"][i], history["yaw_rate"][i] = vel, yaw
         history["acceleration"][i], history["yaw_acceleration"][i] = accel, alpha
@@ -419,14 +422,16 @@ def simulate_numpy(sc, dt, steps, rod_tolerance=ROD_TOLERANCE, slip_speed=SLIP_S
     dir_a = np.tile(np.array([-1.0, 0.0], dtype), (n, 1))
     dir_b = np.tile(np.array([-1.0, 0.0], dtype), (len(vb.nodes), 1))
     first_normal = _unit(pos[1] - pos[0], np.array([1.0, 0.0], dtype))
-    forces, moments, contact, tyres, tyre_moments = _loads(sc, normals, pos, heading, vel, yaw, x_a, x_b,
-                                                           first_normal, first_normal, 1.0, tolerance, True, slip_speed)
-    power = _powers(contact, tyres, tyre_moments, pos, vel, yaw)
+    forces, moments, contact, tyres, tyre_moments = _loads(
+        sc, normals, pos=pos, heading=heading, vel=vel, yaw=yaw, x_a=x_a, x_b=x_b, last_normal=first_normal,
+        last_direction=first_normal, blend=1.0, tolerance=tolerance, active=True, slip_speed=slip_speed)
+    power = _powers(contact, tyres=tyres, tyre_moments=tyre_moments, pos=pos, vel=vel, yaw=yaw)
     accel, alpha = forces / masses[:, None], moments / inertias
     normal, direction, engaged, done = contact["normal"], contact["direction"], contact["in_contact"], False
     relaxed = min(dt / PLANE_RELAXATION_S, 1.0)  # the impact plane's blend per step once engaged
     energy = np.zeros(5, dtype)
-    record(0, pos, heading, vel, yaw, accel, alpha, energy, done, contact, True)
+    record(0, pos=pos, heading=heading, vel=vel, yaw=yaw, accel=accel, alpha=alpha, energy=energy, done=done, contact=contact,
+           live=True)
 
     for i in range(1, steps + 1):
         live = not done
@@ -435,19 +440,22 @@ def simulate_numpy(sc, dt, steps, rod_tolerance=ROD_TOLERANCE, slip_speed=SLIP_S
         half_w = yaw + 0.5 * dt * alpha
         moved_pos = pos + dt * half_v
         moved_heading = heading + dt * half_w
-        forces, moments, contact, tyres, tyre_moments = _loads(sc, normals, moved_pos, moved_heading, half_v, half_w,
-                                                               x_a, x_b, normal, direction, relaxed if engaged else 1.0,
-                                                               tolerance, live, slip_speed)
+        forces, moments, contact, tyres, tyre_moments = _loads(
+            sc, normals, pos=moved_pos, heading=moved_heading, vel=half_v, yaw=half_w, x_a=x_a, x_b=x_b, last_normal=normal,
+            last_direction=direction, blend=relaxed if engaged else 1.0, tolerance=tolerance, active=live,
+            slip_speed=slip_speed)
         new_accel = forces / masses[:, None]
         new_alpha = moments / inertias
         # Kick (half).
         new_vel = half_v + 0.5 * dt * new_accel
         new_yaw = half_w + 0.5 * dt * new_alpha
         if live:
-            new_power = _powers(contact, tyres, tyre_moments, moved_pos, new_vel, new_yaw)
+            new_power = _powers(contact, tyres=tyres, tyre_moments=tyre_moments, pos=moved_pos, vel=new_vel, yaw=new_yaw)
             in_contact = contact["in_contact"]
-            x_a, dir_a = _advance(x_a, dir_a, contact["deflection_a"], _rotate(-moved_heading[0], -contact["push"]), in_contact)
-            x_b, dir_b = _advance(x_b, dir_b, contact["deflection_b"], _rotate(-moved_heading[1], contact["push"]), in_contact)
+            x_a, dir_a = _advance(x_a, dir_a, deflection=contact["deflection_a"],
+                                  local_direction=_rotate(-moved_heading[0], -contact["push"]), active=in_contact)
+            x_b, dir_b = _advance(x_b, dir_b, deflection=contact["deflection_b"],
+                                  local_direction=_rotate(-moved_heading[1], contact["push"]), active=in_contact)
             done = (not in_contact and bool(np.all(np.sqrt(np.sum(new_vel**2, axis=-1)) < REST_SPEED))
                     and bool(np.all(np.abs(new_yaw) < REST_SPEED)))  # at rest
             energy = _accumulate(energy, new_power, power, dt)
@@ -456,7 +464,8 @@ def simulate_numpy(sc, dt, steps, rod_tolerance=ROD_TOLERANCE, slip_speed=SLIP_S
             normal, direction, engaged = contact["normal"], contact["direction"], in_contact
         else:  # frozen
             accel, alpha, power = np.zeros_like(accel), np.zeros_like(alpha), np.zeros_like(power)
-        record(i, pos, heading, vel, yaw, accel, alpha, energy, done, contact, live)
+        record(i, pos=pos, heading=heading, vel=vel, yaw=yaw, accel=accel, alpha=alpha, energy=energy, done=done,
+               contact=contact, live=live)
 
     time = dt * np.arange(steps + 1, dtype=dtype)
     # The impact ends at the sample after the last contact (still in contact at the end: NaN).

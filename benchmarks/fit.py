@@ -9,12 +9,18 @@
     and loss) and against optimistix's LevenbergMarquardt under ``jax.vmap`` (same residuals,
     start and tolerances): time per trace and final costs;
 (c) the roofline: forward-mode passes (residuals + Jacobian columns) of the Kelvin model per
-    second alone, and the fraction of that rate the batched fit sustains.
+    second alone, and the fraction of that rate the batched fit sustains;
+(d) a new number, no new compilation: the time of ``jaxcrash.fit(pulse, "halfsine",
+    bounds={"T": (0.03, hi)})`` on test 10146 for three new ``hi``, and of ``fit_batch(...,
+    fixed={"T": v})`` for three new ``v``, after a first fit has compiled; beside the times
+    measured before bounds, fixed values and the other floats became traced data (each new
+    value compiled the fit anew).
 
-    python benchmarks/fit.py [--traces 1000] [--samples 2000] [--repeats 3]
+    python benchmarks/fit.py [--traces 1000] [--samples 2000] [--repeats 3] [--only-new-numbers]
 
-Prints a table and writes benchmarks/results/fit.json. Needs the data root (JAXCRASH_DATA,
-default ../shared/data) for (a) and the ``bench`` extra (optimistix) for (b).
+Prints tables and writes benchmarks/results/fit.json ((a)–(c)) and
+benchmarks/results/fit_new_numbers.json ((d)). Needs the data root (JAXCRASH_DATA, default
+../shared/data) for (a) and (d) and the ``bench`` extra (optimistix) for (b).
 """
 
 from __future__ import annotations
@@ -49,15 +55,52 @@ from jaxcrash.signal import condition  # noqa: E402
 from jaxcrash.units import STANDARD_GRAVITY  # noqa: E402
 
 RESULTS = Path(__file__).parent / "results" / "fit.json"
+NEW_NUMBERS = Path(__file__).parent / "results" / "fit_new_numbers.json"
+#: (d) before the change (each new float compiled anew), seconds per call, measured here
+#: (2 shared CPU cores, float64) on the code of the previous commit with the same calls:
+#: the first of each in a fresh process, so it includes that structure's first compilation.
+BEFORE_NEW_NUMBERS = {"fit, new bound": [9.22, 8.29, 7.88], "fit_batch, new fixed value": [7.67, 4.28, 9.16]}
 REPO = Path(__file__).resolve().parents[1]
 DATA_ROOT = Path(os.environ.get("JAXCRASH_DATA", REPO.parent / "shared" / "data"))
 TOLERANCES = Tolerances()
 
 
+def _pulse_10146():
+    test = read_test(DATA_ROOT / "nhtsa" / "v10146")
+    return condition([test.trace(93), test.trace(94)], cfc=60)
+
+
+def new_numbers():
+    """(d): seconds per call with a new bound (fit) and a new fixed value (fit_batch), after
+    one call of each has compiled; a call's first compilation is timed apart."""
+    pulse = _pulse_10146()
+
+    def timed_once(call):
+        start = time.perf_counter()
+        call()
+        return time.perf_counter() - start
+
+    def fit_with(high):
+        return jaxcrash.fit(pulse, "halfsine", bounds={"T": (0.03, high)})
+
+    traces = np.stack([pulse.accel_mps2] * 4)
+
+    def batch_with(value):
+        return jaxcrash.fit_batch(pulse.time_s, traces, v0=pulse.impact_speed_mps, model="halfsine",
+                                  fixed={"T": value})
+
+    after = {"fit, new bound": (timed_once(lambda: fit_with(0.18)),
+                                [timed_once(lambda h=h: fit_with(h)) for h in (0.2, 0.25, 0.3)]),
+             "fit_batch, new fixed value": (timed_once(lambda: batch_with(0.095)),
+                                            [timed_once(lambda v=v: batch_with(v)) for v in (0.09, 0.1, 0.11)])}
+    return {name: {"first_call_s": first, "new_value_s": times, "before_new_value_s": BEFORE_NEW_NUMBERS[name],
+                   "speedup": float(np.mean(BEFORE_NEW_NUMBERS[name][1:]) / np.mean(times))}
+            for name, (first, times) in after.items()}
+
+
 def single_fits(repeats):
     """(a): per model on test 10146."""
-    test = read_test(DATA_ROOT / "nhtsa" / "v10146")
-    pulse = condition([test.trace(93), test.trace(94)], cfc=60)
+    pulse = _pulse_10146()
     rows = []
     for name in jaxcrash.fit.fittable_models():
         start = time.perf_counter()
@@ -66,9 +109,10 @@ def single_fits(repeats):
         warm = timed(lambda: jaxcrash.fit(pulse, name, multistart=False, rating=False), repeats)
 
         model = jaxcrash.get(name)
-        settings = _settings(name, result.free, _bounds(name, None), "linear", 1.0, 0.0, 0.0, "lm", 200, TOLERANCES)
+        structure, options = _settings(name, result.free, _bounds(name, None), "linear", 1.0, 0.0, 0.0, "lm", 200,
+                                       TOLERANCES)
         data = _measured_of(pulse, result)
-        _, _, z0, residuals = _problem(settings, jnp.asarray(pulse.time_s), data, result.start)
+        _, _, z0, residuals = _problem(structure, options, jnp.asarray(pulse.time_s), data, result.start)
         fun = jax.jit(residuals)
         jac = jax.jit(jax.jacfwd(residuals))
         fun(z0).block_until_ready(), jac(z0).block_until_ready()
@@ -81,10 +125,10 @@ def single_fits(repeats):
         scipy_s = timed(scipy_fit, repeats)
         # The compiled solve alone (Levenberg–Marquardt plus the covariance and derived
         # quantities), from the same start: what the SciPy call above does, and more.
-        solve = compiled_solve(settings)
+        solve = compiled_solve(structure)
         t_host = np.asarray(pulse.time_s)
-        jax.block_until_ready(solve(t_host, data, result.start))
-        solve_s = timed(lambda: jax.block_until_ready(solve(t_host, data, result.start)), repeats)
+        jax.block_until_ready(solve(options, t_host, data, result.start))
+        solve_s = timed(lambda: jax.block_until_ready(solve(options, t_host, data, result.start)), repeats)
         rows.append({"model": name, "compile_s": first - warm, "warm_s": warm, "solve_s": solve_s,
                      "scipy_s": scipy_s, "speedup_vs_scipy": scipy_s / warm,
                      "solve_speedup_vs_scipy": scipy_s / solve_s, "cost": result.cost, "scipy_cost": float(scipy_result.cost),
@@ -129,9 +173,10 @@ def batch_fits(n, m, repeats):
     result, cold, warm = variants["float64"]
 
     # The same starts and windows as jaxcrash, for both baselines.
-    settings = _settings("kelvin", ("k", "c"), _bounds("kelvin", None), "linear", 1.0, 0.0, 0.0, "lm", 200, TOLERANCES)
-    scalars, start_array, _ = _compiled_prepare(settings, True, ())(
-        jnp.asarray(t), jnp.asarray(accel), jnp.full(n, v0), jnp.full(n, mass), jnp.zeros(2))
+    structure, options = _settings("kelvin", ("k", "c"), _bounds("kelvin", None), "linear", 1.0, 0.0, 0.0, "lm", 200,
+                                   TOLERANCES)
+    scalars, start_array, _, _ = _compiled_prepare(structure, True)(
+        options, np.zeros(0), jnp.asarray(t), jnp.asarray(accel), jnp.full(n, v0), jnp.full(n, mass), jnp.zeros(2))
     data = jax.vmap(unpack_measured)(jnp.asarray(accel), scalars)
     starts = kelvin.Params(*jnp.asarray(start_array).T)
     windows = np.asarray(data.window)
@@ -206,11 +251,12 @@ def _optimistix_batch(t, data, starts, n):
         import optimistix as optx
     except ImportError:
         return {"skipped": "optimistix not installed (pip install '.[bench]')", "cost": np.nan, "warm_s": np.nan}
-    settings = _settings("kelvin", ("k", "c"), _bounds("kelvin", None), "linear", 1.0, 0.0, 0.0, "lm", 200, TOLERANCES)
+    structure, options = _settings("kelvin", ("k", "c"), _bounds("kelvin", None), "linear", 1.0, 0.0, 0.0, "lm", 200,
+                                   TOLERANCES)
     solver = optx.LevenbergMarquardt(rtol=1e-8, atol=1e-8)
 
     def one(data, start):
-        _, _, z0, residuals = _problem(settings, jnp.asarray(t), data, start)
+        _, _, z0, residuals = _problem(structure, options, jnp.asarray(t), data, start)
         solution = optx.least_squares(lambda z, _: residuals(z), solver, z0, max_steps=200, throw=False)
         r = residuals(solution.value)
         return 0.5 * jnp.sum(r * r), solution.stats["num_steps"], solution.result == optx.RESULTS.successful
@@ -231,7 +277,21 @@ def main():
     parser.add_argument("--traces", type=int, default=1000)
     parser.add_argument("--samples", type=int, default=2000)
     parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--only-new-numbers", action="store_true", help="run (d) alone")
     args = parser.parse_args()
+
+    numbers = new_numbers()
+    print("(d) test 10146, halfsine: seconds per call with a new number (after a first call compiled)")
+    for name, row in numbers.items():
+        print(f"  {name:<28} before {' '.join(f'{s:6.2f}' for s in row['before_new_value_s'])}   "
+              f"after {' '.join(f'{s:6.3f}' for s in row['new_value_s'])}   ({row['speedup']:.0f}x; "
+              f"first call {row['first_call_s']:.2f} s)")
+    NEW_NUMBERS.parent.mkdir(parents=True, exist_ok=True)
+    NEW_NUMBERS.write_text(json.dumps({"dtype": "float64", "device": jax.devices()[0].device_kind,
+                                       "cpus": os.cpu_count(), "jax": jax.__version__, **numbers}, indent=2) + "\n")
+    print(f"wrote {NEW_NUMBERS}")
+    if args.only_new_numbers:
+        return
 
     # The batch first: in a process that has already run the single fits below (dozens of
     # compiled programs), the same batch measured ~40 % slower here; the cause is not found.

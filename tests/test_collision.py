@@ -21,6 +21,7 @@ from jaxcrash.contour import (
     vehicle_from_dimensions,
 )
 from jaxcrash.contour.collision import energy_error, outward_normals, pair_pressure
+from jaxcrash.contour.geometry import in_or_on, rotate
 from jaxcrash.contour.vehicle import FRONT, mirrored
 
 MASS = 1500.0
@@ -81,7 +82,7 @@ def test_pair_pressure_solves_the_congruence():
         u1, u2 = rng.uniform(0.1, 1.0, 2)
         s1, s2 = rng.uniform(0, 0.2, 2) * rng.integers(0, 2, 2)
         h = rng.uniform(0, 0.6)
-        p, d1, d2 = (float(v) for v in pair_pressure(h, c1, s1, u1, c2, s2, u2))
+        p, d1, d2 = (float(v) for v in pair_pressure(h, c_node=c1, set_node=s1, u_node=u1, c_partner=c2, set_partner=s2, u_partner=u2))
         if h <= s1 + s2:
             assert p == 0.0
             continue
@@ -97,15 +98,14 @@ def test_pair_pressure_solves_the_congruence():
 def test_in_or_on_matches_matplotlib_and_takes_the_boundary():
     from matplotlib.path import Path
 
-    from jaxcrash.contour.collision import _in_or_on
 
     rng = np.random.default_rng(7)
     polygon = np.asarray(car().nodes)
     points = rng.uniform(-2.6, 2.6, size=(3000, 2))
-    np.testing.assert_array_equal(np.asarray(_in_or_on(jnp.asarray(points), jnp.asarray(polygon))),
+    np.testing.assert_array_equal(np.asarray(in_or_on(jnp.asarray(points), jnp.asarray(polygon))),
                                   Path(polygon).contains_points(points))
     on = 0.5 * (polygon + np.roll(polygon, -1, axis=0))  # edge midpoints, and the nodes themselves
-    assert np.all(np.asarray(_in_or_on(jnp.asarray(np.concatenate([on, polygon])), jnp.asarray(polygon))))
+    assert np.all(np.asarray(in_or_on(jnp.asarray(np.concatenate([on, polygon])), jnp.asarray(polygon))))
 
 
 def test_in_or_on_counts_a_ray_through_a_vertex_once():
@@ -113,23 +113,21 @@ def test_in_or_on_counts_a_ray_through_a_vertex_once():
     vertex crosses one of its two edges, whichever way the point's y rounds. The case of the
     head-on run: A's front (the flat car turned by ~1e-16 rad, shifted by ~1e-17 m, as rounding
     leaves it mid-impact) and B's front nodes 0.16 m behind it, level with A's front nodes."""
-    from jaxcrash.contour.collision import _in_or_on, _rotate
-
     # Recorded: A's front nodes 27, 0, 1 and B's front-centre node, one step before it fell "outside".
     polygon = np.array([[1.0, -0.39999999999999947], [1.0, 1.9454913634799818e-16], [1.0, 0.4], [-1.0, 0.4], [-1.0, -0.4]])
     assert polygon[0, 1] + (polygon[1, 1] - polygon[0, 1]) != polygon[1, 1]  # a_y + e_y rounds away from b_y
     recorded = np.array([[0.0, 2.162180761087577e-16], [0.0, 1.9454913634799818e-16]])
-    assert np.all(np.asarray(_in_or_on(jnp.asarray(recorded), jnp.asarray(polygon))))
+    assert np.all(np.asarray(in_or_on(jnp.asarray(recorded), jnp.asarray(polygon))))
     # Every vertex of the flat car, turned and shifted by rounding-sized amounts, against points
     # 0.16 m behind its front and within a few ulps of each front vertex's y: all inside.
     nodes = np.asarray(flat().nodes)
     for angle, shift in ((8.3e-17, 2.9e-17), (-1.1e-16, 0.0), (2.2e-16, -3.1e-17)):
-        contour = np.asarray(_rotate(angle, jnp.asarray(nodes))) + np.array([0.0, shift])
+        contour = np.asarray(rotate(angle, jnp.asarray(nodes))) + np.array([0.0, shift])
         front = contour[np.isclose(contour[:, 0], 2.0) & (np.abs(contour[:, 1]) < 0.7)]
         ys = [y + offset for y in front[:, 1] for offset in np.linspace(-3e-16, 3e-16, 61)]
         ys += [np.nextafter(y, towards) for y in front[:, 1] for towards in (-np.inf, np.inf)]
         points = np.stack([np.full(len(ys), 1.84), np.array(ys)], axis=-1)
-        assert np.all(np.asarray(_in_or_on(jnp.asarray(points), jnp.asarray(contour))))
+        assert np.all(np.asarray(in_or_on(jnp.asarray(points), jnp.asarray(contour))))
 
 
 def test_outward_normals_of_a_rectangle():

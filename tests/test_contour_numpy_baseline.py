@@ -73,7 +73,7 @@ def test_constants_are_those_of_the_jax_model():
 def test_numpy_baseline_is_the_jax_step(name):
     sc = CASES[name]()
     run = simulate(sc, dt=DT, steps=STEPS)
-    base = contour_numpy.simulate_numpy(jax.tree_util.tree_map(np.asarray, sc), DT, STEPS)
+    base = contour_numpy.simulate_numpy(jax.tree_util.tree_map(np.asarray, sc), dt=DT, steps=STEPS)
 
     # A real impact, over in the run: many steps in contact, then separation.
     force = np.asarray(run.contact_force)

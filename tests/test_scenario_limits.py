@@ -37,14 +37,8 @@ from jaxcrash.contour.collision import (
     simulate,
 )
 from jaxcrash.contour.from_test import vehicle_from_test
-from jaxcrash.contour.vehicle import (
-    MIN_NODES,
-    _rounded_rectangle,
-    _touches,
-    is_simple_polygon,
-    segments_intersect,
-    validate,
-)
+from jaxcrash.contour.geometry import _touches, is_simple_polygon, polygon_edges, segments_intersect
+from jaxcrash.contour.vehicle import MIN_NODES, _rounded_rectangle, validate
 from jaxcrash.io import read_ev5
 from jaxcrash.limits import MASS_RANGE_KG, SPEED_RANGE_MPS
 from jaxcrash.app.scenarios import ScenarioError, load_scenario, run_scenario, run_sweep
@@ -139,7 +133,7 @@ def test_the_rounded_rectangle_minimum_puts_two_nodes_on_every_side(length, widt
         vehicle_from_dimensions(length, width, mass=MASS, corner_radius=radius, cg_from_front=front_x,
                                 n_nodes=needed - 1)
     if width < length:  # the front, centred on a node, is the shortest side: one fewer leaves it one
-        nodes, _ = _rounded_rectangle(length, width, radius, front_x, needed - 1)
+        nodes, _ = _rounded_rectangle(length, width, radius=radius, front_x=front_x, n_nodes=needed - 1)
         assert _sides(nodes, length, width, radius, front_x)[0] == 1
 
 
@@ -181,14 +175,11 @@ def test_cli_refuses_too_many_nodes_before_building(tmp_path, capsys):
 
 def _brute_force(points) -> bool:
     """is_simple_polygon's definition on every pair of edges at once, with its own primitives."""
-    pts = np.asarray(points, dtype=float)
-    n = len(pts)
-    if n < 3:
+    edges = polygon_edges(points)
+    if edges is None:
         return False
-    start, end = pts, np.roll(pts, -1, axis=0)
-    if np.any(np.all(start == end, axis=1)):
-        return False
-    scale = max(1.0, float(np.abs(pts).max()))
+    start, end, scale = edges
+    n = len(start)
     i, j = np.triu_indices(n, k=1)
     adjacent = (j == i + 1) | ((i == 0) & (j == n - 1))
     # Adjacent edges share one vertex v; u and w are their other ends (i then j, or around the end).
@@ -197,7 +188,7 @@ def _brute_force(points) -> bool:
     u = np.where(forward, start[i], end[i])
     w = np.where(forward, end[j], start[j])
     fold = _touches(u, v, w, scale) | _touches(v, w, u, scale)
-    meet = segments_intersect(start[i], end[i], start[j], end[j], scale)
+    meet = segments_intersect(start[i], end[i], start[j], end[j], scale=scale)
     return not bool(np.any(np.where(adjacent, fold, meet)))
 
 

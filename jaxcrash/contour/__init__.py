@@ -1,7 +1,9 @@
 """Contour layer: the reduced-order 2D lumped-mass contour model, MODELS.md §3.4 (issue 5).
 
-``vehicle``: the contour vehicle (nodes, classes, per-node stiffness and unloading ratio) and
-point-in-polygon; ``tyres``: tyre–road forces (friction circle); ``barrier``: one vehicle against a
+``geometry``: rotation, point in polygon, normals, the polygon checks and the explicit stability
+bound; ``leapfrog``: the rigid-body state and integrator step (3.161) both runs share, and
+``energy_error``; ``vehicle``: the contour vehicle (nodes, classes, per-node stiffness and
+unloading ratio); ``tyres``: tyre–road forces (friction circle); ``barrier``: one vehicle against a
 rigid wall; ``collision``: two vehicles; ``from_test``: a contour vehicle from a test header (the
 one module here that reads through ``jaxcrash.io``). Pure JAX otherwise, no I/O.
 """

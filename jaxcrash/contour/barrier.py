@@ -25,9 +25,10 @@ Er/Ea = u, so ε = √u = γ, as McHenry's γ² = k2/k1 (3.36–3.38) with C = 0
 drop), which keeps the explicit integration and the gradients smooth.
 
 Rigid body: the wall force −F on the body acts at the node's reference point; moment about the
-CG F·r_y (r the lever arm in the global frame). Velocity Verlet (the impulse theorems of 3.161 over
-Δt, second order, symplectic): stable for Δt < 2/ω_max with ω_max² = Σ_i (k_i/u_i)(1/m + r_i²/I),
-a bound on the stiffest mode of all node springs on their stiffest (unloading) branch.
+CG F·r_y (r the lever arm in the global frame). The kick–drift–kick leapfrog of
+``jaxcrash.contour.leapfrog`` (the impulse theorems of 3.161 over Δt, second order,
+symplectic): stable for Δt < 2/ω_max with ω_max² = Σ_i (k_i/u_i)(1/m + r_i²/I), a bound on the
+stiffest mode of all node springs on their stiffest (unloading) branch.
 
 Separation (masked, no Python loop): once no node carries force and every reference node moves
 away from the wall, contact is switched off for the rest of the run.
@@ -44,6 +45,8 @@ import numpy as np
 from jax import lax
 from jax.typing import ArrayLike
 
+from .geometry import explicit_time_step, rotate, stiffest_branch
+from .leapfrog import Body, Motion, energy_error, kinetic_energy, leapfrog
 from .vehicle import ContourError, Vehicle, concrete, validate
 
 
@@ -78,6 +81,12 @@ class BarrierRun(NamedTuple):
     delta_omega: jax.Array
     separation_time: jax.Array
 
+    @property
+    def energy_total(self) -> jax.Array:
+        """kinetic + stored + absorbed at each sample, J: the initial kinetic energy, to O(Δt²)
+        (:func:`~jaxcrash.contour.leapfrog.energy_error`)."""
+        return self.kinetic_energy + self.stored_energy + self.absorbed_energy
+
 
 # --------------------------------------------------------------------------- one node
 
@@ -97,90 +106,76 @@ def bilinear_force(delta: ArrayLike, x_max: ArrayLike, k: ArrayLike, unloading: 
     return force, 0.5 * force**2 / k_unload, 0.5 * (1.0 - unloading) * k * x_max**2
 
 
-def _rotate(theta, points):
-    c, s = jnp.cos(theta), jnp.sin(theta)
-    return jnp.stack([c * points[..., 0] - s * points[..., 1], s * points[..., 0] + c * points[..., 1]], axis=-1)
+def _loads(vehicle: Vehicle, k, x_max, at: Body, *, wall_x, active):
+    """The wall's loads on the body at ``at`` (3.155–3.161 for a rigid partner): force (2,),
+    moment, and per node (vmapped) the new maxima X and lever arms, with the energies and
+    whether any node is in contact."""
 
+    def node(ref, k, unloading, x_max):
+        # One node against the wall: its penetration along the normal, then the bilinear law.
+        arm = rotate(at.heading, ref)
+        delta = jnp.where(active, jnp.maximum(at.position[0] + arm[0] - wall_x, 0.0), 0.0)
+        new_max = jnp.maximum(x_max, delta)
+        force, stored, absorbed = bilinear_force(delta, new_max, k, unloading)
+        return force, new_max, arm, stored, absorbed
 
-def _node(ref, k, unloading, x_max, position, theta, wall_x, active):
-    """One node against the wall: (normal force, new X, lever arm y, stored, absorbed)."""
-    arm = _rotate(theta, ref)
-    delta = jnp.where(active, jnp.maximum(position[0] + arm[0] - wall_x, 0.0), 0.0)
-    new_max = jnp.maximum(x_max, delta)
-    force, stored, absorbed = bilinear_force(delta, new_max, k, unloading)
-    return force, new_max, arm, stored, absorbed
-
-
-# --------------------------------------------------------------------------- the body
+    force, new_max, arm, stored, absorbed = jax.vmap(node)(vehicle.nodes, k, vehicle.unloading, x_max)
+    total = jnp.stack([-jnp.sum(force), jnp.zeros_like(jnp.sum(force))])
+    moment = jnp.sum(force * arm[:, 1])
+    return total, moment, (new_max, arm, jnp.sum(stored), jnp.sum(absorbed), jnp.any(force > 0.0))
 
 
 class _State(NamedTuple):
-    position: jax.Array
-    velocity: jax.Array
-    theta: jax.Array
-    omega: jax.Array
-    acceleration: jax.Array
-    alpha: jax.Array
-    x_max: jax.Array
+    motion: Motion
+    x_max: jax.Array  # (n,) the nodes' largest deflections X
     separated: jax.Array
 
 
-def _loads(vehicle, k, state_x_max, position, theta, wall_x, active):
-    """Wall force and moment on the body, the nodes' new maxima, energies and contact flags."""
-    node = jax.vmap(_node, in_axes=(0, 0, 0, 0, None, None, None, None))
-    force, new_max, arm, stored, absorbed = node(
-        vehicle.nodes, k, vehicle.unloading, state_x_max, position, theta, wall_x, active
-    )
-    total = jnp.stack([-jnp.sum(force), jnp.zeros_like(jnp.sum(force))])
-    moment = jnp.sum(force * arm[:, 1])
-    return total, moment, new_max, arm, jnp.sum(stored), jnp.sum(absorbed), jnp.any(force > 0.0)
+def _record(vehicle: Vehicle, motion: Motion, *, force, contact, separated, stored, absorbed):
+    b = motion.body
+    return (b.position, b.velocity, motion.acceleration, b.heading, b.yaw_rate, motion.yaw_acceleration, force,
+            contact, separated, kinetic_energy(b, vehicle.mass, vehicle.yaw_inertia), stored, absorbed)
 
 
-def _step(vehicle, k, wall_x, dt, state: _State, _):
-    """Velocity Verlet over Δt; the node maxima advance with the new positions."""
-    position = state.position + dt * state.velocity + 0.5 * dt**2 * state.acceleration
-    theta = state.theta + dt * state.omega + 0.5 * dt**2 * state.alpha
-    force, moment, new_max, arm, stored, absorbed, contact = _loads(
-        vehicle, k, state.x_max, position, theta, wall_x, ~state.separated
-    )
-    acceleration = force / vehicle.mass
-    alpha = moment / vehicle.yaw_inertia
-    velocity = state.velocity + 0.5 * dt * (state.acceleration + acceleration)
-    omega = state.omega + 0.5 * dt * (state.alpha + alpha)
-    node_vx = velocity[0] - omega * arm[:, 1]
+def _step(state: _State, _, *, vehicle, k, wall_x, dt):
+    """One leapfrog step (3.161); the node maxima advance with the new positions."""
+    def loads(at):
+        force, moment, aux = _loads(vehicle, k, state.x_max, at, wall_x=wall_x, active=~state.separated)
+        return force, moment, (force, *aux)  # the force is recorded too
+
+    motion, (force, new_max, arm, stored, absorbed, contact) = leapfrog(
+        state.motion, loads, dt=dt, mass=vehicle.mass, yaw_inertia=vehicle.yaw_inertia)
+    node_vx = motion.body.velocity[0] - motion.body.yaw_rate * arm[:, 1]
     separated = state.separated | (~contact & jnp.all(node_vx < 0.0))
-    new = _State(position, velocity, theta, omega, acceleration, alpha, new_max, separated)
-    kinetic = 0.5 * vehicle.mass * jnp.sum(velocity**2) + 0.5 * vehicle.yaw_inertia * omega**2
-    record = (position, velocity, acceleration, theta, omega, alpha, force, contact, separated, kinetic, stored, absorbed)
-    return new, record
+    return _State(motion, new_max, separated), _record(vehicle, motion, force=force, contact=contact, separated=separated,
+                                                       stored=stored, absorbed=absorbed)
 
 
 @partial(jax.jit, static_argnames="steps")
-def _simulate(vehicle: Vehicle, speed, dt, heading, wall_x, initial_gap, *, steps: int) -> BarrierRun:
+def _simulate(vehicle: Vehicle, *, speed, dt, heading, wall_x, initial_gap, steps: int) -> BarrierRun:
     dtype = jnp.result_type(vehicle.nodes, speed, dt)
     speed, dt, heading, wall_x, initial_gap = (jnp.asarray(v, dtype) for v in (speed, dt, heading, wall_x, initial_gap))
     k = normal_stiffness(vehicle.k_long, vehicle.k_trans, heading)
-    front = jnp.max(_rotate(heading, vehicle.nodes)[:, 0])
-    position = jnp.stack([wall_x - initial_gap - front, jnp.zeros_like(front)])
-    velocity = jnp.stack([speed, jnp.zeros_like(speed)])
+    front = jnp.max(rotate(heading, vehicle.nodes)[:, 0])
     zero = jnp.zeros_like(speed)
-    x_max = jnp.zeros_like(vehicle.k_long)
-    force, moment, x_max, _, stored, absorbed, contact = _loads(vehicle, k, x_max, position, heading, wall_x, True)
-    state = _State(position, velocity, heading, zero, force / vehicle.mass, moment / vehicle.yaw_inertia, x_max, jnp.asarray(False))
-    first = (position, velocity, state.acceleration, heading, zero, state.alpha, force, contact, jnp.asarray(False),
-             0.5 * vehicle.mass * speed**2, stored, absorbed)
-    final, history = lax.scan(partial(_step, vehicle, k, wall_x, dt), state, None, length=steps)
+    start = Body(jnp.stack([wall_x - initial_gap - front, zero]), heading, jnp.stack([speed, zero]), zero)
+    force, moment, (x_max, _, stored, absorbed, contact) = _loads(vehicle, k, jnp.zeros_like(vehicle.k_long), start,
+                                                                  wall_x=wall_x, active=True)
+    state = _State(Motion(start, force / vehicle.mass, moment / vehicle.yaw_inertia), x_max, jnp.asarray(False))
+    first = _record(vehicle, state.motion, force=force, contact=contact, separated=state.separated, stored=stored,
+                    absorbed=absorbed)
+    final, history = lax.scan(partial(_step, vehicle=vehicle, k=k, wall_x=wall_x, dt=dt), state, None, length=steps)
     history = jax.tree_util.tree_map(lambda a, b: jnp.concatenate([a[None], b]), first, history)
     pos, vel, acc, theta, omega, alpha, force, contact, separated, kinetic, stored, absorbed = history
     time = dt * jnp.arange(steps + 1, dtype=dtype)
     t_sep = jnp.where(jnp.any(separated), time[jnp.argmax(separated)], jnp.nan)
-    unloading = vehicle.unloading
     return BarrierRun(
         time=time, position=pos, velocity=vel, acceleration=acc, heading=theta, yaw_rate=omega,
         yaw_acceleration=alpha, contact_force=force, in_contact=contact, separated=separated,
         kinetic_energy=kinetic, stored_energy=stored, absorbed_energy=absorbed,
-        max_deflection=final.x_max, residual_crush=(1.0 - unloading) * final.x_max,
-        delta_v=final.velocity - velocity, delta_omega=final.omega, separation_time=t_sep,
+        max_deflection=final.x_max, residual_crush=(1.0 - vehicle.unloading) * final.x_max,
+        delta_v=final.motion.body.velocity - start.velocity, delta_omega=final.motion.body.yaw_rate,
+        separation_time=t_sep,
     )
 
 
@@ -188,20 +183,16 @@ def _simulate(vehicle: Vehicle, speed, dt, heading, wall_x, initial_gap, *, step
 
 
 def stable_time_step(vehicle: Vehicle, xp=jnp):
-    """The explicit stability bound 2/ω_max of :func:`simulate_barrier`, in s.
-
-    ω_max² = Σ_i (k_i/u_i)(1/m + |r_i|²/I) with k_i = max(k_long,i, k_trans,i) ≥ the node's normal
-    stiffness at any heading and |r_i| ≥ its lever arm: the trace of M⁻¹K with every node on its
-    stiffest (unloading) branch, so ω_max bounds every mode the wall springs can excite.
+    """The explicit stability bound 2/ω_max of :func:`simulate_barrier` (3.161), in s
+    (:func:`~jaxcrash.contour.geometry.explicit_time_step`): each node spring acts between the
+    wall and the body with lever arm |r_i| ≥ its own, ω_max² = Σ_i (k_i/u_i)(1/m + |r_i|²/I).
     ``xp=numpy`` evaluates it eagerly (the check of concrete inputs, also inside a trace)."""
     v = vehicle if xp is jnp else jax.tree_util.tree_map(np.asarray, vehicle)
-    k = xp.maximum(v.k_long, v.k_trans) / v.unloading
-    radius2 = xp.sum(v.nodes**2, axis=-1)
-    omega2 = xp.sum(k * (1.0 / v.mass + radius2 / v.yaw_inertia))
-    return 2.0 / xp.sqrt(omega2)
+    mobility = 1.0 / v.mass + xp.sum(v.nodes**2, axis=-1) / v.yaw_inertia
+    return explicit_time_step(stiffest_branch(v, xp), mobility, xp)
 
 
-def _check(vehicle, speed, dt, steps, initial_gap):
+def _check(vehicle, *, speed, dt, steps, initial_gap):
     if int(steps) < 1:
         raise ContourError(f"steps must be at least 1, got {steps}")
     if concrete(speed) and not float(speed) > 0.0:
@@ -231,7 +222,7 @@ def simulate_barrier(
     wall_x: ArrayLike = 0.0,
     initial_gap: ArrayLike = 0.0,
 ) -> BarrierRun:
-    """Run ``steps`` velocity-Verlet steps of the vehicle hitting the wall x ≥ ``wall_x`` at
+    """Run ``steps`` leapfrog steps of the vehicle hitting the wall x ≥ ``wall_x`` at
     ``speed`` (m/s, along +x) with heading ``heading`` (rad) and no yaw rate; its foremost node
     starts ``initial_gap`` (m) before the wall. MODELS.md §3.4, eqs. (3.155–3.161) for a rigid
     partner; see the module docstring for the node law, the integrator and the bound on ``dt``.
@@ -241,14 +232,8 @@ def simulate_barrier(
     (``ContourError``): positive speed and dt, dt below :func:`stable_time_step`, no overlap at
     t = 0, a valid vehicle; traced inputs skip the checks that need their values.
     """
-    _check(vehicle, speed, dt, steps, initial_gap)
-    return _simulate(vehicle, speed, dt, heading, wall_x, initial_gap, steps=int(steps))
-
-
-def energy_error(run: BarrierRun) -> jax.Array:
-    """(kinetic + stored + absorbed) − initial kinetic energy at each sample, J."""
-    total = run.kinetic_energy + run.stored_energy + run.absorbed_energy
-    return total - run.kinetic_energy[..., :1]
+    _check(vehicle, speed=speed, dt=dt, steps=steps, initial_gap=initial_gap)
+    return _simulate(vehicle, speed=speed, dt=dt, heading=heading, wall_x=wall_x, initial_gap=initial_gap, steps=int(steps))
 
 
 __all__ = ["BarrierRun", "bilinear_force", "energy_error", "normal_stiffness", "simulate_barrier", "stable_time_step"]

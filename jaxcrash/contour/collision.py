@@ -41,10 +41,11 @@ means something) and independent of node numbering:
     the cone's edge on the side of the sliding.
 (6) Rigid bodies (3.161): R = (Σ F + rods)·d acts on B and −R on A, both at C (so linear and
     angular momentum are exchanged exactly), plus the tyre forces of ``jaxcrash.contour.tyres``;
-    kick–drift–kick leapfrog over Δt. The run lasts its fixed number of steps, so a second
-    contact (a side slap after the rotation) belongs to the impact, which ends at the sample
-    after the last contact: ΔV and Δω are taken there. At rest (both vehicles, out of contact)
-    the bodies are frozen (masked). Both vehicles have the same number of nodes (outputs stack).
+    the kick–drift–kick leapfrog of ``jaxcrash.contour.leapfrog`` over Δt. The run lasts its
+    fixed number of steps, so a second contact (a side slap after the rotation) belongs to the
+    impact, which ends at the sample after the last contact: ΔV and Δω are taken there. At rest (both vehicles, out of contact)
+    the bodies are frozen (masked). Both vehicles are one stacked (A, B) state throughout (bodies,
+    node histories, vehicles and tyres), so they need the same number of nodes.
 
 Energy bookkeeping (J): the power R·v_rel(C) leaving the bodies is split into deformation
 (R_n·v_n; its positive part is absorbed, its negative part recovered) and inter-vehicle friction
@@ -69,8 +70,22 @@ import numpy as np
 from jax import lax
 from jax.typing import ArrayLike
 
+from .geometry import (
+    cross,
+    explicit_time_step,
+    in_or_on,
+    outward_normals,
+    perp,
+    point_in_polygon,
+    ratio,
+    ray_exits,
+    rotate,
+    stiffest_branch,
+    unit,
+)
+from .leapfrog import Body, Motion, body, energy_error, kinetic_energy, leapfrog
 from .tyres import Tyres, no_tyres, tyre_forces
-from .vehicle import ContourError, Vehicle, concrete, point_in_polygon, validate
+from .vehicle import ContourError, Vehicle, concrete, validate
 
 #: Default rod tolerance ε as a fraction of each rod's length (3.157).
 ROD_TOLERANCE = 0.1
@@ -95,22 +110,6 @@ MAX_NODES = 1000
 #: node spacing: contact is found at the nodes once a step, so a longer step could carry a node
 #: past the other's edge, or the vehicles through each other, unseen.
 MAX_STEP_TRAVEL = 0.5
-
-
-class Body(NamedTuple):
-    """A reference body's state, global frame (x, y; heading and yaw anticlockwise): position of
-    the CG (2,) m, heading rad, velocity (2,) m/s, yaw_rate rad/s."""
-
-    position: jax.Array
-    heading: jax.Array
-    velocity: jax.Array
-    yaw_rate: jax.Array
-
-
-def body(position=(0.0, 0.0), heading=0.0, velocity=(0.0, 0.0), yaw_rate=0.0, dtype=None) -> Body:
-    """A :class:`Body` from plain numbers (dtype: the JAX default float unless given)."""
-    dtype = dtype or jnp.asarray(0.0).dtype
-    return Body(jnp.asarray(position, dtype), jnp.asarray(heading, dtype), jnp.asarray(velocity, dtype), jnp.asarray(yaw_rate, dtype))
 
 
 class Scenario(NamedTuple):
@@ -184,98 +183,18 @@ class CollisionRun(NamedTuple):
     delta_omega: jax.Array
     end_time: jax.Array
 
-
-# --------------------------------------------------------------------------- geometry
-
-
-def _rotate(theta, points):
-    c, s = jnp.cos(theta), jnp.sin(theta)
-    return jnp.stack([c * points[..., 0] - s * points[..., 1], s * points[..., 0] + c * points[..., 1]], axis=-1)
-
-
-def _cross(a, b):
-    return a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
-
-
-def _perp(v):
-    """v turned +90°."""
-    return jnp.stack([-v[..., 1], v[..., 0]], axis=-1)
-
-
-def _ratio(numerator, denominator):
-    """numerator/denominator, 0 where the denominator is 0 (a double where: finite gradients)."""
-    ok = denominator != 0.0
-    return jnp.where(ok, numerator / jnp.where(ok, denominator, 1.0), 0.0)
-
-
-def _unit(v, fallback):
-    """v/|v|, or ``fallback`` where |v| = 0 (a double where keeps the gradient finite)."""
-    norm2 = jnp.sum(v**2, axis=-1, keepdims=True)
-    ok = norm2 > 0.0
-    return jnp.where(ok, v / jnp.sqrt(jnp.where(ok, norm2, 1.0)), fallback)
-
-
-def outward_normals(nodes):
-    """Unit outward normal at each node of a counter-clockwise contour (n, 2), from its neighbours."""
-    chord = jnp.roll(nodes, -1, axis=0) - jnp.roll(nodes, 1, axis=0)
-    return _unit(jnp.stack([chord[:, 1], -chord[:, 0]], axis=-1), jnp.zeros_like(nodes))
-
-
-def _in_or_on(points, polygon):
-    """Point in polygon (the crossing number of ``point_in_polygon``) or on its boundary (within
-    1e-9 of its size): a node exactly on the other contour's edge — the corners of two aligned
-    fronts — counts as touching from either side, which the half-open crossing rule alone would
-    decide by rounding. Coordinates are kept apart ((n, m) arrays, not (n, m, 2)): it is faster.
-
-    An edge straddles the point's y by its two vertices' own y (not a_y + e_y, which rounds away
-    from b_y): the half-open rule counts a ray through a vertex once only if both edges at it
-    compare the same number. (With a_y + e_y, a point a few 1e-16 m above a vertex — a node of
-    one front level with a node of the other, a head-on impact's rounding drift — could straddle
-    both edges there, count two crossings and fall outside while deep inside.)"""
-    ax, ay = polygon[:, 0], polygon[:, 1]
-    bx, by = jnp.roll(ax, -1), jnp.roll(ay, -1)
-    ex, ey = bx - ax, by - ay
-    ox, oy = points[:, None, 0] - ax, points[:, None, 1] - ay
-    straddle = (ay > points[:, None, 1]) != (by > points[:, None, 1])
-    cross = ex * oy - ey * ox
-    # The +x ray crosses a straddling edge when x < x_a + o_y·e_x/e_y, i.e. cross·e_y > 0.
-    inside = jnp.sum(straddle & (cross * ey > 0.0), axis=-1) % 2 == 1
-    length2 = ex**2 + ey**2
-    along = ox * ex + oy * ey
-    tolerance = 1e-9 * jnp.max(jnp.abs(polygon))
-    on_edge = (jnp.abs(cross) <= tolerance * jnp.sqrt(length2)) & (along >= 0.0) & (along <= length2)
-    return inside | jnp.any(on_edge, axis=-1)
-
-
-def _ray_exits(points, direction, polygon):
-    """For each point (inside): the distance along ``direction`` to the polygon's boundary, the
-    edge crossed there and the position λ ∈ [0, 1] along it (from its first node)."""
-    ax, ay = polygon[:, 0], polygon[:, 1]
-    ex, ey = jnp.roll(ax, -1) - ax, jnp.roll(ay, -1) - ay
-    dx, dy = direction[0], direction[1]
-    denominator = dx * ey - dy * ex
-    # An edge along the ray (the side of an aligned front) is not crossed: the ray leaves through
-    # the edge at its end, which the rounding of a near-zero cross product could hide.
-    ok = jnp.abs(denominator) > 1e-7 * jnp.sqrt(ex**2 + ey**2)
-    inverse = 1.0 / jnp.where(ok, denominator, 1.0)
-    ox, oy = ax - points[:, None, 0], ay - points[:, None, 1]
-    t = (ox * ey - oy * ex) * inverse
-    lam = (ox * dy - oy * dx) * inverse
-    hit = ok & (t >= 0.0) & (lam >= -1e-9) & (lam <= 1.0 + 1e-9)  # a vertex belongs to both edges
-    t = jnp.where(hit, t, jnp.inf)
-    distance = jnp.min(t, axis=-1)
-    # The first edge at that distance (argmin's answer, by two plain min reductions: XLA's argmin
-    # on CPU costs several times as much).
-    edges = jnp.arange(t.shape[-1])
-    index = jnp.min(jnp.where(t == distance[:, None], edges, t.shape[-1]), axis=-1) % t.shape[-1]
-    lam = jnp.take_along_axis(lam, index[:, None], axis=-1)[:, 0]
-    return jnp.where(jnp.isfinite(distance), distance, 0.0), index, jnp.clip(lam, 0.0, 1.0)
+    @property
+    def energy_total(self) -> jax.Array:
+        """kinetic + absorbed − recovered + friction + tyres at each sample, J: the initial
+        kinetic energy, to O(Δt²) (:func:`~jaxcrash.contour.leapfrog.energy_error`)."""
+        return (jnp.sum(self.kinetic_energy, axis=-1) + self.absorbed_energy - self.recovered_energy
+                + self.friction_energy + jnp.sum(self.tyre_energy, axis=-1))
 
 
 # --------------------------------------------------------------------------- one node
 
 
-def pair_pressure(h, c_node, set_node, u_node, c_partner, set_partner, u_partner):
+def pair_pressure(h, *, c_node, set_node, u_node, c_partner, set_partner, u_partner):
     """Contact pressure p ≥ 0 (N/m of width) that shares the intrusion h between a node's spring
     and its partner's, δ_node(p) + δ_partner(p) = h (congruence, 3.159), and the two deflections.
 
@@ -302,12 +221,12 @@ class _Side(NamedTuple):
     share: jax.Array  # (n,) share of the contour (m)
 
 
-def _side(vehicle: Vehicle, state_body: Body, x_max, d):
-    points = state_body.position + _rotate(state_body.heading, vehicle.nodes)
-    local = _rotate(-state_body.heading, d)  # the PDOF in this vehicle's frame
+def _side(vehicle: Vehicle, at: Body, x_max, d):
+    points = at.position + rotate(at.heading, vehicle.nodes)
+    local = rotate(-at.heading, d)  # the PDOF in this vehicle's frame
     k_d = 1.0 / (local[0] ** 2 / vehicle.k_long + local[1] ** 2 / vehicle.k_trans)
     chord = jnp.roll(points, -1, axis=0) - jnp.roll(points, 1, axis=0)
-    width = 0.5 * jnp.abs(chord @ _perp(d))
+    width = 0.5 * jnp.abs(chord @ perp(d))
     # A grazing node (w → 0) has a finite spring over no width; its compliance per unit width is
     # floored at a tenth of its contour share so that a partner point there is not rigid.
     share = 0.5 * jnp.linalg.norm(chord, axis=-1)
@@ -324,21 +243,22 @@ def _pairs(side: _Side, other: _Side, inside, direction):
     of each (N), its deflection, its partner point's deflection, edge and λ, the stored energy,
     its engagement (0 to 1)."""
 
-    exits = _ray_exits(side.points, direction, other.points)
-
-    def one(h, edge, lam, c, s, u, w, share, is_inside):
+    def one(exit, node: _Side, is_inside):
+        h, edge, lam = exit
         c_p, s_p, u_p = (_interpolate(v, edge, lam) for v in (other.compliance, other.permanent_set, other.unloading))
-        p, d_node, d_partner = pair_pressure(jnp.where(is_inside, h, 0.0), c, s, u, c_p, s_p, u_p)
+        p, d_node, d_partner = pair_pressure(jnp.where(is_inside, h, 0.0), c_node=node.compliance, set_node=node.permanent_set,
+                                             u_node=node.unloading, c_partner=c_p, set_partner=s_p, u_partner=u_p)
         p = jnp.where(is_inside, p, 0.0)
-        stored = 0.5 * w * (u * c + u_p * c_p) * p**2
+        stored = 0.5 * node.width * (node.unloading * node.compliance + u_p * c_p) * p**2
         # A node with no width across the PDOF (a side lying along the other's side) carries
         # nothing and does not deflect; the others count as engaged up to one, once their
         # intrusion reaches their width (the seed's count of intruding nodes, continuous).
-        bearing = is_inside & (w > 0.0)
-        engaged = jnp.where(bearing, jnp.minimum(h, w) / share, 0.0)
-        return p * w, jnp.where(bearing, d_node, 0.0), jnp.where(bearing, d_partner, 0.0), edge, lam, stored, engaged
+        bearing = is_inside & (node.width > 0.0)
+        engaged = jnp.where(bearing, jnp.minimum(h, node.width) / node.share, 0.0)
+        return (p * node.width, jnp.where(bearing, d_node, 0.0), jnp.where(bearing, d_partner, 0.0), edge, lam, stored,
+                engaged)
 
-    return jax.vmap(one)(*exits, side.compliance, side.permanent_set, side.unloading, side.width, side.share, inside)
+    return jax.vmap(one)(ray_exits(side.points, direction, other.points), side, inside)
 
 
 def _partner_deflection(n_nodes, edge, lam, deflection):
@@ -388,76 +308,77 @@ class _Contact(NamedTuple):
     normal: jax.Array  # (2,)
     in_contact: jax.Array
     stored: jax.Array
-    deflection_a: jax.Array  # (n_a,) along −d
-    deflection_b: jax.Array  # (n_b,) along +d
+    deflection: jax.Array  # (2, n): A's along −push, B's along +push
 
 
-def _velocity_at(state_body: Body, point):
-    arm = point - state_body.position
-    return state_body.velocity + state_body.yaw_rate * _perp(arm)
+def _velocity_at(at: Body, point):
+    """Velocity of the body point at ``point`` (global), of each body of a stack."""
+    return at.velocity + at.yaw_rate[..., None] * perp(point - at.position)
 
 
 def _stack(a, b):
+    """Two pytrees of the same structure as one with a leading (A, B) axis."""
     return jax.tree_util.tree_map(lambda x, y: jnp.stack([x, y]), a, b)
 
 
-def _swap(tree):
-    """The other vehicle's entry for each: a stacked (A, B) pytree as (B, A)."""
+def _other(tree):
+    """Each vehicle's partner: a stacked (A, B) pytree as (B, A)."""
     return jax.tree_util.tree_map(lambda x: x[::-1], tree)
 
 
-def _contact(sc: Scenario, body_a: Body, body_b: Body, x_a, x_b, last_normal, last_direction, blend, tolerance) -> _Contact:
-    # Both vehicles at once: every array below has a leading axis (A, B), the per-vehicle work is
-    # vmapped over it (each vehicle against the other, ``_swap``).
-    vehicles, bodies = _stack(sc.vehicle_a, sc.vehicle_b), _stack(body_a, body_b)
-    points = jax.vmap(lambda v, b: b.position + _rotate(b.heading, v.nodes))(vehicles, bodies)
-    inside = jax.vmap(_in_or_on)(points, points[::-1])  # (1) each vehicle's nodes inside the other
+def _pushes(push):
+    """The directions (2, 2) the nodes are pushed along: A's back along −d, B's along +d."""
+    return jnp.stack([-push, push])
+
+
+def _contact(vehicles: Vehicle, bodies: Body, x_max, *, last_normal, last_direction, blend, tolerance, friction) -> _Contact:
+    """Stages (1)–(5) for both vehicles at once: every array has a leading (A, B) axis, the
+    per-vehicle work is vmapped over it (each vehicle against :func:`_other`)."""
+    points = jax.vmap(lambda v, b: b.position + rotate(b.heading, v.nodes))(vehicles, bodies)
+    inside = jax.vmap(in_or_on)(points, _other(points))  # (1) each vehicle's nodes inside the other
     any_inside = jnp.any(inside)
     # (4)–(5) pairs and pressures both ways, along the PDOF of the last step (this step's PDOF
     # needs the impact centre, which is the centre of these forces; Δt keeps the lag small).
-    # A's nodes are pushed back along −d, B's along +d.
     push = last_direction
-    motion = jnp.stack([-push, push])
-    sides = jax.vmap(_side, in_axes=(0, 0, 0, None))(vehicles, bodies, jnp.stack([x_a, x_b]), push)
-    force, own, partner, edge, lam, stored, engaged = jax.vmap(_pairs)(sides, _swap(sides), inside, motion)
+    motion = _pushes(push)
+    sides = jax.vmap(_side, in_axes=(0, 0, 0, None))(vehicles, bodies, x_max, push)
+    force, own, partner, edge, lam, stored, engaged = jax.vmap(_pairs)(sides, _other(sides), inside, motion)
     # The seed's master (more intruding nodes) carries the force; weights ∝ (engaged nodes)⁴ keep
     # that continuous.
     power = jnp.sum(engaged, axis=1) ** 4
-    weight = _ratio(power, jnp.sum(power))
+    weight = ratio(power, jnp.sum(power))
     pressure_force = weight @ jnp.sum(force, axis=1)
     # (2) impact centre: the centre of the nodal forces, each at its contact point (the node moved
     # by its deflection); the centroid of the intruding nodes while no force acts.
     contact_points = sides.points + own[..., None] * motion[:, None, :]
-    centroid = _ratio(jnp.einsum("sn,snk->k", inside.astype(points.dtype), points), jnp.sum(inside))
+    centroid = ratio(jnp.einsum("sn,snk->k", inside.astype(points.dtype), points), jnp.sum(inside))
     centre = jnp.where(pressure_force > 0.0,
-                       _ratio(jnp.einsum("s,sn,snk->k", weight, force, contact_points), pressure_force), centroid)
+                       ratio(jnp.einsum("s,sn,snk->k", weight, force, contact_points), pressure_force), centroid)
     # Impact plane: each face's mean outward normal and its stiffness per length, nodes weighted
     # by their force.
-    normals = jax.vmap(lambda v, b: _rotate(b.heading, outward_normals(v.nodes)))(vehicles, bodies)
-    face = _unit(jnp.einsum("sn,snk->sk", force, normals), jnp.zeros((2, 2), points.dtype))
-    stiff = _ratio(jnp.sum(force * vehicles.k_long / sides.share, axis=1), jnp.sum(force, axis=1))
-    raw_normal = _unit(stiff[0] * face[0] - stiff[1] * face[1], last_normal)
-    normal = _unit(last_normal + blend * (raw_normal - last_normal), raw_normal)  # relaxed, see PLANE_RELAXATION_S
+    normals = jax.vmap(lambda v, b: rotate(b.heading, outward_normals(v.nodes)))(vehicles, bodies)
+    face = unit(jnp.einsum("sn,snk->sk", force, normals), jnp.zeros((2, 2), points.dtype))
+    stiff = ratio(jnp.sum(force * vehicles.k_long / sides.share, axis=1), jnp.sum(force, axis=1))
+    raw_normal = unit(stiff[0] * face[0] - stiff[1] * face[1], last_normal)
+    normal = unit(last_normal + blend * (raw_normal - last_normal), raw_normal)  # relaxed, see PLANE_RELAXATION_S
     # (3) PDOF inside the friction cone.
-    tangent = _perp(normal)
-    relative = _velocity_at(body_a, centre) - _velocity_at(body_b, centre)
+    tangent = perp(normal)
+    velocity = _velocity_at(bodies, centre)
+    relative = velocity[0] - velocity[1]
     v_n, v_t = relative @ normal, relative @ tangent
-    mu = sc.contact_friction
-    slope = jnp.clip(v_t / jnp.maximum(jnp.abs(v_n), FRICTION_SPEED), -mu, mu)
-    direction = jnp.where(any_inside, _unit(normal + slope * tangent, normal), last_direction)
+    slope = jnp.clip(v_t / jnp.maximum(jnp.abs(v_n), FRICTION_SPEED), -friction, friction)
+    direction = jnp.where(any_inside, unit(normal + slope * tangent, normal), last_direction)
     # An intruding node deflects as its own pair says; a node only met by the other's pairs, as
     # their partner points on its edges say.
-    n_nodes = sc.vehicle_a.n_nodes
-    met = jax.vmap(partial(_partner_deflection, n_nodes))(edge[::-1], lam[::-1], partner[::-1])
+    met = jax.vmap(partial(_partner_deflection, vehicles.nodes.shape[-2]))(*_other((edge, lam, partner)))
     deflection = jnp.where(inside, own, met)
     # Rods: drag, and the dragged springs' load by virtual work (each side's share of the approach).
-    work = weight * jnp.sum(own * force, axis=1) + weight[::-1] * jnp.sum(partner * force, axis=1)[::-1]
-    share = jnp.where(pressure_force > 0.0, _ratio(work, jnp.sum(work)), 0.0)
+    work = weight * jnp.sum(own * force, axis=1) + _other(weight * jnp.sum(partner * force, axis=1))
+    share = jnp.where(pressure_force > 0.0, ratio(work, jnp.sum(work)), 0.0)
     extra_force, extra_stored, deflection = jax.vmap(_rods, in_axes=(0, 0, 0, None))(sides, deflection, -motion, tolerance)
     magnitude = jnp.where(any_inside, pressure_force + share @ extra_force, 0.0)
     stored = jnp.where(any_inside, weight @ jnp.sum(stored, axis=1) + jnp.sum(extra_stored), 0.0)
-    return _Contact(magnitude * direction, centre, direction, push, normal, any_inside & (magnitude > 0.0), stored,
-                    deflection[0], deflection[1])
+    return _Contact(magnitude * direction, centre, direction, push, normal, any_inside & (magnitude > 0.0), stored, deflection)
 
 
 def _spring(side: _Side, deflection):
@@ -480,14 +401,9 @@ def _rods(side: _Side, deflection, direction, tolerance):
 
 
 class _State(NamedTuple):
-    a: Body
-    b: Body
-    accel: jax.Array  # (2, 2)
-    alpha: jax.Array  # (2,)
-    x_a: jax.Array
-    x_b: jax.Array
-    dir_a: jax.Array  # (n_a, 2) crush direction, vehicle A frame
-    dir_b: jax.Array
+    motion: Motion  # both bodies, stacked (A, B)
+    x_max: jax.Array  # (2, n) the nodes' largest deflections X
+    crush_direction: jax.Array  # (2, n, 2) the direction of each node's crush, in its vehicle's frame
     normal: jax.Array
     direction: jax.Array  # the last PDOF
     engaged: jax.Array  # in contact at the last step
@@ -496,36 +412,43 @@ class _State(NamedTuple):
     energy: jax.Array  # (5,) absorbed, recovered, friction, tyre A, tyre B (J)
 
 
-def _loads(sc: Scenario, state_a: Body, state_b: Body, x_a, x_b, last_normal, last_direction, blend, tolerance, active):
-    """Forces (2, 2) and moments (2,) on A and B (contact and tyres), the contact, and the tyres'
-    own force (2, 2) and moment (2,) (for their power)."""
-    contact = _contact(sc, state_a, state_b, x_a, x_b, last_normal, last_direction, blend, tolerance)
+class _Pair(NamedTuple):
+    """The scenario's constant parts, stacked (A, B)."""
+
+    vehicles: Vehicle
+    tyres: Tyres
+    friction: jax.Array
+
+
+class _Loads(NamedTuple):
+    contact: _Contact
+    tyre_force: jax.Array  # (2, 2) the road's force on each body
+    tyre_moment: jax.Array  # (2,)
+
+
+def _loads(pair: _Pair, bodies: Body, x_max, *, last_normal, last_direction, blend, tolerance, active):
+    """Forces (2, 2) and moments (2,) on A and B (contact, at the impact centre, and tyres) for
+    the impulse theorems (3.161), and the loads themselves (for their power)."""
+    contact = _contact(pair.vehicles, bodies, x_max, last_normal=last_normal, last_direction=last_direction, blend=blend,
+                       tolerance=tolerance, friction=pair.friction)
     force_b = jnp.where(active, contact.force_on_b, 0.0)
-    arm_a = contact.centre - state_a.position
-    arm_b = contact.centre - state_b.position
-    tyre_a, moment_tyre_a, _ = tyre_forces(sc.tyres_a, state_a.velocity, state_a.yaw_rate, state_a.heading)
-    tyre_b, moment_tyre_b, _ = tyre_forces(sc.tyres_b, state_b.velocity, state_b.yaw_rate, state_b.heading)
-    tyres = jnp.stack([tyre_a, tyre_b])
-    tyre_moments = jnp.stack([moment_tyre_a, moment_tyre_b])
-    forces = jnp.stack([-force_b, force_b]) + tyres
-    moments = jnp.stack([_cross(arm_a, -force_b), _cross(arm_b, force_b)]) + tyre_moments
-    return forces, moments, contact._replace(force_on_b=force_b), tyres, tyre_moments
+    on_bodies = jnp.stack([-force_b, force_b])
+    tyre_force, tyre_moment, _ = jax.vmap(tyre_forces)(pair.tyres, bodies.velocity, bodies.yaw_rate, bodies.heading)
+    forces = on_bodies + tyre_force
+    moments = cross(contact.centre - bodies.position, on_bodies) + tyre_moment
+    return forces, moments, _Loads(contact._replace(force_on_b=force_b), tyre_force, tyre_moment)
 
 
-def _powers(contact: _Contact, tyres, tyre_moments, state_a: Body, state_b: Body):
+def _powers(loads: _Loads, bodies: Body):
     """(4,) W: into deformation (R_n·v_n), inter-vehicle friction (R_t·v_t ≥ 0), and dissipated
     by A's and B's tyres (−F·v − M·ω), at the bodies' current velocities."""
-    relative = _velocity_at(state_a, contact.centre) - _velocity_at(state_b, contact.centre)
-    tangent = _perp(contact.normal)
-    bodies = (state_a, state_b)
-    tyre_power = [-(tyres[i] @ b.velocity) - tyre_moments[i] * b.yaw_rate for i, b in enumerate(bodies)]
-    return jnp.stack([(contact.force_on_b @ contact.normal) * (relative @ contact.normal),
-                      (contact.force_on_b @ tangent) * (relative @ tangent), *tyre_power])
-
-
-def _advance(x_max, directions, deflection, local_direction, active):
-    grow = active & (deflection > x_max)
-    return jnp.maximum(x_max, jnp.where(active, deflection, 0.0)), jnp.where(grow[:, None], local_direction, directions)
+    contact = loads.contact
+    velocity = _velocity_at(bodies, contact.centre)
+    relative = velocity[0] - velocity[1]
+    tangent = perp(contact.normal)
+    tyre_power = -jnp.sum(loads.tyre_force * bodies.velocity, axis=-1) - loads.tyre_moment * bodies.yaw_rate
+    return jnp.concatenate([jnp.stack([(contact.force_on_b @ contact.normal) * (relative @ contact.normal),
+                                       (contact.force_on_b @ tangent) * (relative @ tangent)]), tyre_power])
 
 
 def _accumulate(energy, power, old_power, dt):
@@ -537,68 +460,56 @@ def _accumulate(energy, power, old_power, dt):
     ])
 
 
-def _step(sc: Scenario, dt, tolerance, record_nodes, state: _State, _):
-    masses = jnp.stack([sc.vehicle_a.mass, sc.vehicle_b.mass])
-    inertias = jnp.stack([sc.vehicle_a.yaw_inertia, sc.vehicle_b.yaw_inertia])
+def _step(state: _State, _, *, pair: _Pair, dt, tolerance, record_nodes):
+    """One leapfrog step (3.161) of both bodies; the node histories and energies advance, and a
+    scene at rest stays frozen."""
     live = ~state.done
-    bodies = (state.a, state.b)
-    # Kick (half), drift; the forces see the half-step velocities (friction, tyres).
-    half_v = [b.velocity + 0.5 * dt * state.accel[i] for i, b in enumerate(bodies)]
-    half_w = [b.yaw_rate + 0.5 * dt * state.alpha[i] for i, b in enumerate(bodies)]
-    moved = [Body(b.position + dt * half_v[i], b.heading + dt * half_w[i], half_v[i], half_w[i]) for i, b in enumerate(bodies)]
-    forces, moments, contact, tyres, tyre_moments = _loads(sc, moved[0], moved[1], state.x_a, state.x_b, state.normal, state.direction,
-        jnp.where(state.engaged, jnp.minimum(dt / PLANE_RELAXATION_S, 1.0), 1.0), tolerance, live)
-    accel = forces / masses[:, None]
-    alpha = moments / inertias
-    # Kick (half).
-    new = [Body(moved[i].position, moved[i].heading, half_v[i] + 0.5 * dt * accel[i], half_w[i] + 0.5 * dt * alpha[i]) for i in range(2)]
-    powers = _powers(contact, tyres, tyre_moments, new[0], new[1])
-    # Node histories: A's nodes are pushed along −d, B's along +d (each in its own frame).
-    x_a, dir_a = _advance(state.x_a, state.dir_a, contact.deflection_a, _rotate(-new[0].heading, -contact.push), contact.in_contact)
-    x_b, dir_b = _advance(state.x_b, state.dir_b, contact.deflection_b, _rotate(-new[1].heading, contact.push), contact.in_contact)
-    speeds = jnp.stack([jnp.linalg.norm(b.velocity) for b in new])
-    at_rest = (~contact.in_contact & jnp.all(speeds < REST_SPEED)
-               & jnp.all(jnp.abs(jnp.stack([b.yaw_rate for b in new])) < REST_SPEED))
-    done = state.done | at_rest
+    blend = jnp.where(state.engaged, jnp.minimum(dt / PLANE_RELAXATION_S, 1.0), 1.0)
+    loads = partial(_loads, pair, x_max=state.x_max, last_normal=state.normal, last_direction=state.direction, blend=blend,
+                    tolerance=tolerance, active=live)
+    motion, applied = leapfrog(state.motion, loads, dt=dt, mass=pair.vehicles.mass, yaw_inertia=pair.vehicles.yaw_inertia)
+    contact, moved = applied.contact, motion.body
+    powers = _powers(applied, moved)
+    # Node histories: the largest deflection, and the push (in each vehicle's frame) that set it.
+    active = contact.in_contact
+    grow = active & (contact.deflection > state.x_max)
+    x_max = jnp.maximum(state.x_max, jnp.where(active, contact.deflection, 0.0))
+    local_push = rotate(-moved.heading, _pushes(contact.push))
+    crush_direction = jnp.where(grow[..., None], local_push[:, None, :], state.crush_direction)
+    at_rest = (~active & jnp.all(jnp.linalg.norm(moved.velocity, axis=-1) < REST_SPEED)
+               & jnp.all(jnp.abs(moved.yaw_rate) < REST_SPEED))
     energy = _accumulate(state.energy, powers, state.power, dt)
-    proposed = _State(new[0], new[1], accel, alpha, x_a, x_b, dir_a, dir_b, contact.normal, contact.direction, contact.in_contact, done, powers, energy)
-    frozen = state._replace(accel=jnp.zeros_like(accel), alpha=jnp.zeros_like(alpha), power=jnp.zeros_like(powers))
+    proposed = _State(motion, x_max, crush_direction, contact.normal, contact.direction, active, state.done | at_rest,
+                      powers, energy)
+    still = state.motion._replace(acceleration=jnp.zeros_like(motion.acceleration),
+                                  yaw_acceleration=jnp.zeros_like(motion.yaw_acceleration))
+    frozen = state._replace(motion=still, power=jnp.zeros_like(powers))
     next_state = jax.tree_util.tree_map(lambda old, fresh: jnp.where(live, fresh, old), frozen, proposed)
-    return next_state, _record(sc, next_state, contact, live, record_nodes)
+    return next_state, _record(next_state, contact, vehicles=pair.vehicles, live=live, record_nodes=record_nodes)
 
 
-def _record(sc, state: _State, contact: _Contact, live, record_nodes):
-    bodies = (state.a, state.b)
-    kinetic = jnp.stack([
-        0.5 * v.mass * jnp.sum(b.velocity**2) + 0.5 * v.yaw_inertia * b.yaw_rate**2
-        for v, b in zip((sc.vehicle_a, sc.vehicle_b), bodies)
-    ])
+def _record(state: _State, contact: _Contact, *, vehicles: Vehicle, live, record_nodes):
+    b = state.motion.body
     in_contact = live & contact.in_contact
     pdof = jnp.where(in_contact, jnp.arctan2(contact.direction[1], contact.direction[0]), jnp.nan)
     record = {
-        "position": jnp.stack([b.position for b in bodies]), "heading": jnp.stack([b.heading for b in bodies]),
-        "velocity": jnp.stack([b.velocity for b in bodies]), "yaw_rate": jnp.stack([b.yaw_rate for b in bodies]),
-        "acceleration": state.accel, "yaw_acceleration": state.alpha,
+        "position": b.position, "heading": b.heading, "velocity": b.velocity, "yaw_rate": b.yaw_rate,
+        "acceleration": state.motion.acceleration, "yaw_acceleration": state.motion.yaw_acceleration,
         "contact_force": jnp.where(live, contact.force_on_b, 0.0), "impact_centre": contact.centre, "pdof": pdof,
-        "in_contact": in_contact, "done": state.done, "kinetic_energy": kinetic,
+        "in_contact": in_contact, "done": state.done,
+        "kinetic_energy": kinetic_energy(b, vehicles.mass, vehicles.yaw_inertia),
         "tyre_energy": state.energy[3:], "absorbed_energy": state.energy[0], "recovered_energy": state.energy[1],
         "friction_energy": state.energy[2], "stored_energy": jnp.where(live, contact.stored, 0.0),
     }
     if record_nodes:
-        record["deflection"] = (
-            _node_displacement(sc.vehicle_a, state.x_a, state.dir_a, contact.deflection_a, -contact.push, state.a.heading, in_contact),
-            _node_displacement(sc.vehicle_b, state.x_b, state.dir_b, contact.deflection_b, contact.push, state.b.heading, in_contact),
-        )
+        # Node displacements in each vehicle's frame: the current deflection where it exceeds the
+        # permanent set, else the permanent set along the node's crush direction.
+        permanent = (1.0 - vehicles.unloading) * state.x_max
+        loaded = in_contact & (contact.deflection > permanent)
+        local = rotate(-b.heading, _pushes(contact.push))
+        record["deflection"] = jnp.where(loaded[..., None], contact.deflection[..., None] * local[:, None, :],
+                                         permanent[..., None] * state.crush_direction)
     return record
-
-
-def _node_displacement(vehicle, x_max, directions, deflection, push, heading, in_contact):
-    """Node displacements in the vehicle frame: the current deflection where it exceeds the
-    permanent set, else the permanent set along the node's crush direction."""
-    permanent = (1.0 - vehicle.unloading) * x_max
-    loaded = in_contact & (deflection > permanent)
-    local = _rotate(-heading, push)
-    return jnp.where(loaded[:, None], deflection[:, None] * local, permanent[:, None] * directions)
 
 
 @partial(jax.jit, static_argnames=("steps", "record_nodes"))
@@ -606,39 +517,35 @@ def _simulate(sc: Scenario, dt, tolerance, *, steps: int, record_nodes: bool) ->
     dtype = sc.vehicle_a.nodes.dtype
     dt = jnp.asarray(dt, dtype)
     tolerance = jnp.asarray(tolerance, dtype)
-    zeros_a = jnp.zeros(sc.vehicle_a.n_nodes, dtype)
-    zeros_b = jnp.zeros(sc.vehicle_b.n_nodes, dtype)
-    first_normal = _unit(sc.initial_b.position - sc.initial_a.position, jnp.array([1.0, 0.0], dtype))
-    forces, moments, contact, tyres, tyre_moments = _loads(sc, sc.initial_a, sc.initial_b, zeros_a, zeros_b, first_normal, first_normal, 1.0, tolerance, True)
-    powers = _powers(contact, tyres, tyre_moments, sc.initial_a, sc.initial_b)
-    masses = jnp.stack([sc.vehicle_a.mass, sc.vehicle_b.mass])
-    inertias = jnp.stack([sc.vehicle_a.yaw_inertia, sc.vehicle_b.yaw_inertia])
-    fresh_dir = lambda v: jnp.tile(jnp.array([-1.0, 0.0], dtype), (v.n_nodes, 1))
-    state = _State(sc.initial_a, sc.initial_b, forces / masses[:, None], moments / inertias, zeros_a, zeros_b,
-                   fresh_dir(sc.vehicle_a), fresh_dir(sc.vehicle_b), contact.normal, contact.direction, contact.in_contact,
-                   jnp.asarray(False), powers, jnp.zeros(5, dtype))
-    first = _record(sc, state, contact, jnp.asarray(True), record_nodes)
-    final, history = lax.scan(partial(_step, sc, dt, tolerance, record_nodes), state, None, length=steps)
+    pair = _Pair(_stack(sc.vehicle_a, sc.vehicle_b), _stack(sc.tyres_a, sc.tyres_b), sc.contact_friction)
+    start = _stack(sc.initial_a, sc.initial_b)
+    x_max = jnp.zeros(pair.vehicles.k_long.shape, dtype)
+    first_normal = unit(start.position[1] - start.position[0], jnp.array([1.0, 0.0], dtype))
+    forces, moments, applied = _loads(pair, start, x_max, last_normal=first_normal, last_direction=first_normal, blend=1.0,
+                                      tolerance=tolerance, active=True)
+    contact = applied.contact
+    motion = Motion(start, forces / pair.vehicles.mass[:, None], moments / pair.vehicles.yaw_inertia)
+    crush_direction = jnp.broadcast_to(jnp.array([-1.0, 0.0], dtype), (*x_max.shape, 2))
+    state = _State(motion, x_max, crush_direction, contact.normal, contact.direction, contact.in_contact, jnp.asarray(False),
+                   _powers(applied, start), jnp.zeros(5, dtype))
+    first = _record(state, contact, vehicles=pair.vehicles, live=jnp.asarray(True), record_nodes=record_nodes)
+    step = partial(_step, pair=pair, dt=dt, tolerance=tolerance, record_nodes=record_nodes)
+    final, history = lax.scan(step, state, None, length=steps)
     history = jax.tree_util.tree_map(lambda a, b: jnp.concatenate([a[None], b]), first, history)
-    if record_nodes:
-        history["deflection"] = jnp.stack(history["deflection"], axis=1)
     time = dt * jnp.arange(steps + 1, dtype=dtype)
     # The impact ends at the sample after the last contact (a later contact — a second impact —
     # belongs to it); ΔV and Δω are taken there. Still in contact at the end: NaN, and the end.
-    contact = history["in_contact"]
-    after_last = steps + 1 - jnp.argmax(contact[::-1])
-    ended = jnp.any(contact) & ~contact[-1]
+    in_contact = history["in_contact"]
+    after_last = steps + 1 - jnp.argmax(in_contact[::-1])
+    ended = jnp.any(in_contact) & ~in_contact[-1]
     end = jnp.where(ended, after_last, steps)
-    end_time = jnp.where(ended, time[end], jnp.nan)
     velocity, yaw_rate = history["velocity"], history["yaw_rate"]
-    x_max = (final.x_a, final.x_b)
     return CollisionRun(
         time=time, deflection=history.pop("deflection", None), **history,
-        max_deflection=jnp.stack(x_max),
-        residual_crush=jnp.stack([(1.0 - v.unloading) * x for v, x in zip((sc.vehicle_a, sc.vehicle_b), x_max)]),
-        residual_direction=jnp.stack([final.dir_a, final.dir_b]),
+        max_deflection=final.x_max, residual_crush=(1.0 - pair.vehicles.unloading) * final.x_max,
+        residual_direction=final.crush_direction,
         delta_v=velocity[end] - velocity[0], delta_omega=yaw_rate[end] - yaw_rate[0],
-        end_time=end_time,
+        end_time=jnp.where(ended, time[end], jnp.nan),
     )
 
 
@@ -646,19 +553,16 @@ def _simulate(sc: Scenario, dt, tolerance, *, steps: int, record_nodes: bool) ->
 
 
 def collision_time_step_bound(sc: Scenario) -> float:
-    """The explicit stability bound 2/ω_max of :func:`simulate` (s), from concrete values.
+    """The explicit stability bound 2/ω_max of :func:`simulate` (3.161), s, from concrete values
+    (:func:`~jaxcrash.contour.geometry.explicit_time_step`).
 
     Every node spring of either vehicle, on its stiffest branch, can act between the two bodies,
     so ω_max² ≤ Σ over both vehicles' nodes of (k_i/u_i)·Σ_bodies (1/m + R²/I), R each body's
     largest node radius: the barrier bound of each vehicle with the partner's mobility added."""
-    bounds = []
-    mobility = 0.0
-    for vehicle in (sc.vehicle_a, sc.vehicle_b):
-        v = jax.tree_util.tree_map(np.asarray, vehicle)
-        radius2 = float(np.max(np.sum(v.nodes**2, axis=-1)))
-        mobility += 1.0 / float(v.mass) + radius2 / float(v.yaw_inertia)
-        bounds.append(float(np.sum(np.maximum(v.k_long, v.k_trans) / v.unloading)))
-    return 2.0 / float(np.sqrt(sum(bounds) * mobility))
+    vehicles = [jax.tree_util.tree_map(np.asarray, v) for v in (sc.vehicle_a, sc.vehicle_b)]
+    mobility = sum(1.0 / v.mass + np.max(np.sum(v.nodes**2, axis=-1)) / v.yaw_inertia for v in vehicles)
+    stiffness = np.concatenate([stiffest_branch(v, np) for v in vehicles])
+    return float(explicit_time_step(stiffness, mobility, np))
 
 
 def check_node_count(n_nodes: int) -> None:
@@ -719,8 +623,8 @@ def check_scenario(sc: Scenario, dt, steps) -> None:
                 f"smallest node spacing {spacing:.3g} m, so contact could be missed; use a time step <= "
                 f"{MAX_STEP_TRAVEL * spacing / speed:.3g} s")
     if concrete(sc):
-        a = sc.initial_a.position + _rotate(sc.initial_a.heading, sc.vehicle_a.nodes)
-        b = sc.initial_b.position + _rotate(sc.initial_b.heading, sc.vehicle_b.nodes)
+        a = sc.initial_a.position + rotate(sc.initial_a.heading, sc.vehicle_a.nodes)
+        b = sc.initial_b.position + rotate(sc.initial_b.heading, sc.vehicle_b.nodes)
         overlap = int(jnp.sum(point_in_polygon(a, b)) + jnp.sum(point_in_polygon(b, a)))
         if overlap:
             raise ContourError(f"the vehicles overlap at t = 0 ({overlap} contour nodes lie inside the other vehicle)")
@@ -755,18 +659,11 @@ def point_acceleration(run: CollisionRun, vehicle: int, point: ArrayLike) -> jax
     ``point`` (vehicle frame, m from the CG; e.g. a crossmember accelerometer): a_CG + α × r − ω² r."""
     point = jnp.asarray(point)
     heading = run.heading[:, vehicle]
-    arm = _rotate(heading, point)
+    arm = rotate(heading, point)
     omega = run.yaw_rate[:, vehicle][:, None]
     alpha = run.yaw_acceleration[:, vehicle][:, None]
-    global_accel = run.acceleration[:, vehicle] + alpha * _perp(arm) - omega**2 * arm
-    return _rotate(-heading, global_accel)
-
-
-def energy_error(run: CollisionRun) -> jax.Array:
-    """kinetic + absorbed − recovered + friction + tyres − initial kinetic energy at each sample, J."""
-    total = (jnp.sum(run.kinetic_energy, axis=-1) + run.absorbed_energy - run.recovered_energy
-             + run.friction_energy + jnp.sum(run.tyre_energy, axis=-1))
-    return total - total[..., :1]
+    global_accel = run.acceleration[:, vehicle] + alpha * perp(arm) - omega**2 * arm
+    return rotate(-heading, global_accel)
 
 
 def deformed_contour(vehicle: Vehicle, run: CollisionRun, index: int, step: int | None = None) -> jax.Array:
@@ -780,7 +677,7 @@ def deformed_contour(vehicle: Vehicle, run: CollisionRun, index: int, step: int 
             raise ContourError("deformed contours at chosen steps need simulate(..., record_nodes=True)")
         displacement = run.deflection[step, index]
     local = vehicle.nodes + displacement
-    return run.position[step, index] + _rotate(run.heading[step, index], local)
+    return run.position[step, index] + rotate(run.heading[step, index], local)
 
 
 __all__ = [

@@ -60,6 +60,7 @@ import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
 
+from .geometry import rotate
 from .vehicle import ContourError, concrete
 
 #: Standard gravity, m/s² (as ``jaxcrash.units``; repeated so this layer needs no import from above).
@@ -221,14 +222,9 @@ def friction_circle_force(
     return jnp.stack([fbx, fy], axis=-1)
 
 
-def _rotate(theta, vector):
-    c, s = jnp.cos(theta), jnp.sin(theta)
-    return jnp.stack([c * vector[..., 0] - s * vector[..., 1], s * vector[..., 0] + c * vector[..., 1]], axis=-1)
-
-
 def contact_velocities(tyres: Tyres, velocity: ArrayLike, yaw_rate: ArrayLike, heading: ArrayLike) -> jax.Array:
     """Velocity of each wheel's contact point in the vehicle frame (w, 2), m/s: Rᵀ(θ)v + ω ẑ × r."""
-    local = _rotate(-jnp.asarray(heading), jnp.asarray(velocity))
+    local = rotate(-jnp.asarray(heading), jnp.asarray(velocity))
     r = tyres.wheels
     return local + yaw_rate * jnp.stack([-r[:, 1], r[:, 0]], axis=-1)
 
@@ -247,11 +243,11 @@ def tyre_forces(
     """
     _check_shapes(tyres)
     _positive("slip_speed", slip_speed)
-    return _tyre_forces(tyres, velocity, yaw_rate, heading, slip_speed)
+    return _tyre_forces(tyres, velocity, yaw_rate, heading, slip_speed=slip_speed)
 
 
 @jax.jit
-def _tyre_forces(tyres, velocity, yaw_rate, heading, slip_speed):
+def _tyre_forces(tyres, velocity, yaw_rate, heading, *, slip_speed):
     values = [jnp.asarray(value) for value in (*tyres, velocity, yaw_rate, heading)]
     dtype = jnp.result_type(*values, 0.0)  # floating, else the inputs' type
     wheels, load, mu, braking, velocity, yaw_rate, heading = (value.astype(dtype) for value in values)
@@ -260,7 +256,7 @@ def _tyre_forces(tyres, velocity, yaw_rate, heading, slip_speed):
     force = friction_circle_force(u, mu * load, braking, jnp.asarray(slip_speed, dtype))
     moment = jnp.sum(wheels[:, 0] * force[:, 1] - wheels[:, 1] * force[:, 0])
     power = -jnp.sum(force * u)
-    return _rotate(heading, jnp.sum(force, axis=0)), moment, power
+    return rotate(heading, jnp.sum(force, axis=0)), moment, power
 
 
 __all__ = [

@@ -8,7 +8,7 @@ follows the bilinear law of ``jaxcrash.contour.barrier`` with the per-node ratio
 γ² = Er/Ea (McHenry's γ, §3.1.2, eq. 3.38): 1 is elastic.
 
 Construction and validation run on concrete values (NumPy) and raise :class:`ContourError`;
-:func:`point_in_polygon` is pure JAX (vmap/jit-able), for the vehicle–vehicle contact of step (1).
+the geometry (point in polygon, the polygon checks) is ``jaxcrash.contour.geometry``.
 """
 
 from __future__ import annotations
@@ -21,6 +21,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
+
+from .geometry import is_simple_polygon, point_in_polygon, polygon_centroid, signed_area
 
 #: Node classes, by index: ``Vehicle.node_class`` holds these indices.
 CLASS_NAMES = ("front", "side", "rear", "corner", "wheel")
@@ -68,128 +70,7 @@ class Vehicle(NamedTuple):
         return self.nodes.shape[-2]
 
 
-# --------------------------------------------------------------------------- geometry
-
-
-def _signed_area(points: np.ndarray) -> float:
-    x, y = points[:, 0], points[:, 1]
-    return 0.5 * float(np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y))
-
-
-def polygon_centroid(points: np.ndarray) -> np.ndarray:
-    """The area centroid (2,) of a closed polygon (n, 2)."""
-    x, y = points[:, 0], points[:, 1]
-    cross = x * np.roll(y, -1) - np.roll(x, -1) * y
-    area = 0.5 * np.sum(cross)
-    cx = np.sum((x + np.roll(x, -1)) * cross) / (6.0 * area)
-    cy = np.sum((y + np.roll(y, -1)) * cross) / (6.0 * area)
-    return np.array([cx, cy])
-
-
-def _orientation(p, q, r, scale):
-    """Sign of the turn p → q → r, vectorised over leading axes; 0 within 1e-12·scale² (collinear
-    up to rounding: ``scale`` is the size of the coordinates)."""
-    value = (q[..., 0] - p[..., 0]) * (r[..., 1] - p[..., 1]) - (q[..., 1] - p[..., 1]) * (r[..., 0] - p[..., 0])
-    return np.where(np.abs(value) <= 1e-12 * scale**2, 0, np.sign(value))
-
-
-def _on_segment(p, q, r):
-    """r lies within the bounding box of p–q (used for collinear triples)."""
-    return (
-        (np.minimum(p[..., 0], q[..., 0]) <= r[..., 0]) & (r[..., 0] <= np.maximum(p[..., 0], q[..., 0]))
-        & (np.minimum(p[..., 1], q[..., 1]) <= r[..., 1]) & (r[..., 1] <= np.maximum(p[..., 1], q[..., 1]))
-    )
-
-
-def _touches(p, q, r, scale):
-    """Point r lies on segment p–q (collinear within the tolerance, inside its bounding box)."""
-    return (_orientation(p, q, r, scale) == 0) & _on_segment(p, q, r)
-
-
-def segments_intersect(a0, a1, b0, b1, scale) -> np.ndarray:
-    """Whether segments a0–a1 and b0–b1 meet (touching and collinear overlap count), vectorised;
-    ``scale`` is the size of the coordinates (the collinearity tolerance is 1e-12·scale²)."""
-    o1, o2 = _orientation(a0, a1, b0, scale), _orientation(a0, a1, b1, scale)
-    o3, o4 = _orientation(b0, b1, a0, scale), _orientation(b0, b1, a1, scale)
-    proper = (o1 * o2 < 0) & (o3 * o4 < 0)
-    touch = (
-        ((o1 == 0) & _on_segment(a0, a1, b0)) | ((o2 == 0) & _on_segment(a0, a1, b1))
-        | ((o3 == 0) & _on_segment(b0, b1, a0)) | ((o4 == 0) & _on_segment(b0, b1, a1))
-    )
-    return proper | touch
-
-
-#: Edge pairs :func:`is_simple_polygon` tests at once: its memory is O(n + PAIR_BLOCK) (a block
-#: takes some 30 temporary arrays of this length, ~16 MiB), whatever the polygon's size.
-PAIR_BLOCK = 1 << 16
-#: The axis the edges are sorted along (skew, so that no usual outline has many edges stacked
-#: across it: a vehicle's front and sides are axis-aligned).
-_SWEEP_AXIS = np.array([np.cos(0.4), np.sin(0.4)])
-
-
-def is_simple_polygon(points: ArrayLike, *, block: int = PAIR_BLOCK) -> bool:
-    """Whether the closed polygon (n, 2) is simple: at least 3 vertices, no edge of zero length,
-    and edges that meet only where two adjacent ones share their vertex (touching and collinear
-    overlap count as meeting, as in :func:`segments_intersect`).
-
-    Only pairs of edges whose bounding boxes overlap can meet. The edges are sorted by their
-    boxes' projections onto a skew axis, and the pairs whose projections overlap (found by
-    binary search: O(n log n), plus the pairs themselves, O(n) for a vehicle outline) are tested
-    ``block`` pairs at a time, so the memory stays bounded whatever n."""
-    pts = np.asarray(points, dtype=float)
-    n = len(pts)
-    if n < 3:
-        return False
-    start, end = pts, np.roll(pts, -1, axis=0)
-    if np.any(np.all(start == end, axis=1)):
-        return False
-    scale = max(1.0, float(np.abs(pts).max()))
-    # Adjacent edges u–v, v–w meet beyond v only folded back along one line: w on u–v or u on
-    # v–w (for n ≥ 4 that also makes a non-adjacent pair meet; for a triangle it is the only test).
-    before = np.roll(pts, 1, axis=0)
-    if np.any(_touches(before, pts, end, scale) | _touches(pts, end, before, scale)):
-        return False
-    low, high = np.minimum(start, end), np.maximum(start, end)
-    pad = 1e-12 * scale  # far above the projections' rounding (~1e-16·scale): no pair is missed
-    lower, upper = low @ _SWEEP_AXIS - pad, high @ _SWEEP_AXIS + pad
-    order = np.argsort(lower, kind="stable")
-    # Sorted edge k is paired with the later ones whose projections start within its own.
-    counts = np.searchsorted(lower[order], upper[order], side="right") - np.arange(n) - 1
-    first = np.cumsum(counts) - counts
-    total = int(first[-1] + counts[-1])
-    for begin in range(0, total, block):  # over blocks of pairs, not over edges
-        pair = np.arange(begin, min(begin + block, total))
-        k = np.searchsorted(first, pair, side="right") - 1
-        i, j = order[k], order[k + 1 + pair - first[k]]
-        gap = (i - j) % n
-        keep = ((gap != 1) & (gap != n - 1) & np.all(low[i] <= high[j], axis=1) & np.all(low[j] <= high[i], axis=1))
-        i, j = i[keep], j[keep]
-        if np.any(segments_intersect(start[i], end[i], start[j], end[j], scale)):
-            return False
-    return True
-
-
-def point_in_polygon(points: ArrayLike, polygon: ArrayLike) -> jax.Array:
-    """Whether each point (..., 2) lies inside the closed polygon (n, 2): the crossing number.
-
-    A ray from the point along +x crosses edge (a, b) when a_y and b_y straddle the point's y and
-    the crossing abscissa lies right of it; an odd count is inside. Pure JAX, vectorised over
-    points and edges (the edge division is guarded by a double where)."""
-    points = jnp.asarray(points)
-    polygon = jnp.asarray(polygon)
-    a = polygon
-    b = jnp.roll(polygon, -1, axis=0)
-    px = points[..., None, 0]
-    py = points[..., None, 1]
-    straddle = (a[:, 1] > py) != (b[:, 1] > py)
-    dy = b[:, 1] - a[:, 1]
-    safe_dy = jnp.where(straddle, dy, 1.0)
-    x_cross = a[:, 0] + (py - a[:, 1]) * (b[:, 0] - a[:, 0]) / safe_dy
-    crossings = jnp.sum(straddle & (px < x_cross), axis=-1)
-    return crossings % 2 == 1
-
-
-def _rounded_rectangle(length, width, radius, front_x, n_nodes):
+def _rounded_rectangle(length, width, *, radius, front_x, n_nodes):
     """n points evenly spaced by arc length along a rounded rectangle, counter-clockwise from the
     front centre (so the set is mirror-symmetric in y), and the class of each from its piece."""
     hx, hy = 0.5 * length - radius, 0.5 * width - radius
@@ -288,7 +169,7 @@ def tributary_length(nodes) -> np.ndarray:
     return 0.5 * (edges + np.roll(edges, 1))
 
 
-def _per_class(nodes, classes, stiffness, stiffness_per_metre, front_stiffness, unloading):
+def _per_class(nodes, classes, *, stiffness, stiffness_per_metre, front_stiffness, unloading):
     """Per-node k_long, k_trans and unloading from the per-class values: a class given per node
     takes those values; otherwise its per-metre values (given or default) × the node's share."""
     per_node = _class_table("stiffness", stiffness, "per node")
@@ -316,8 +197,9 @@ def _per_class(nodes, classes, stiffness, stiffness_per_metre, front_stiffness, 
     return k[:, 0], k[:, 1], node_unloading
 
 
-def _assemble(nodes, classes, mass, yaw_inertia, stiffness, stiffness_per_metre, front_stiffness, unloading) -> Vehicle:
-    k_long, k_trans, node_unloading = _per_class(nodes, classes, stiffness, stiffness_per_metre, front_stiffness, unloading)
+def _assemble(nodes, classes, *, mass, yaw_inertia, stiffness, stiffness_per_metre, front_stiffness, unloading) -> Vehicle:
+    k_long, k_trans, node_unloading = _per_class(nodes, classes, stiffness=stiffness, stiffness_per_metre=stiffness_per_metre,
+                                                 front_stiffness=front_stiffness, unloading=unloading)
     vehicle = Vehicle(
         mass=jnp.asarray(float(mass)),
         yaw_inertia=jnp.asarray(float(yaw_inertia)),
@@ -388,7 +270,7 @@ def vehicle_from_dimensions(
     if yaw_inertia is None:
         yaw_inertia = mass * (length**2 + width**2) / 12.0
     _positive("yaw_inertia", yaw_inertia)
-    nodes, classes = _rounded_rectangle(length, width, radius, front_x, n_nodes)
+    nodes, classes = _rounded_rectangle(length, width, radius=radius, front_x=front_x, n_nodes=n_nodes)
     if axles is not None:
         front, rear = check_axles(axles, length)
         wheel_radius = _positive("wheel_radius", wheel_radius)
@@ -400,7 +282,8 @@ def vehicle_from_dimensions(
         axle_x = front_x - np.array([front, rear])
         near = np.min(np.abs(nodes[:, :1] - axle_x[None, :]), axis=1) <= wheel_radius
         classes[(classes == SIDE) & near] = WHEEL
-    return _assemble(nodes, classes, mass, yaw_inertia, stiffness, stiffness_per_metre, front_stiffness, unloading)
+    return _assemble(nodes, classes, mass=mass, yaw_inertia=yaw_inertia, stiffness=stiffness,
+                     stiffness_per_metre=stiffness_per_metre, front_stiffness=front_stiffness, unloading=unloading)
 
 
 def check_axles(axles, length: float) -> tuple[float, float]:
@@ -461,7 +344,7 @@ def vehicle_from_polygon(
     classes = classify_polygon(pts) if node_class is None else np.asarray(node_class, dtype=int)
     if classes.shape != (len(pts),) or np.any((classes < 0) | (classes >= len(CLASS_NAMES))):
         raise ContourError(f"node_class needs one class index in 0..4 per point ({len(pts)})")
-    if _signed_area(pts) < 0.0:
+    if signed_area(pts) < 0.0:
         pts, classes = pts[::-1].copy(), classes[::-1].copy()
     centre = polygon_centroid(pts) if cg is None else np.asarray(cg, dtype=float)
     if not bool(point_in_polygon(centre, pts)):
@@ -469,7 +352,8 @@ def vehicle_from_polygon(
     if yaw_inertia is None:
         extent = pts.max(axis=0) - pts.min(axis=0)
         yaw_inertia = mass * float(extent @ extent) / 12.0
-    return _assemble(pts - centre, classes, mass, yaw_inertia, stiffness, stiffness_per_metre, front_stiffness, unloading)
+    return _assemble(pts - centre, classes, mass=mass, yaw_inertia=yaw_inertia, stiffness=stiffness,
+                     stiffness_per_metre=stiffness_per_metre, front_stiffness=front_stiffness, unloading=unloading)
 
 
 def mirrored(vehicle: Vehicle) -> Vehicle:

@@ -28,11 +28,12 @@ from ..signal import Pulse, cfc_filter, condition, kinematics, pulse_check, puls
 from ..signal.iso18571 import iso18571_rating
 from ..signal.plausibility import INCONSISTENT
 from . import problem
-from .problem import (LOSSES, SOLVERS, Measured, Settings, compiled_batch_rounds, compiled_batch_solve,
-                      bijections, compiled_solve, default_bounds, derived_keys, lm_start, pack_measured,
-                      pack_state, state_reason)
+from .losses import LOSSES_BY_NAME, Loss
+from .problem import (CACHE_SIZE, Measured, Options, Structure, bijections, compiled_batch_rounds,
+                      compiled_batch_solve, compiled_solve, default_bounds, derived_keys, lm_start,
+                      pack_measured, pack_state, state_reason)
 from .result import BatchFitResult, FitResult
-from .solvers import REASONS, Tolerances
+from .solvers import SOLVERS_BY_NAME, LevenbergMarquardt, Solver, Status, Tolerances
 
 #: Default fit window: from first contact to this multiple of the measured end of the pulse
 #: (so a model whose pulse ends too early or too late pays for it), capped at the record end.
@@ -48,16 +49,22 @@ class FitError(ValueError):
     the message is one line."""
 
 
-def _check_options(model_name: str, loss: str, solver: str):
+def _check_options(model_name: str, loss: str | Loss, solver: str | Solver):
+    """Returns: (the model module, the Loss, the Solver); FitError for an unknown one."""
     model = get_model(model_name)  # ValueError naming the known models
     if not hasattr(model, "initial_params"):
         fittable = ", ".join(fittable_models())
         raise FitError(f"the {model_name} model has no fitting start (initial_params); fittable models: {fittable}")
-    if loss not in LOSSES:
-        raise FitError(f"unknown loss {loss!r}; choose one of {', '.join(LOSSES)}")
-    if solver not in SOLVERS:
-        raise FitError(f"unknown solver {solver!r}; choose one of {', '.join(SOLVERS)}")
-    return model
+    return model, _named(loss, Loss, LOSSES_BY_NAME, "loss"), _named(solver, Solver, SOLVERS_BY_NAME, "solver")
+
+
+def _named(value, base: type, by_name: dict, what: str):
+    """``value`` if it is a ``base`` instance, else the instance it names in ``by_name``."""
+    if isinstance(value, base):
+        return value
+    if isinstance(value, str) and value in by_name:
+        return by_name[value]
+    raise FitError(f"unknown {what} {value!r}; choose one of {', '.join(by_name)} or pass a {base.__name__}")
 
 
 def fittable_models() -> list[str]:
@@ -79,11 +86,13 @@ def _bounds(model_name: str, bounds: Mapping[str, tuple[float, float]] | None):
 
 
 def _settings(model_name, free, bounds, loss, loss_scale_g, velocity_weight, crush_weight,
-              solver, max_steps, tolerances) -> Settings:
-    return Settings(model=model_name, free=tuple(free), bounds=bounds, loss=loss,
-                    loss_scale_g=float(loss_scale_g), velocity_weight=float(velocity_weight),
-                    crush_weight=float(crush_weight), solver=solver, max_steps=int(max_steps),
-                    tolerances=tolerances)
+              solver, max_steps, tolerances, dtype=float) -> tuple[Structure, Options]:
+    """(structure, options) of a fit (``problem.settings``), losses and solvers by name or object."""
+    return problem.settings(model_name, free, bounds, loss=_named(loss, Loss, LOSSES_BY_NAME, "loss"),
+                            solver=_named(solver, Solver, SOLVERS_BY_NAME, "solver"),
+                            loss_scale_g=float(loss_scale_g), velocity_weight=float(velocity_weight),
+                            crush_weight=float(crush_weight), max_steps=int(max_steps),
+                            tolerances=tolerances, dtype=dtype)
 
 
 def _require(model, v0, mass, where: str):
@@ -141,7 +150,7 @@ def _as_pulse(data, *, cfc, v0, mass) -> Pulse:
     raise TypeError("fit needs a Pulse, a Trace or a list of Traces; for arrays use fit_arrays")
 
 
-@lru_cache(maxsize=None)
+@lru_cache(maxsize=CACHE_SIZE)
 def _compiled_initial(model_name: str):
     model = get_model(model_name)
 
@@ -209,10 +218,14 @@ def fit(data, model: str, *, window: tuple[float, float] | None = None, cfc: int
     ``crush_weight``: add velocity and crush residuals (see ``problem``). ``fixed``: parameters
     held at given values; ``bounds``: narrower (low, high) per parameter; ``initial``: start
     values overriding the physical guess. ``loss``: "linear" (least squares), "soft_l1" or
-    "cauchy" with knee ``loss_scale_g``. ``solver``: "lm" (Levenberg–Marquardt), "lbfgs" or
-    "adam" (optax). ``v0`` (m/s) and ``mass`` (kg) default to the pulse's vehicle's.
+    "cauchy" with knee ``loss_scale_g``, or a ``losses.Loss``. ``solver``: "lm"
+    (Levenberg–Marquardt), "lbfgs" or "adam" (optax), or a ``solvers.Solver`` such as
+    ``Optax(optax.lbfgs())``. ``v0`` (m/s) and ``mass`` (kg) default to the pulse's vehicle's.
+    Only the model, the free parameters, the kind of each bound (finite or not), the loss and
+    the solver select a compiled fit: new bounds, fixed values, windows, weights, knees,
+    tolerances or step limits reuse it.
     """
-    model_module = _check_options(model, loss, solver)
+    model_module, _, _ = _check_options(model, loss, solver)
     pulse = _as_pulse(data, cfc=cfc, v0=v0, mass=mass)
     return _fit_arrays(model_module, pulse.time_s, pulse.accel_mps2, pulse.velocity_mps,
                        pulse.displacement_m, pulse.metrics,
@@ -230,7 +243,7 @@ def fit_arrays(t, accel, model: str, *, v0: float, mass: float | None = None, cf
     """:func:`fit` for a pulse given as arrays: times ``t`` (s, uniform) and acceleration
     ``accel`` (m/s², the sign convention of ``jaxcrash.models``), filtered with ``cfc`` first
     when it is given."""
-    model_module = _check_options(model, options.get("loss", "linear"), options.get("solver", "lm"))
+    model_module, _, _ = _check_options(model, options.get("loss", "linear"), options.get("solver", "lm"))
     t = np.asarray(t, float)
     accel = np.asarray(accel, float)
     if cfc is not None:
@@ -269,36 +282,36 @@ def _fit_arrays(model, t, accel, velocity, crush, measured, *, v0, mass, where, 
     if not _inside(bounds_, start):
         raise FitError(f"{where}: the start {dict(start._asdict())} lies outside the bounds "
                        f"{[b for b in bounds_]}")
-    settings = _settings(model.NAME, free, bounds_, loss, loss_scale_g, velocity_weight,
-                         crush_weight, solver, max_steps, tolerances)
+    structure, options = _settings(model.NAME, free, bounds_, loss, loss_scale_g, velocity_weight,
+                                   crush_weight, solver, max_steps, tolerances)
     peak = abs(measured["peak_accel"]) if math.isfinite(measured["peak_accel"]) else float(np.max(np.abs(accel)))
     crush_scale = measured["dynamic_crush"] if math.isfinite(measured["dynamic_crush"]) else float(np.max(np.abs(crush)))
     data = Measured(accel=np.asarray(accel, float), v0=np.float64(v0),
                     mass=np.float64(math.nan if mass is None else mass), peak=np.float64(peak),
                     dynamic_crush=np.float64(crush_scale), window=np.asarray(window, float))
-    solve = compiled_solve(settings)
+    solve = compiled_solve(structure)
     starts = [start] + ([_alternate(bounds_, start, free, f) for f in START_FACTORS[1:]] if multistart else [])
     best, best_start = None, start
     for candidate in starts:
         if not _inside(bounds_, candidate):
             continue
-        out = jax.device_get(solve(t, data, candidate))
+        out = jax.device_get(solve(options, t, data, candidate))
         better = best is None or (bool(out["converged"]), -float(out["cost"])) > (bool(best["converged"]), -float(best["cost"]))
         if better and math.isfinite(float(out["cost"])):
             best, best_start = out, candidate
     if best is None:
         raise FitError(f"{where}: no start gave a finite {model.NAME} residual")
-    return _result(model, settings, best, best_start, t, accel, velocity, crush, mask, window,
+    return _result(model, structure, best, best_start, t, accel, velocity, crush, mask, window,
                    len(starts), cfc, v0, mass, rating, test, channels)
 
 
-def _result(model, settings, out, start, t, accel, velocity, crush, mask, window, starts_tried, cfc,
+def _result(model, structure, out, start, t, accel, velocity, crush, mask, window, starts_tried, cfc,
             v0, mass, rating, test, channels) -> FitResult:
     params = model.Params(*(float(value) for value in out["params"]))
     covariance = np.asarray(out["covariance"], float)
     errors = np.sqrt(np.abs(np.diag(covariance)))
     stderr = {name: 0.0 for name in model.Params._fields}
-    stderr.update({name: float(errors[i]) for i, name in enumerate(settings.free)})
+    stderr.update({name: float(errors[i]) for i, name in enumerate(structure.free)})
     with np.errstate(invalid="ignore", divide="ignore"):
         correlation = covariance / np.outer(errors, errors)
     keys = derived_keys(model.NAME)
@@ -308,39 +321,39 @@ def _result(model, settings, out, start, t, accel, velocity, crush, mask, window
     inside = mask > 0
     iso = iso18571_rating(t[inside], accel[inside], fitted[2][inside]) if rating else None
     return FitResult(
-        model=model.NAME, params=params, free=settings.free, stderr=stderr, covariance=covariance,
+        model=model.NAME, params=params, free=structure.free, stderr=stderr, covariance=covariance,
         correlation=correlation, rank=int(out["rank"]),
-        at_bound=tuple(name for name, flag in zip(settings.free, out["at_bound"]) if flag), derived=derived, rmse_g=float(out["rmse_g"]),
+        at_bound=tuple(name for name, flag in zip(structure.free, out["at_bound"]) if flag), derived=derived, rmse_g=float(out["rmse_g"]),
         r_squared=float(out["r_squared"]), iso18571=iso, converged=bool(out["converged"]),
-        reason=_reason(int(out["reason"]), params, stderr, derived, settings.free, t[-1]),
+        reason=_reason(int(out["reason"]), params, stderr, derived, structure.free, t[-1]),
         iterations=int(out["steps"]), cost=float(out["cost"]),
         starts_tried=starts_tried, start=start, window_s=window, n_samples=int(inside.sum()),
-        cfc=cfc, loss=settings.loss, solver=settings.solver, v0_mps=float(v0),
+        cfc=cfc, loss=structure.loss.name, solver=structure.solver.name, v0_mps=float(v0),
         mass_kg=None if mass is None else float(mass), test=test, channels=tuple(channels),
         time_s=t, measured_accel_mps2=accel, measured_velocity_mps=velocity, measured_crush_m=crush,
         fitted=fitted)
 
 
 def _reason(code: int, params, stderr: dict, derived: dict, free, record_end: float) -> str:
-    """``REASONS[code]``, with the numbers of the broken plausibility rule (``problem``)."""
+    """``Status(code).message``, with the numbers of the broken plausibility rule (``problem``)."""
     value = {key: v for key, (v, _) in derived.items()}
     details = {
-        problem.NONFINITE_PARAMS: lambda: f"{dict(params._asdict())}",
-        problem.NONFINITE_ERRORS: lambda: ", ".join(f"σ({name}) = {stderr[name]:g}" for name in free
+        Status.NONFINITE_PARAMS: lambda: f"{dict(params._asdict())}",
+        Status.NONFINITE_ERRORS: lambda: ", ".join(f"σ({name}) = {stderr[name]:g}" for name in free
                                                      if not math.isfinite(stderr[name])),
-        problem.INFINITE_CHARACTERISTICS: lambda: ", ".join(f"{key} = {v:g}" for key, v in value.items()
+        Status.INFINITE_CHARACTERISTICS: lambda: ", ".join(f"{key} = {v:g}" for key, v in value.items()
                                                              if math.isinf(v)),
-        problem.BAD_RESTITUTION: lambda: f"ε = {value['restitution']:.4g}",
-        problem.NEGATIVE_CRUSH: lambda: (f"C = {value['residual_crush'] * 1e3:.4g} mm "
+        Status.BAD_RESTITUTION: lambda: f"ε = {value['restitution']:.4g}",
+        Status.NEGATIVE_CRUSH: lambda: (f"C = {value['residual_crush'] * 1e3:.4g} mm "
                                          f"(X = {value['dynamic_crush'] * 1e3:.4g} mm)"),
-        problem.EXCESS_DELTA_V: lambda: f"ΔV = {value['delta_v']:.4g} m/s",
-        problem.BEYOND_RECORD: lambda: (f"t_X = {value['t_dynamic_crush']:.4g} s, t_end = {value['t_end']:.4g} s; "
+        Status.EXCESS_DELTA_V: lambda: f"ΔV = {value['delta_v']:.4g} m/s",
+        Status.BEYOND_RECORD: lambda: (f"t_X = {value['t_dynamic_crush']:.4g} s, t_end = {value['t_end']:.4g} s; "
                                         f"the record ends at {record_end:.4g} s"),
     }
-    return REASONS[code] + (f": {details[code]()}" if code in details else "")
+    return Status(code).message + (f": {details[code]()}" if code in details else "")
 
 
-@lru_cache(maxsize=None)
+@lru_cache(maxsize=CACHE_SIZE)
 def _compiled_response(model_name: str):
     model = get_model(model_name)
 
@@ -372,12 +385,14 @@ def fit_batch(t, accel, *, v0, mass=None, model: str, window: tuple[float, float
     ``dtype``: the computation's float type, by default JAX's (float64 with jax_enable_x64,
     else float32). ``dtype="float32"`` with x64 on halves the time of a batch; its tolerances
     are floored at a few ulps, and its parameters agree with float64 fits to about 1e-4.
-    A physical start outside narrowed ``bounds`` is moved just inside them.
+    A physical start outside narrowed ``bounds`` is moved just inside them. As in :func:`fit`,
+    bounds, fixed values, the window and the other numbers are traced: new values reuse the
+    compiled chunk functions.
     ``devices``: where the chunks run, round-robin (default: ``jax.local_devices()``; a CPU
     is one device unless JAX starts with XLA_FLAGS=--xla_force_host_platform_device_count=N;
     on a 2-core CPU two such devices measured no faster than one, which already uses both).
     """
-    model_module = _check_options(model, loss, solver)
+    model_module, _, solver = _check_options(model, loss, solver)
     dtype = np.dtype(jnp.result_type(float) if dtype is None else dtype)
     t = np.asarray(t, dtype)
     accel = np.atleast_2d(np.asarray(accel, dtype))
@@ -403,11 +418,12 @@ def fit_batch(t, accel, *, v0, mass=None, model: str, window: tuple[float, float
     free = _free(model_module, fixed, "fit_batch")
     if window is not None:
         _check_window(t, window, "fit_batch")
-    settings = _settings(model, free, _bounds(model, bounds), loss, loss_scale_g, velocity_weight,
-                         crush_weight, solver, max_steps, tolerances)
+    structure, options = _settings(model, free, _bounds(model, bounds), loss, loss_scale_g, velocity_weight,
+                                   crush_weight, solver, max_steps, tolerances, dtype)
+    fixed_values = np.array([fixed[name] for name in _fixed_names(structure)], dtype)
     chunk = max(1, min(int(chunk_size), n))
     block = max(chunk, int(block_size) // chunk * chunk)
-    prepare = _compiled_prepare(settings, window is None, tuple(sorted(fixed.items())))
+    prepare = _compiled_prepare(structure, window is None)
     window_array = np.asarray(window if window is not None else (0.0, 0.0), dtype)
     show = progress if progress is not None else (sys.stderr.isatty() and n > block)
     t_device = _Shared(t)
@@ -417,15 +433,15 @@ def fit_batch(t, accel, *, v0, mass=None, model: str, window: tuple[float, float
     for begin in range(0, n, block):
         rows = np.arange(begin, min(begin + block, n))
         scalars, start, state, refusal = _in_chunks(
-            lambda idx, device: prepare(t_device.on(device), *jax.device_put(
+            lambda idx, device: prepare(options, fixed_values, t_device.on(device), *jax.device_put(
                 (accel[idx], v0[idx], mass_array[idx]), device), window_array), rows, chunk, devices)
         block_accel = accel[rows]
-        if solver == "lm":
-            out = _solve_in_rounds(settings, t_device, block_accel, scalars, start, state, chunk,
+        if isinstance(solver, LevenbergMarquardt):
+            out = _solve_in_rounds(structure, options, t_device, block_accel, scalars, start, state, chunk,
                                    steps_per_round, devices)
         else:
-            solve = compiled_batch_solve(settings)
-            out = _in_chunks(lambda i, device: solve(t_device.on(device), *jax.device_put(
+            solve = compiled_batch_solve(structure)
+            out = _in_chunks(lambda i, device: solve(options, t_device.on(device), *jax.device_put(
                 (block_accel[i], scalars[i], start[i]), device)), np.arange(rows.size), chunk, devices)
         # A trace `fit` would refuse (no pulse, an impact speed the pulse contradicts, a window
         # without pulse) is never converged; Levenberg–Marquardt already stopped it at its start.
@@ -484,21 +500,21 @@ def _in_chunks(call, idx: np.ndarray, chunk: int, devices):
     return jax.tree_util.tree_map(lambda *leaves: np.concatenate(leaves), *parts)
 
 
-def _solve_in_rounds(settings: Settings, t, accel, scalars, start, state, chunk: int, steps_per_round: int,
+def _solve_in_rounds(structure: Structure, options: Options, t, accel, scalars, start, state, chunk: int, steps_per_round: int,
                      devices):
     """Advances the still-running members ``steps_per_round`` steps at a time, packing them
     into full chunks; once they fit in one chunk, runs that chunk to completion in one call
     (a few stragglers are not worth a round trip per step). All per-trace arrays are packed
     (``problem.pack_*``): gathering and scattering are plain NumPy indexing."""
-    advance, finish = compiled_batch_rounds(settings)
+    advance, finish = compiled_batch_rounds(structure)
     idx = np.arange(state.shape[0])
     active = idx[state_reason(state) == 0]
 
     def rows(i, device):
-        return (t.on(device), *jax.device_put((accel[i], scalars[i], start[i], state[i]), device))
+        return (options, t.on(device), *jax.device_put((accel[i], scalars[i], start[i], state[i]), device))
 
     while active.size:
-        steps = steps_per_round if active.size > chunk else settings.max_steps
+        steps = steps_per_round if active.size > chunk else int(options.max_steps)
         advanced = _in_chunks(lambda i, device: advance(*rows(i, device), steps), active, chunk, devices)
         state = _scatter(state, active, advanced)
         active = active[state_reason(advanced) == 0]
@@ -511,22 +527,30 @@ def _scatter(whole: np.ndarray, idx: np.ndarray, part: np.ndarray) -> np.ndarray
     return whole
 
 
-@lru_cache(maxsize=None)
-def _compiled_prepare(settings: Settings, default_window: bool, fixed: tuple):
-    """Per-chunk set-up under jit: measured kinematics, metrics, windows, physical starts,
-    (Levenberg–Marquardt) the solver's start states, and the code of the reason ``fit`` would
-    refuse each trace for (0 for none; its Levenberg–Marquardt state starts stopped there)."""
-    model = get_model(settings.model)
+def _fixed_names(structure: Structure) -> tuple[str, ...]:
+    """The parameters ``structure`` holds fixed, in Params order (the order of the fixed values)."""
+    return tuple(name for name in get_model(structure.model).Params._fields if name not in structure.free)
 
-    def one(t, accel, v0, mass, window):
+
+@lru_cache(maxsize=CACHE_SIZE)
+def _compiled_prepare(structure: Structure, default_window: bool):
+    """Per-chunk set-up under jit, ``(options, fixed_values, t, accel, v0, mass, window)``:
+    measured kinematics, metrics, windows, physical starts (fixed values, traced, in
+    :func:`_fixed_names` order), (Levenberg–Marquardt) the solver's start states, and the
+    code of the reason ``fit`` would refuse each trace for (0 for none; its
+    Levenberg–Marquardt state starts stopped there)."""
+    model = get_model(structure.model)
+    fixed_names = _fixed_names(structure)
+
+    def one(options, fixed_values, t, accel, v0, mass, window):
         velocity, crush = kinematics(t, accel, v0=v0)
         measured = pulse_metrics(t, accel, v0=v0, kinematics_=(velocity, crush))
         end = jnp.where(jnp.isfinite(measured["t_end"]), WINDOW_END_FACTOR * measured["t_end"], t[-1])
         t0, t1 = (0.0, jnp.minimum(end, t[-1])) if default_window else (window[0], window[1])
         start = model.initial_params(measured, v0=v0, mass=mass if model.NEEDS_MASS else None)
-        start = start._replace(**{name: jnp.asarray(value, accel.dtype) for name, value in fixed})
-        maps = bijections(settings)
-        start = start._replace(**{name: maps[name].clip_inside(getattr(start, name)) for name in settings.free})
+        start = start._replace(**{name: fixed_values[i].astype(accel.dtype) for i, name in enumerate(fixed_names)})
+        maps = bijections(structure, options)
+        start = start._replace(**{name: maps[name].clip_inside(getattr(start, name)) for name in structure.free})
         peak = jnp.abs(measured["peak_accel"])
         crush_scale = jnp.where(jnp.isfinite(measured["dynamic_crush"]), measured["dynamic_crush"],
                                 jnp.max(jnp.abs(crush)))
@@ -537,11 +561,11 @@ def _compiled_prepare(settings: Settings, default_window: bool, fixed: tuple):
         held = jnp.sum(_pulse_samples(t, data.window, measured["t_end"]))
         refusal = jnp.select(
             [broken["no_deceleration"], speed, held < MIN_WINDOW_SAMPLES],
-            [problem.NO_DECELERATION, problem.INCONSISTENT_PULSE, problem.EMPTY_WINDOW], 0).astype(jnp.int32)
+            [Status.NO_DECELERATION, Status.INCONSISTENT_PULSE, Status.EMPTY_WINDOW], 0).astype(jnp.int32)
         state = None
-        if settings.solver == "lm":
-            state = lm_start(settings, t, data, start)
+        if isinstance(structure.solver, LevenbergMarquardt):
+            state = lm_start(structure, options, t, data, start)
             state = pack_state(state._replace(reason=jnp.where(refusal != 0, refusal, state.reason)))
         return pack_measured(data)[1], jnp.stack(list(start)), state, refusal
 
-    return jax.jit(jax.vmap(one, in_axes=(None, 0, 0, 0, None)))
+    return jax.jit(jax.vmap(one, in_axes=(None, None, None, 0, 0, 0, None)))

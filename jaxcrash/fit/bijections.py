@@ -22,66 +22,63 @@ import jax.numpy as jnp
 Array = jax.Array
 
 
+def kind_of(low: float, high: float) -> str:
+    """Which of the four maps above the domain (low, high) takes: "interval", "lower",
+    "upper" or "free" (the static part of a bound; the values themselves are traced)."""
+    finite_low, finite_high = math.isfinite(low), math.isfinite(high)
+    if finite_low and finite_high:
+        return "interval"
+    if finite_low:
+        return "lower"
+    if finite_high:
+        return "upper"
+    return "free"
+
+
 class Bijection(NamedTuple):
-    """p ↔ z for one parameter: ``low``, ``high`` (Python floats, ±inf allowed)."""
+    """p ↔ z for one parameter: ``kind`` (static, :func:`kind_of`) and the bounds ``low``,
+    ``high`` (numbers or traced arrays; an infinite side is never used)."""
 
-    low: float
-    high: float
-
-    def kind(self) -> str:
-        finite_low, finite_high = math.isfinite(self.low), math.isfinite(self.high)
-        if finite_low and finite_high:
-            return "interval"
-        if finite_low:
-            return "lower"
-        if finite_high:
-            return "upper"
-        return "free"
+    kind: str
+    low: Array
+    high: Array
 
     def scale_of(self, start: Array) -> Array:
         """The scale s for a start value (1 for intervals)."""
-        kind = self.kind()
-        if kind == "lower":
+        if self.kind == "lower":
             return jnp.maximum(jnp.abs(start - self.low), 1e-300)
-        if kind == "upper":
+        if self.kind == "upper":
             return jnp.maximum(jnp.abs(self.high - start), 1e-300)
-        if kind == "free":
+        if self.kind == "free":
             return jnp.maximum(jnp.abs(start), 1e-300)
         return jnp.ones_like(start)
 
     def to_z(self, p: Array, scale: Array) -> Array:
-        kind = self.kind()
-        if kind == "lower":
+        if self.kind == "lower":
             return jnp.log((p - self.low) / scale)
-        if kind == "upper":
+        if self.kind == "upper":
             return jnp.log((self.high - p) / scale)
-        if kind == "free":
+        if self.kind == "free":
             return p / scale
         u = (p - self.low) / (self.high - self.low)
         return jnp.log(u) - jnp.log1p(-u)
 
     def to_p(self, z: Array, scale: Array) -> Array:
-        kind = self.kind()
-        if kind == "lower":
+        if self.kind == "lower":
             return self.low + scale * jnp.exp(z)
-        if kind == "upper":
+        if self.kind == "upper":
             return self.high - scale * jnp.exp(z)
-        if kind == "free":
+        if self.kind == "free":
             return scale * z
         return self.low + (self.high - self.low) * jax.nn.sigmoid(z)
 
     def clip_inside(self, p: Array) -> Array:
         """p moved just inside the domain (by 1e-6 of the interval, or of the bound's size)."""
-        kind = self.kind()
-        if kind == "interval":
+        if self.kind == "interval":
             margin = 1e-6 * (self.high - self.low)
             return jnp.clip(p, self.low + margin, self.high - margin)
-        if kind == "lower":
-            return jnp.maximum(p, self.low + 1e-6 * max(abs(self.low), 1.0))
-        if kind == "upper":
-            return jnp.minimum(p, self.high - 1e-6 * max(abs(self.high), 1.0))
+        if self.kind == "lower":
+            return jnp.maximum(p, self.low + 1e-6 * jnp.maximum(jnp.abs(self.low), 1.0))
+        if self.kind == "upper":
+            return jnp.minimum(p, self.high - 1e-6 * jnp.maximum(jnp.abs(self.high), 1.0))
         return p
-
-    def contains(self, p: Array) -> Array:
-        """Whether p lies strictly inside the domain (a start must)."""
-        return (p > self.low) & (p < self.high)

@@ -13,7 +13,13 @@ Residuals (all in g-equivalents, zero outside the fit window's mask):
 with G = |peak measured acceleration|/g, so a 1 % error in velocity or crush weighs as much as
 an acceleration error of 1 % of the peak. Robust losses replace each residual r by ρ-scaled
 r̃ with ½r̃² = ρ(r) (soft-L1: ρ = 2f²(√(1 + (r/f)²) − 1)/2, Cauchy: ρ = f²·ln(1 + (r/f)²)/2,
-f the knee in g), which keeps the problem a sum of squares for Levenberg–Marquardt.
+f the knee in g; ``losses``), which keeps the problem a sum of squares for Levenberg–Marquardt.
+
+What is compiled and what is data: a :class:`Structure` (model, free parameters, the kind of
+each bound, loss and solver objects, which residuals) is static and keys the compiled
+functions, whose caches hold the last ``CACHE_SIZE`` structures; every number a user varies
+(bounds, knee, weights, tolerances, step limit, and the window, start and fixed values with
+the data) is an :class:`Options` or data argument, traced, so changing it never recompiles.
 
 Uncertainty (least squares, white residuals assumed): s² = Σr_a²/(n − p) over the window and
 cov(z) = s²(JᵀJ)⁻¹ in the solver's unknowns at the optimum (JᵀJ is the one Levenberg–Marquardt
@@ -33,18 +39,24 @@ from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 from ..models import CHARACTERISTIC_UNITS, get as get_model
 from ..signal import kinematics, violations
 from ..units import STANDARD_GRAVITY
-from .bijections import Bijection
-from .solvers import (LMState, SolverOutput, Tolerances, levenberg_marquardt, lm_init, lm_output,
-                      lm_run, optax_minimize)
+from .bijections import Bijection, kind_of
+from .losses import LOSSES_BY_NAME, Linear, Loss
+from .solvers import (SOLVERS_BY_NAME, LevenbergMarquardt, LMState, Solver, SolverOutput, Status, Tolerances,
+                      lm_init, lm_output, lm_run)
 
 Array = jax.Array
 
-LOSSES = ("linear", "soft_l1", "cauchy")
-SOLVERS = ("lm", "lbfgs", "adam")
+#: The names of the losses and solvers (the command line's choices).
+LOSSES = tuple(LOSSES_BY_NAME)
+SOLVERS = tuple(SOLVERS_BY_NAME)
+#: How many structures each cache of compiled functions keeps (a structure is a model, its
+#: free parameters, bound kinds, loss and solver: few per session; floats never add one).
+CACHE_SIZE = 32
 #: Singular values of the column-scaled Jacobian below this fraction of the largest count as
 #: zero in the rank check (a condition number beyond 1e5: the data cannot separate the
 #: parameters; float64 rounding alone sits near 1e-8 on the singular values).
@@ -55,29 +67,52 @@ AT_BOUND_Z = 25.0
 #: shows (a spring that never returns, a triangle that never ends).
 FAR_BEYOND_RECORD = 2.0
 
-# Reason codes (``solvers.REASONS``) of the fitter's plausibility checks: a measured pulse not
-# fitted (set before solving) ...
-NO_DECELERATION, INCONSISTENT_PULSE, EMPTY_WINDOW = -3, -4, -5
-# ... and a solver's optimum that is no physical result (set by :func:`summarise`).
-NONFINITE_PARAMS, NONFINITE_ERRORS, INFINITE_CHARACTERISTICS = -6, -7, -8
-BAD_RESTITUTION, NEGATIVE_CRUSH, EXCESS_DELTA_V, BEYOND_RECORD = -9, -10, -11, -12
 
-
-class Settings(NamedTuple):
-    """What fixes the compiled problem (hashable, static under jit). ``bounds`` holds
-    (name, low, high) for every parameter of the model (the model's ``BOUNDS`` unless the user
-    narrowed them)."""
+class Structure(NamedTuple):
+    """What fixes the compiled problem (hashable, static under jit; no float a user varies):
+    the model, its free parameters, the kind of each parameter's bounds in Params order
+    (``bijections.kind_of``), the loss and solver, and whether velocity and crush residuals
+    are added."""
 
     model: str
     free: tuple[str, ...]
-    bounds: tuple[tuple[str, float, float], ...]
-    loss: str = "linear"
-    loss_scale_g: float = 1.0
-    velocity_weight: float = 0.0
-    crush_weight: float = 0.0
-    solver: str = "lm"
-    max_steps: int = 200
-    tolerances: Tolerances = Tolerances()
+    kinds: tuple[str, ...]
+    loss: Loss = Linear()
+    solver: Solver = LevenbergMarquardt()
+    velocity: bool = False
+    crush: bool = False
+
+
+class Options(NamedTuple):
+    """The numbers of a fit, as arrays (a pytree, traced: new values reuse the compiled
+    problem): bounds ``low``, ``high`` of every parameter (Params order), the robust loss's
+    knee (g), the velocity and crush weights, the step limit and the tolerances."""
+
+    low: Array
+    high: Array
+    loss_scale_g: Array
+    velocity_weight: Array
+    crush_weight: Array
+    max_steps: Array
+    tolerances: Tolerances
+
+
+def settings(model: str, free, bounds, *, loss: Loss, solver: Solver, loss_scale_g: float = 1.0,
+             velocity_weight: float = 0.0, crush_weight: float = 0.0, max_steps: int = 200,
+             tolerances: Tolerances = Tolerances(), dtype=float) -> tuple[Structure, Options]:
+    """Splits a fit's settings into the static and the traced part.
+
+    Args: the model name, the free parameters, ``bounds`` as (name, low, high) for every
+    parameter in Params order, the loss and solver objects, the numbers, and the float type.
+    Returns: (:class:`Structure`, :class:`Options`)."""
+    lows, highs = (np.array([bound[k] for bound in bounds], dtype) for k in (1, 2))
+    structure = Structure(model=model, free=tuple(free), kinds=tuple(kind_of(b[1], b[2]) for b in bounds),
+                          loss=loss, solver=solver, velocity=bool(velocity_weight), crush=bool(crush_weight))
+    options = Options(low=lows, high=highs, loss_scale_g=np.asarray(loss_scale_g, dtype),
+                      velocity_weight=np.asarray(velocity_weight, dtype),
+                      crush_weight=np.asarray(crush_weight, dtype), max_steps=np.asarray(max_steps, np.int32),
+                      tolerances=Tolerances(*(np.asarray(value, dtype) for value in tolerances)))
+    return structure, options
 
 
 class Measured(NamedTuple):
@@ -102,14 +137,17 @@ def window_mask(t: Array, data: Measured) -> Array:
 
 
 def default_bounds(model_name: str) -> tuple[tuple[str, float, float], ...]:
-    """``Settings.bounds`` from the model's own ``BOUNDS``."""
+    """(name, low, high) of every parameter, in Params order, from the model's own ``BOUNDS``."""
     model = get_model(model_name)
     return tuple((name, *map(float, model.BOUNDS[name])) for name in model.Params._fields)
 
 
-def bijections(settings: Settings) -> dict[str, Bijection]:
-    """The reparametrisation of each parameter, from ``settings.bounds``."""
-    return {name: Bijection(low, high) for name, low, high in settings.bounds}
+def bijections(structure: Structure, options: Options) -> dict[str, Bijection]:
+    """The reparametrisation of each parameter: its kind from ``structure``, its bounds from
+    ``options``."""
+    names = get_model(structure.model).Params._fields
+    return {name: Bijection(kind, options.low[i], options.high[i])
+            for i, (name, kind) in enumerate(zip(names, structure.kinds))}
 
 
 def derived_quantities(model, params, *, v0, mass) -> dict[str, Array]:
@@ -142,99 +180,85 @@ def implausibility(t: Array, data: Measured, z: Array, params, variances: Array,
          broken["delta_v"],
          jnp.any(jnp.isinf(characteristics)),
          (quantities["t_dynamic_crush"] > beyond) | (quantities["t_end"] > beyond)],
-        [NONFINITE_PARAMS, NONFINITE_ERRORS, BAD_RESTITUTION, NEGATIVE_CRUSH, EXCESS_DELTA_V,
-         INFINITE_CHARACTERISTICS, BEYOND_RECORD], 0).astype(jnp.int32)
+        [Status.NONFINITE_PARAMS, Status.NONFINITE_ERRORS, Status.BAD_RESTITUTION, Status.NEGATIVE_CRUSH,
+         Status.EXCESS_DELTA_V, Status.INFINITE_CHARACTERISTICS, Status.BEYOND_RECORD], 0).astype(jnp.int32)
 
 
-def _robust(r: Array, loss: str, knee: float) -> Array:
-    if loss == "linear":
-        return r
-    u = (r / knee) ** 2
-    if loss == "soft_l1":
-        factor = jnp.sqrt(2.0 / (jnp.sqrt(1.0 + u) + 1.0))
-    else:  # cauchy: log1p(u)/u → 1 as u → 0
-        small = u < 1e-8
-        factor = jnp.sqrt(jnp.where(small, 1.0 - 0.5 * u, jnp.log1p(u) / jnp.where(small, 1.0, u)))
-    return r * factor
-
-
-def _physical(settings: Settings, start, scales: dict, z: Array):
+def _physical(structure: Structure, options: Options, start, scales: dict, z: Array):
     """Params from the unknowns z of the free parameters; fixed ones stay at the start."""
-    model = get_model(settings.model)
-    maps = bijections(settings)
+    model = get_model(structure.model)
+    maps = bijections(structure, options)
     values = dict(start._asdict())
-    for i, name in enumerate(settings.free):
+    for i, name in enumerate(structure.free):
         values[name] = maps[name].to_p(z[i], scales[name])
     return model.Params(**values)
 
 
-def _model_mass(settings: Settings, data: Measured):
-    return data.mass if get_model(settings.model).NEEDS_MASS else None
+def _model_mass(structure: Structure, data: Measured):
+    return data.mass if get_model(structure.model).NEEDS_MASS else None
 
 
-def _accel_residuals(settings: Settings, t: Array, data: Measured, params) -> Array:
-    model = get_model(settings.model)
-    _, _, a = model.response(params, t, v0=data.v0, mass=_model_mass(settings, data))
+def _accel_residuals(structure: Structure, t: Array, data: Measured, params) -> Array:
+    model = get_model(structure.model)
+    _, _, a = model.response(params, t, v0=data.v0, mass=_model_mass(structure, data))
     return window_mask(t, data) * (a - data.accel) / STANDARD_GRAVITY
 
 
-def _residuals(settings: Settings, t: Array, data: Measured, params) -> Array:
-    model = get_model(settings.model)
-    x, v, a = model.response(params, t, v0=data.v0, mass=_model_mass(settings, data))
+def _residuals(structure: Structure, options: Options, t: Array, data: Measured, params) -> Array:
+    model = get_model(structure.model)
+    x, v, a = model.response(params, t, v0=data.v0, mass=_model_mass(structure, data))
     mask = window_mask(t, data)
     parts = [mask * (a - data.accel) / STANDARD_GRAVITY]
-    if settings.velocity_weight or settings.crush_weight:
+    if structure.velocity or structure.crush:
         velocity, crush = kinematics(t, data.accel, v0=data.v0)
         peak_g = data.peak / STANDARD_GRAVITY
-        if settings.velocity_weight:
-            parts.append(settings.velocity_weight * peak_g * mask * (v - velocity) / data.v0)
-        if settings.crush_weight:
-            parts.append(settings.crush_weight * peak_g * mask * (x - crush) / data.dynamic_crush)
+        if structure.velocity:
+            parts.append(options.velocity_weight * peak_g * mask * (v - velocity) / data.v0)
+        if structure.crush:
+            parts.append(options.crush_weight * peak_g * mask * (x - crush) / data.dynamic_crush)
     stacked = parts[0] if len(parts) == 1 else jnp.concatenate(parts)
-    return _robust(stacked, settings.loss, settings.loss_scale_g)
+    return structure.loss(stacked, options.loss_scale_g)
 
 
-def _problem(settings: Settings, t: Array, data: Measured, start):
+def _problem(structure: Structure, options: Options, t: Array, data: Measured, start):
     """(start as arrays, scales, z0, residual function of z) of one fit."""
-    model = get_model(settings.model)
-    maps = bijections(settings)
+    model = get_model(structure.model)
+    maps = bijections(structure, options)
     start = model.Params(*(jnp.asarray(value, data.accel.dtype) for value in start))
-    scales = {name: maps[name].scale_of(getattr(start, name)) for name in settings.free}
-    z0 = jnp.stack([maps[name].to_z(getattr(start, name), scales[name]) for name in settings.free])
+    scales = {name: maps[name].scale_of(getattr(start, name)) for name in structure.free}
+    z0 = jnp.stack([maps[name].to_z(getattr(start, name), scales[name]) for name in structure.free])
     z0 = jnp.where(jnp.isfinite(z0), z0, 0.0)
 
     def residuals(z):
-        return _residuals(settings, t, data, _physical(settings, start, scales, z))
+        return _residuals(structure, options, t, data, _physical(structure, options, start, scales, z))
 
     return start, scales, z0, residuals
 
 
-def lm_start(settings: Settings, t: Array, data: Measured, start) -> LMState:
+def lm_start(structure: Structure, options: Options, t: Array, data: Measured, start) -> LMState:
     """The Levenberg–Marquardt state at the start (for a batch advanced in rounds)."""
-    _, _, z0, residuals = _problem(settings, t, data, start)
-    return lm_init(residuals, z0, settings.tolerances, fused=True)
+    _, _, z0, residuals = _problem(structure, options, t, data, start)
+    return lm_init(residuals, z0, options.tolerances, fused=True)
 
 
-def lm_advance(settings: Settings, t: Array, data: Measured, start, state: LMState, steps) -> LMState:
+def lm_advance(structure: Structure, options: Options, t: Array, data: Measured, start, state: LMState,
+               steps) -> LMState:
     """``steps`` more Levenberg–Marquardt steps (fewer if it stops)."""
-    _, _, _, residuals = _problem(settings, t, data, start)
-    return lm_run(residuals, state, until=state.steps + steps, max_steps=settings.max_steps,
-                  tolerances=settings.tolerances, fused=True)
+    _, _, _, residuals = _problem(structure, options, t, data, start)
+    return lm_run(residuals, state, until=state.steps + steps, max_steps=options.max_steps,
+                  tolerances=options.tolerances, fused=True)
 
 
-def solve(settings: Settings, t: Array, data: Measured, start) -> dict[str, Array]:
-    """Fits ``settings.model`` to ``data`` (sampled at ``t``) from the physical ``start``
-    Params: the solver, then :func:`summarise`."""
-    _, _, z0, residuals = _problem(settings, t, data, start)
-    if settings.solver == "lm":
-        out = levenberg_marquardt(residuals, z0, max_steps=settings.max_steps, tolerances=settings.tolerances)
-    else:
-        out = optax_minimize(residuals, z0, optimizer=settings.solver, max_steps=settings.max_steps,
-                             tolerances=settings.tolerances)
-    return summarise(settings, t, data, start, out)
+def solve(structure: Structure, options: Options, t: Array, data: Measured, start) -> dict[str, Array]:
+    """Fits ``structure.model`` to ``data`` (sampled at ``t``) from the physical ``start``
+    Params: ``structure.solver``, then :func:`summarise`."""
+    _, _, z0, residuals = _problem(structure, options, t, data, start)
+    out = structure.solver.minimise(residuals, z0, max_steps=options.max_steps, tolerances=options.tolerances)
+    return summarise(structure, options, t, data, start, out)
 
 
-def summarise(settings: Settings, t: Array, data: Measured, start, out: SolverOutput) -> dict[str, Array]:
+def summarise(structure: Structure, options: Options, t: Array, data: Measured, start,
+              out: SolverOutput) -> dict[str, Array]:
     """Everything a fit reports, at the solver's optimum ``out``.
 
     Returns arrays: ``params`` (physical values, fixed ones included, in Params field order),
@@ -244,26 +268,26 @@ def summarise(settings: Settings, t: Array, data: Measured, start, out: SolverOu
     characteristics and extra quantities, and their standard errors). A solver's convergence
     to an optimum that breaks a rule of :func:`implausibility` is no convergence: ``converged``
     is False and ``reason`` that rule's code."""
-    model = get_model(settings.model)
-    start, scales, _, residuals = _problem(settings, t, data, start)
+    model = get_model(structure.model)
+    start, scales, _, residuals = _problem(structure, options, t, data, start)
     mask = window_mask(t, data)
-    params = _physical(settings, start, scales, out.z)
-    mass = _model_mass(settings, data)
-    p = len(settings.free)
+    params = _physical(structure, options, start, scales, out.z)
+    mass = _model_mass(structure, data)
+    p = len(structure.free)
     n = jnp.sum(mask)
 
     def physical_free(z):
-        values = _physical(settings, start, scales, z)
-        return jnp.stack([getattr(values, name) for name in settings.free])
+        values = _physical(structure, options, start, scales, z)
+        return jnp.stack([getattr(values, name) for name in structure.free])
 
     def derived_of(z):
-        quantities = derived_quantities(model, _physical(settings, start, scales, z), v0=data.v0,
+        quantities = derived_quantities(model, _physical(structure, options, start, scales, z), v0=data.v0,
                                         mass=mass if mass is not None else data.mass)
         return jnp.stack([quantities[key] for key in sorted(quantities)])
 
-    plain = settings.loss == "linear" and not settings.velocity_weight and not settings.crush_weight
+    plain = isinstance(structure.loss, Linear) and not structure.velocity and not structure.crush
     # For plain least squares on acceleration the residual sum is the solver's own cost.
-    ss_res = 2.0 * out.cost if plain else jnp.sum(_accel_residuals(settings, t, data, params) ** 2)
+    ss_res = 2.0 * out.cost if plain else jnp.sum(_accel_residuals(structure, t, data, params) ** 2)
     sigma_sq = ss_res / jnp.maximum(n - p, 1.0)
 
     # JᵀJ in z at the optimum (Levenberg–Marquardt carries it; otherwise one Jacobian pass),
@@ -317,7 +341,7 @@ def summarise(settings: Settings, t: Array, data: Measured, start, out: SolverOu
     }
 
 
-@lru_cache(maxsize=None)
+@lru_cache(maxsize=CACHE_SIZE)
 def derived_keys(model_name: str) -> list[str]:
     """The order of ``solve``'s ``derived`` entries: the keys of :func:`derived_quantities`,
     sorted."""
@@ -327,11 +351,11 @@ def derived_keys(model_name: str) -> list[str]:
     return sorted(shapes)
 
 
-@lru_cache(maxsize=None)
-def compiled_solve(settings: Settings):
-    """``solve(t, data, start)`` for one problem, jitted (compiled once per settings and
-    record length)."""
-    return jax.jit(partial(solve, settings))
+@lru_cache(maxsize=CACHE_SIZE)
+def compiled_solve(structure: Structure):
+    """``solve(options, t, data, start)`` for one problem, jitted (compiled once per structure,
+    record length and dtype)."""
+    return jax.jit(partial(solve, structure))
 
 
 # --- batches: every per-trace quantity packed into one array, so a chunk crosses between host
@@ -369,36 +393,36 @@ def state_reason(packed):
     return packed[:, -1].astype(int)
 
 
-@lru_cache(maxsize=None)
-def compiled_batch_solve(settings: Settings):
-    """``solve`` vmapped over packed problems sharing ``t``, jitted:
-    ``(t, accel, scalars, start) -> dict``."""
-    model = get_model(settings.model)
+@lru_cache(maxsize=CACHE_SIZE)
+def compiled_batch_solve(structure: Structure):
+    """``solve`` vmapped over packed problems sharing ``options`` and ``t``, jitted:
+    ``(options, t, accel, scalars, start) -> dict``."""
+    model = get_model(structure.model)
 
-    def one(t, accel, scalars, start):
-        return solve(settings, t, unpack_measured(accel, scalars), model.Params(*start))
+    def one(options, t, accel, scalars, start):
+        return solve(structure, options, t, unpack_measured(accel, scalars), model.Params(*start))
 
-    return jax.jit(jax.vmap(one, in_axes=(None, 0, 0, 0)))
+    return jax.jit(jax.vmap(one, in_axes=(None, None, 0, 0, 0)))
 
 
-@lru_cache(maxsize=None)
-def compiled_batch_rounds(settings: Settings):
+@lru_cache(maxsize=CACHE_SIZE)
+def compiled_batch_rounds(structure: Structure):
     """The two vmapped, jitted stages of a batch solved in rounds (``api.fit_batch``), on
-    packed arrays: ``advance(t, accel, scalars, start, state, steps) -> state`` takes up to
-    ``steps`` (a runtime number, so one compilation serves short rounds and the final run to
-    completion) more steps, and ``finish(t, accel, scalars, start, state) -> dict`` summarises.
-    Start states come from :func:`lm_start` (packed with :func:`pack_state`)."""
-    model = get_model(settings.model)
-    p = len(settings.free)
+    packed arrays: ``advance(options, t, accel, scalars, start, state, steps) -> state`` takes
+    up to ``steps`` (a runtime number, so one compilation serves short rounds and the final
+    run to completion) more steps, and ``finish(options, t, accel, scalars, start, state) ->
+    dict`` summarises. Start states come from :func:`lm_start` (packed with :func:`pack_state`)."""
+    model = get_model(structure.model)
+    p = len(structure.free)
 
-    def advance(t, accel, scalars, start, state, steps):
-        moved = lm_advance(settings, t, unpack_measured(accel, scalars), model.Params(*start),
+    def advance(options, t, accel, scalars, start, state, steps):
+        moved = lm_advance(structure, options, t, unpack_measured(accel, scalars), model.Params(*start),
                            unpack_state(state, p), steps)
         return pack_state(moved)
 
-    def finish(t, accel, scalars, start, state):
-        return summarise(settings, t, unpack_measured(accel, scalars), model.Params(*start),
+    def finish(options, t, accel, scalars, start, state):
+        return summarise(structure, options, t, unpack_measured(accel, scalars), model.Params(*start),
                          lm_output(unpack_state(state, p)))
 
-    return (jax.jit(jax.vmap(advance, in_axes=(None, 0, 0, 0, 0, None))),
-            jax.jit(jax.vmap(finish, in_axes=(None, 0, 0, 0, 0))))
+    return (jax.jit(jax.vmap(advance, in_axes=(None, None, 0, 0, 0, 0, None))),
+            jax.jit(jax.vmap(finish, in_axes=(None, None, 0, 0, 0, 0))))

@@ -1,8 +1,11 @@
 """Fitting layer, solvers: minimise a residual vector's sum of squares (Levenberg–Marquardt) or
 a scalar loss (optax Adam and L-BFGS), as pure JAX functions of a residual function and a
-start. Every solver returns a :class:`SolverOutput` of plain arrays, so a solver jits and vmaps
-over a batch of problems as it stands (the batch runs until its slowest member stops; members
-that have stopped are held fixed).
+start. Solvers are small objects (:class:`LevenbergMarquardt`; :class:`Optax` around any
+optax transformation; the names "lm", "lbfgs", "adam" stand for instances) whose tolerances
+and step limits are traced arguments. Every solver returns a :class:`SolverOutput` of plain
+arrays, so a solver jits and vmaps over a batch of problems as it stands (the batch runs
+until its slowest member stops; members that have stopped are held fixed). :class:`Status`
+names the stop reasons.
 
 Why a Levenberg–Marquardt of our own: the problems here are small (1–3 parameters, thousands
 of residuals) and run in batches of thousands; a dense LM step is a 3×3 solve, the Jacobian
@@ -14,6 +17,8 @@ under ``vmap`` and against a SciPy loop.
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import dataclass
+from enum import IntEnum
 from typing import NamedTuple
 
 import jax
@@ -24,28 +29,39 @@ from jax import lax
 Array = jax.Array
 ResidualFunction = Callable[[Array], Array]
 
-#: Stop reasons (``SolverOutput.reason``): positive values are convergence. The solvers set 1
-#: to −2; the fitter sets −3 to −5 for a measured pulse it does not fit and −6 to −12 for a
-#: solver's optimum that is no physical result (``problem.summarise``), the codes named there.
-REASONS = {
-    1: "predicted decrease below gtol",
-    4: "gradient below sqrt(gtol) x cost",
-    2: "relative cost reduction below ftol",
-    3: "step below xtol",
-    0: "running",
-    -1: "maximum number of steps reached",
-    -2: "non-finite residuals or Jacobian",
-    -3: "the measured pulse never decelerates the vehicle (check the channel's sign and axis)",
-    -4: "the measured pulse is inconsistent with the impact speed (ε > 1 or |ΔV| > 2·v0)",
-    -5: "the fit window holds no part of the measured pulse",
-    -6: "fitted parameters not finite",
-    -7: "standard errors not finite: the parameters are not identifiable from the window",
-    -8: "fitted characteristics infinite",
-    -9: "fitted restitution outside [0, 1]",
-    -10: "fitted residual crush negative",
-    -11: "fitted |ΔV| beyond 2·v0",
-    -12: "fitted t_X or t_end far beyond the record",
-}
+class Status(IntEnum):
+    """Why a fit stopped (``SolverOutput.reason``, ``FitResult.reason``): positive values are
+    convergence, 0 is still running. The solvers set 1 to −2; the fitter sets −3 to −5 for a
+    measured pulse it does not fit and −6 to −12 for a solver's optimum that is no physical
+    result (``problem.summarise``). Each member carries its one-line ``message``."""
+
+    def __new__(cls, code: int, message: str):
+        member = int.__new__(cls, code)
+        member._value_ = code
+        member.message = message
+        return member
+
+    PREDICTED_DECREASE = 1, "predicted decrease below gtol"
+    SMALL_GRADIENT = 4, "gradient below sqrt(gtol) x cost"
+    SMALL_DECREASE = 2, "relative cost reduction below ftol"
+    SMALL_STEP = 3, "step below xtol"
+    RUNNING = 0, "running"
+    MAX_STEPS = -1, "maximum number of steps reached"
+    NONFINITE_RESIDUALS = -2, "non-finite residuals or Jacobian"
+    NO_DECELERATION = -3, "the measured pulse never decelerates the vehicle (check the channel's sign and axis)"
+    INCONSISTENT_PULSE = -4, "the measured pulse is inconsistent with the impact speed (ε > 1 or |ΔV| > 2·v0)"
+    EMPTY_WINDOW = -5, "the fit window holds no part of the measured pulse"
+    NONFINITE_PARAMS = -6, "fitted parameters not finite"
+    NONFINITE_ERRORS = -7, "standard errors not finite: the parameters are not identifiable from the window"
+    INFINITE_CHARACTERISTICS = -8, "fitted characteristics infinite"
+    BAD_RESTITUTION = -9, "fitted restitution outside [0, 1]"
+    NEGATIVE_CRUSH = -10, "fitted residual crush negative"
+    EXCESS_DELTA_V = -11, "fitted |ΔV| beyond 2·v0"
+    BEYOND_RECORD = -12, "fitted t_X or t_end far beyond the record"
+
+
+#: ``Status`` as code → message, for reading the integer codes of a ``BatchFitResult``.
+REASONS = {int(status): status.message for status in Status}
 
 
 class Tolerances(NamedTuple):
@@ -60,7 +76,8 @@ class Tolerances(NamedTuple):
 
     The defaults match SciPy's ``least_squares`` (1e-8) for ftol and gtol; xtol = 1e-6 (a
     millionth of each parameter) keeps piecewise-smooth costs, such as a pulse whose end moves
-    across samples, from taking many tiny steps for digits no standard error resolves."""
+    across samples, from taking many tiny steps for digits no standard error resolves. The
+    fields may be numbers or (traced) arrays."""
 
     ftol: float = 1e-8
     xtol: float = 1e-6
@@ -69,7 +86,7 @@ class Tolerances(NamedTuple):
 
 class SolverOutput(NamedTuple):
     """What a solver returns: the unknowns, the cost ½Σr² there, the steps taken, the stop
-    reason (see ``REASONS``), whether it converged, and JᵀJ at the optimum when the solver
+    reason (a :class:`Status` code), whether it converged, and JᵀJ at the optimum when the solver
     has it (Levenberg–Marquardt; None from the optax solvers)."""
 
     z: Array
@@ -142,14 +159,15 @@ def lm_init(residuals: ResidualFunction, z0: Array, tolerances: Tolerances = Tol
     z0 = jnp.asarray(z0)
     a0, g0, cost0 = _normal_equations(residuals, z0, fused)
     finite0 = jnp.isfinite(cost0) & jnp.all(jnp.isfinite(a0)) & jnp.all(jnp.isfinite(g0))
-    at_minimum = _newton_decrement(a0, g0) <= max(tolerances.gtol, 4.0 * float(jnp.finfo(z0.dtype).eps)) * cost0
+    at_minimum = _newton_decrement(a0, g0) <= jnp.maximum(tolerances.gtol, 4.0 * jnp.finfo(z0.dtype).eps) * cost0
     # λ multiplies diag(JᵀJ) (Marquardt scaling), so it is dimensionless: start at 1e-3.
     return LMState(z=z0, a=a0, g=g0, cost=cost0, lam=jnp.asarray(1e-3, z0.dtype),
                    nu=jnp.asarray(2.0, z0.dtype), steps=jnp.asarray(0, jnp.int32),
-                   reason=jnp.where(finite0, jnp.where(at_minimum, 1, 0), -2).astype(jnp.int32))
+                   reason=jnp.where(finite0, jnp.where(at_minimum, Status.PREDICTED_DECREASE, Status.RUNNING),
+                                    Status.NONFINITE_RESIDUALS).astype(jnp.int32))
 
 
-def lm_run(residuals: ResidualFunction, state: LMState, *, until: Array, max_steps: int = 100,
+def lm_run(residuals: ResidualFunction, state: LMState, *, until: Array, max_steps: Array = 100,
            tolerances: Tolerances = Tolerances(), fused: bool = False) -> LMState:
     """Levenberg–Marquardt steps from ``state`` until it stops or has taken ``until`` steps in
     all (so a batch can be advanced a few steps at a time and its finished members set aside).
@@ -166,7 +184,7 @@ def lm_run(residuals: ResidualFunction, state: LMState, *, until: Array, max_ste
     # Below a few ulps of the cost, changes are rounding (float32 reaches this well before
     # the default tolerances): a step that changes the cost by less has converged.
     floor = 4.0 * float(jnp.finfo(state.z.dtype).eps)
-    ftol, gtol = max(tolerances.ftol, floor), max(tolerances.gtol, floor)
+    ftol, gtol = jnp.maximum(tolerances.ftol, floor), jnp.maximum(tolerances.gtol, floor)
 
     def running(state):
         return (state.reason == 0) & (state.steps < until)
@@ -197,7 +215,8 @@ def lm_run(residuals: ResidualFunction, state: LMState, *, until: Array, max_ste
         small_gradient = _newton_decrement(a_next, g_next) <= gtol * cost_next
         reason = jnp.select(
             [small_gradient, small_decrease, small_step, steps >= max_steps, ~jnp.isfinite(lam_next)],
-            [1, 2, 3, -1, -2], 0).astype(jnp.int32)
+            [Status.PREDICTED_DECREASE, Status.SMALL_DECREASE, Status.SMALL_STEP, Status.MAX_STEPS,
+             Status.NONFINITE_RESIDUALS], Status.RUNNING).astype(jnp.int32)
         return LMState(z=jnp.where(accept, z + delta, z), a=a_next, g=g_next,
                        cost=cost_next, lam=lam_next, nu=nu_next, steps=steps, reason=reason)
 
@@ -209,63 +228,85 @@ def lm_output(state: LMState) -> SolverOutput:
                         converged=state.reason > 0, normal_matrix=state.a)
 
 
-def levenberg_marquardt(residuals: ResidualFunction, z0: Array, *, max_steps: int = 100,
-                        tolerances: Tolerances = Tolerances()) -> SolverOutput:
-    """Levenberg–Marquardt from ``z0`` to convergence or ``max_steps`` (see :func:`lm_run`)."""
-    state = lm_run(residuals, lm_init(residuals, z0, tolerances), until=max_steps, max_steps=max_steps,
-                   tolerances=tolerances)
-    return lm_output(state)
+class Solver:
+    """A minimiser of ½Σr² (a static part of the compiled fit: instances must hash and compare
+    by what they compute). ``name`` is what ``FitResult.solver`` reports."""
+
+    name: str
+
+    def minimise(self, residuals: ResidualFunction, z0: Array, *, max_steps: Array,
+                 tolerances: Tolerances) -> SolverOutput:
+        """Args: the residual function of the unknowns, the start z0, the step limit and
+        tolerances (arrays or numbers: traced, so new values do not recompile).
+        Returns: the :class:`SolverOutput` at the optimum."""
+        raise NotImplementedError
 
 
-def optax_minimize(residuals: ResidualFunction, z0: Array, *, optimizer: str = "lbfgs",
-                   max_steps: int = 500, tolerances: Tolerances = Tolerances(),
-                   learning_rate: float = 0.05) -> SolverOutput:
-    """Minimise ½Σr² with an optax optimiser: ``"lbfgs"`` (optax.lbfgs with its zoom line
-    search) or ``"adam"`` (optax.adam at ``learning_rate`` on the log-scaled unknowns). Stops
-    when the gradient's max norm falls below √gtol × cost (first-order methods do not reach
-    the Newton-decrement precision of ``gtol`` in reasonable time), or after max_steps.
-    For losses that are not plain least squares the fitter passes robustified residuals, so
-    ½Σr² is the robust loss."""
-    z0 = jnp.asarray(z0)
-    tiny = jnp.finfo(z0.dtype).tiny
-    gtol = tolerances.gtol**0.5
+@dataclass(frozen=True)
+class LevenbergMarquardt(Solver):
+    """Levenberg–Marquardt from ``z0`` to convergence or ``max_steps`` (:func:`lm_init`,
+    :func:`lm_run`)."""
 
-    def loss(z):
-        return _cost(residuals(z))
+    name: str = "lm"
 
-    if optimizer == "lbfgs":
-        transform = optax.lbfgs()
-        value_and_grad = optax.value_and_grad_from_state(loss)  # reuses the line search's values
+    def minimise(self, residuals, z0, *, max_steps, tolerances):
+        state = lm_run(residuals, lm_init(residuals, z0, tolerances), until=max_steps, max_steps=max_steps,
+                       tolerances=tolerances)
+        return lm_output(state)
 
-        def update(grad, opt_state, z, value):
-            return transform.update(grad, opt_state, z, value=value, grad=grad, value_fn=loss)
-    elif optimizer == "adam":
-        transform = optax.adam(learning_rate)
 
-        def value_and_grad(z, state):
-            return jax.value_and_grad(loss)(z)
+@dataclass(frozen=True)
+class Optax(Solver):
+    """Minimises ½Σr² with any ``optax.GradientTransformation`` (``optax.lbfgs()`` with its
+    zoom line search, ``optax.adam(0.05)`` on the log-scaled unknowns, …). Stops when the
+    gradient's max norm falls below √gtol × cost (first-order methods do not reach the
+    Newton-decrement precision of ``gtol`` in reasonable time), or after max_steps. For losses
+    that are not plain least squares the fitter passes robustified residuals, so ½Σr² is the
+    robust loss. The transformation is part of the compiled fit's key: build it once and reuse
+    the instance (the names "lbfgs" and "adam" do)."""
 
-        def update(grad, opt_state, z, value):
-            return transform.update(grad, opt_state, z)
-    else:
-        raise ValueError(f"unknown optax optimizer {optimizer!r}; expected 'lbfgs' or 'adam'")
+    transform: optax.GradientTransformation
+    name: str = "optax"
 
-    def step(carry):
-        z, opt_state, steps, _, _ = carry
-        value, grad = value_and_grad(z, state=opt_state)
-        updates, opt_state = update(grad, opt_state, z, value)
-        z = optax.apply_updates(z, updates)
-        return z, opt_state, steps + 1, value, grad
+    def minimise(self, residuals, z0, *, max_steps, tolerances):
+        z0 = jnp.asarray(z0)
+        tiny = jnp.finfo(z0.dtype).tiny
+        gtol = jnp.sqrt(tolerances.gtol)
+        transform = optax.with_extra_args_support(self.transform)
 
-    def running(carry):
-        _, _, steps, value, grad = carry
-        small = jnp.max(jnp.abs(grad)) <= gtol * jnp.maximum(value, tiny)
-        return (steps < max_steps) & ~small & jnp.isfinite(value)
+        def loss(z):
+            return _cost(residuals(z))
 
-    value0, grad0 = jax.value_and_grad(loss)(z0)
-    z, _, steps, value, grad = lax.while_loop(
-        running, step, (z0, transform.init(z0), jnp.asarray(0), value0, jnp.full_like(grad0, jnp.inf)))
-    final = loss(z)
-    small = jnp.max(jnp.abs(jax.grad(loss)(z))) <= gtol * jnp.maximum(final, tiny)
-    reason = jnp.where(~jnp.isfinite(final), -2, jnp.where(small, 4, -1))
-    return SolverOutput(z=z, cost=final, steps=steps, reason=reason, converged=reason > 0)
+        # Line searches (L-BFGS's) keep the value and gradient at the accepted point in their
+        # state; reuse them instead of a second evaluation. Other transformations keep none.
+        if optax.tree_utils.tree_get(transform.init(z0), "value") is not None:
+            value_and_grad = optax.value_and_grad_from_state(loss)
+        else:
+            def value_and_grad(z, state):
+                return jax.value_and_grad(loss)(z)
+
+        def step(carry):
+            z, opt_state, steps, _, _ = carry
+            value, grad = value_and_grad(z, state=opt_state)
+            updates, opt_state = transform.update(grad, opt_state, z, value=value, grad=grad, value_fn=loss)
+            return optax.apply_updates(z, updates), opt_state, steps + 1, value, grad
+
+        def running(carry):
+            _, _, steps, value, grad = carry
+            small = jnp.max(jnp.abs(grad)) <= gtol * jnp.maximum(value, tiny)
+            return (steps < max_steps) & ~small & jnp.isfinite(value)
+
+        value0, grad0 = jax.value_and_grad(loss)(z0)
+        z, _, steps, value, grad = lax.while_loop(
+            running, step, (z0, transform.init(z0), jnp.asarray(0), value0, jnp.full_like(grad0, jnp.inf)))
+        final = loss(z)
+        small = jnp.max(jnp.abs(jax.grad(loss)(z))) <= gtol * jnp.maximum(final, tiny)
+        reason = jnp.where(~jnp.isfinite(final), Status.NONFINITE_RESIDUALS,
+                           jnp.where(small, Status.SMALL_GRADIENT, Status.MAX_STEPS)).astype(jnp.int32)
+        return SolverOutput(z=z, cost=final, steps=steps, reason=reason, converged=reason > 0)
+
+
+#: The solvers by name (one instance each, so a name always finds the same compiled fit).
+SOLVERS_BY_NAME = {"lm": LevenbergMarquardt(), "lbfgs": Optax(optax.lbfgs(), "lbfgs"),
+                   "adam": Optax(optax.adam(0.05), "adam")}
+
