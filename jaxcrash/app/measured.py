@@ -26,6 +26,7 @@ from ..units import STANDARD_GRAVITY, from_kmh, to_g, to_kmh
 from .outputs import (
     check_outputs,
     given,
+    json_number,
     json_text,
     optional,
     png,
@@ -34,14 +35,6 @@ from .outputs import (
     test_inputs,
     write_all,
 )
-
-
-def _number(value: Any) -> Any:
-    """JSON-safe number: NaN and ±inf become None."""
-    if value is None or isinstance(value, bool):
-        return value
-    value = float(value)
-    return value if math.isfinite(value) else None
 
 
 def _text(value: Any, fmt: str = "{:.1f}") -> str:
@@ -60,28 +53,28 @@ def info_document(test: Test) -> dict[str, Any]:
         "performer": test.performer,
         "test_type": test.test_type,
         "configuration": test.configuration,
-        "closing_speed_mps": _number(test.closing_speed_mps),
-        "closing_speed_kmh": _number(None if test.closing_speed_mps is None else to_kmh(test.closing_speed_mps)),
-        "impact_angle_deg": _number(test.impact_angle_deg),
-        "offset_m": _number(test.offset_m),
+        "closing_speed_mps": json_number(test.closing_speed_mps),
+        "closing_speed_kmh": json_number(None if test.closing_speed_mps is None else to_kmh(test.closing_speed_mps)),
+        "impact_angle_deg": json_number(test.impact_angle_deg),
+        "offset_m": json_number(test.offset_m),
         "total_curves": test.total_curves,
         "barrier": None if test.barrier is None else {
             "rigidity": test.barrier.rigidity, "shape": test.barrier.shape,
-            "angle_deg": _number(test.barrier.angle_deg), "comment": test.barrier.comment},
+            "angle_deg": json_number(test.barrier.angle_deg), "comment": test.barrier.comment},
         "vehicles": [
             {"number": v.number, "year": v.year, "make_code": v.make, "model_code": v.model,
-             "body": v.body, "vin": v.vin, "test_mass_kg": _number(v.test_mass_kg),
-             "curb_mass_kg": _number(v.curb_mass_kg), "speed_mps": _number(v.speed_mps),
-             "speed_kmh": _number(None if v.speed_mps is None else to_kmh(v.speed_mps)),
-             "wheelbase_m": _number(v.wheelbase_m), "length_m": _number(v.length_m),
-             "width_m": _number(v.width_m), "crush_distance_m": _number(v.crush_distance_m)}
+             "body": v.body, "vin": v.vin, "test_mass_kg": json_number(v.test_mass_kg),
+             "curb_mass_kg": json_number(v.curb_mass_kg), "speed_mps": json_number(v.speed_mps),
+             "speed_kmh": json_number(None if v.speed_mps is None else to_kmh(v.speed_mps)),
+             "wheelbase_m": json_number(v.wheelbase_m), "length_m": json_number(v.length_m),
+             "width_m": json_number(v.width_m), "crush_distance_m": json_number(v.crush_distance_m)}
             for v in test.vehicles],
         "channels": [
             {"curve": ch.curve, "vehicle": ch.vehicle_number, "sensor_type": ch.sensor_type,
              "location": ch.location, "attachment": ch.attachment, "axis": ch.axis,
              "unit": ch.y_unit, "sample_rate_hz": ch.sample_rate_hz, "samples": ch.n_samples,
              "t_start_s": ch.t_start_s, "status": ch.status, "primary": ch.primary,
-             "valid_until_s": _number(ch.valid_until_s), "has_file": ch.file is not None,
+             "valid_until_s": json_number(ch.valid_until_s), "has_file": ch.file is not None,
              "name": ch.name}
             for ch in test.channels],
     }
@@ -165,8 +158,8 @@ def pulse_document(pulse: Pulse, barrier: BarrierForce | None = None) -> dict[st
         "bias_removed_g": to_g(pulse.bias_mps2),
         "impact_speed_mps": pulse.impact_speed_mps,
         "impact_speed_kmh": to_kmh(pulse.impact_speed_mps),
-        "mass_kg": _number(pulse.mass_kg),
-        **{key: _number(m[metric] if convert is None else convert(m[metric]))
+        "mass_kg": json_number(pulse.mass_kg),
+        **{key: json_number(m[metric] if convert is None else convert(m[metric]))
            for key, metric, convert in _METRIC_FIELDS},
         "pulse_complete": m["pulse_complete"],
         "warnings": list(check.findings),
@@ -182,9 +175,9 @@ def pulse_document(pulse: Pulse, barrier: BarrierForce | None = None) -> dict[st
             "cfc": barrier.cfc,
             "peak_force_n": barrier.peak_force_n,
             "time_of_peak_force_s": barrier.t_peak_s - pulse.time_zero_s,
-            "impulse_to_t_end_ns": _number(impulse),
-            "impulse_over_mass_mps": _number(impulse / mass),
-            "mass_times_peak_accel_n": _number(-mass * m["peak_accel"]),
+            "impulse_to_t_end_ns": json_number(impulse),
+            "impulse_over_mass_mps": json_number(impulse / mass),
+            "mass_times_peak_accel_n": json_number(-mass * m["peak_accel"]),
         }
     return document
 

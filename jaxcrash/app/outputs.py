@@ -165,6 +165,14 @@ def json_text(document: Any) -> str:
     return json.dumps(_finite(document), indent=2, allow_nan=False) + "\n"
 
 
+def json_number(value: Any) -> Any:
+    """A JSON-safe number for a document: NaN and ±inf become None (undefined)."""
+    if value is None or isinstance(value, bool):
+        return value
+    value = float(value)
+    return value if math.isfinite(value) else None
+
+
 def _finite(value: Any) -> Any:
     if isinstance(value, dict):
         return {key: _finite(item) for key, item in value.items()}
@@ -230,5 +238,6 @@ def given(*outputs: Output | None) -> list[Output]:
     return [output for output in outputs if output is not None]
 
 
-__all__ = ["Input", "Output", "OutputPathError", "check_outputs", "given", "json_content", "json_text", "optional",
+__all__ = ["Input", "Output", "OutputPathError", "check_outputs", "given", "json_content", "json_number", "json_text",
+           "optional",
            "png", "protected", "show", "test_inputs", "write_all", "write_outputs"]

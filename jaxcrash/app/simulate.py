@@ -37,6 +37,7 @@ from .outputs import (
     Input,
     check_outputs,
     given,
+    json_number,
     json_text,
     optional,
     png,
@@ -46,14 +47,6 @@ from .outputs import (
     write_all,
 )
 from .scenarios import ScenarioFile, sweep_row
-
-
-def _number(value: Any) -> Any:
-    """JSON-safe number: NaN and ±inf become None."""
-    if value is None or isinstance(value, bool):
-        return value
-    value = float(value)
-    return value if math.isfinite(value) else None
 
 
 def _angle_deg(vector) -> float:
@@ -104,10 +97,10 @@ def run_summary(scenario_file: ScenarioFile, run: CollisionRun, scenario=None) -
             "delta_omega_radps": float(arrays["delta_omega"][index]),
             "peak_acceleration_g": float(np.max(accel) / STANDARD_GRAVITY),
             "time_of_peak_acceleration_s": float(arrays["time"][int(np.argmax(accel))]),
-            "peak_acceleration_cfc60_g": _number(filtered),
+            "peak_acceleration_cfc60_g": json_number(filtered),
             "max_crush_m": float(np.max(arrays["max_deflection"][index])),
             "residual_crush_m": float(np.max(arrays["residual_crush"][index])),
-            "force_direction_deg": _number(_wrap_deg(_angle_deg(on_this) - math.degrees(heading)) if touched else None),
+            "force_direction_deg": json_number(_wrap_deg(_angle_deg(on_this) - math.degrees(heading)) if touched else None),
         })
     kinetic = arrays["kinetic_energy"]
     energy = {
@@ -121,12 +114,12 @@ def run_summary(scenario_file: ScenarioFile, run: CollisionRun, scenario=None) -
         "balance_error_J": float(np.asarray(energy_error(run))[-1]),
     }
     return {
-        "end_time_s": _number(arrays["end_time"]),
+        "end_time_s": json_number(arrays["end_time"]),
         "separated": separated,
         "vehicles": vehicles,
-        "pdof_deg": _number(math.degrees(arrays["pdof"][peak]) if touched else None),
+        "pdof_deg": json_number(math.degrees(arrays["pdof"][peak]) if touched else None),
         "peak_contact_force_N": float(magnitude[peak]),
-        "time_of_peak_contact_force_s": _number(arrays["time"][peak] if touched else None),
+        "time_of_peak_contact_force_s": json_number(arrays["time"][peak] if touched else None),
         "energy": energy,
     }
 
