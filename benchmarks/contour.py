@@ -64,8 +64,16 @@ TARGET_BATCH_RATIO = 10.0
 
 
 def car():
-    return vehicle_from_dimensions(LENGTH, WIDTH, mass=MASS, corner_radius=0.3, n_nodes=50, unloading=0.49,
-                                   axles=AXLES, front_stiffness=1.0e6)
+    return vehicle_from_dimensions(
+        LENGTH,
+        WIDTH,
+        mass=MASS,
+        corner_radius=0.3,
+        n_nodes=50,
+        unloading=0.49,
+        axles=AXLES,
+        front_stiffness=1.0e6,
+    )
 
 
 def make_scenario(vehicle, tyres, speed=SPEED, angle=0.0):
@@ -81,7 +89,9 @@ def make_scenario(vehicle, tyres, speed=SPEED, angle=0.0):
 
 
 def as_dtype(tree, dtype):
-    return jax.tree_util.tree_map(lambda a: a.astype(dtype) if np.issubdtype(a.dtype, np.floating) else a, tree)
+    return jax.tree_util.tree_map(
+        lambda a: a.astype(dtype) if np.issubdtype(a.dtype, np.floating) else a, tree
+    )
 
 
 def grid(vehicle, tyres):
@@ -109,7 +119,12 @@ def single_runs(sc64, repeats):
         sc = as_dtype(sc64, np.dtype(name))
         executable, compile_s = compiled(run, sc)
         warm_s = timed(lambda: jax.block_until_ready(executable(sc)), repeats)
-        rows[name] = {"compile_s": compile_s, "warm_s": warm_s, "per_step_us": 1e6 * warm_s / STEPS, "runs_per_s": 1.0 / warm_s}
+        rows[name] = {
+            "compile_s": compile_s,
+            "warm_s": warm_s,
+            "per_step_us": 1e6 * warm_s / STEPS,
+            "runs_per_s": 1.0 / warm_s,
+        }
         if name == "float64":
             reference = executable(sc)
     rows["float64"]["public_call_s"] = timed(lambda: jax.block_until_ready(run(sc64)), repeats)
@@ -123,8 +138,12 @@ def pinned_single_runs(repeats):
         return None
     with warnings.catch_warnings():  # JAX warns of os.fork; the child execs at once
         warnings.simplefilter("ignore", RuntimeWarning)
-        child = subprocess.run([sys.executable, __file__, "--one-core", "--repeats", str(repeats)], capture_output=True,
-                               text=True, check=True)
+        child = subprocess.run(
+            [sys.executable, __file__, "--one-core", "--repeats", str(repeats)],
+            capture_output=True,
+            text=True,
+            check=True,
+        )
     return json.loads(child.stdout.strip().splitlines()[-1])
 
 
@@ -134,7 +153,9 @@ def main():
     parser.add_argument("--batch-repeats", type=int, default=2)
     parser.add_argument("--numpy-repeats", type=int, default=3)
     parser.add_argument("--no-pinned", action="store_true", help="skip the one-core child process")
-    parser.add_argument("--one-core", action="store_true", help=argparse.SUPPRESS)  # the pinned child: (a) only
+    parser.add_argument(
+        "--one-core", action="store_true", help=argparse.SUPPRESS
+    )  # the pinned child: (a) only
     args = parser.parse_args()
 
     vehicle = car()
@@ -161,15 +182,23 @@ def main():
 
         warm_s = timed(call, args.batch_repeats)
         end_time = np.asarray(out[0].end_time)
-        batch[name] = {"compile_s": compile_s, "warm_s": warm_s, "runs_per_s": len(end_time) / warm_s,
-                       "ended_fraction": float(np.mean(np.isfinite(end_time)))}
+        batch[name] = {
+            "compile_s": compile_s,
+            "warm_s": warm_s,
+            "runs_per_s": len(end_time) / warm_s,
+            "ended_fraction": float(np.mean(np.isfinite(end_time))),
+        }
 
     # (c) the baseline; first checked to be the same step as the JAX run.
     sc_np = jax.tree_util.tree_map(np.asarray, sc64)
     base = simulate_numpy(sc_np, dt=DT, steps=STEPS)
     np.testing.assert_allclose(base.delta_v, reference.delta_v, rtol=1e-9, atol=1e-9 * SPEED)
-    np.testing.assert_allclose(base.contact_force, reference.contact_force, rtol=1e-9,
-                               atol=1e-9 * float(np.max(np.abs(reference.contact_force))))
+    np.testing.assert_allclose(
+        base.contact_force,
+        reference.contact_force,
+        rtol=1e-9,
+        atol=1e-9 * float(np.max(np.abs(reference.contact_force))),
+    )
     numpy_s = timed(lambda: simulate_numpy(sc_np, dt=DT, steps=STEPS), args.numpy_repeats)
     numpy_rate = 1.0 / numpy_s
     load_after = os.getloadavg()[0]
@@ -180,43 +209,83 @@ def main():
     for row in batch.values():
         row["throughput_vs_numpy"] = row["runs_per_s"] / numpy_rate
     force = np.asarray(reference.contact_force)
-    impact = {"end_time_s": float(reference.end_time), "contact_steps": int(np.sum(np.asarray(reference.in_contact))),
-              "delta_v_mps": np.asarray(reference.delta_v).tolist(), "delta_omega_radps": np.asarray(reference.delta_omega).tolist(),
-              "peak_force_N": float(np.max(np.linalg.norm(force, axis=-1)))}
+    impact = {
+        "end_time_s": float(reference.end_time),
+        "contact_steps": int(np.sum(np.asarray(reference.in_contact))),
+        "delta_v_mps": np.asarray(reference.delta_v).tolist(),
+        "delta_omega_radps": np.asarray(reference.delta_omega).tolist(),
+        "peak_force_N": float(np.max(np.linalg.norm(force, axis=-1))),
+    }
     best_single = min([single["float64"]["warm_s"]] + ([pinned["float64"]["warm_s"]] if pinned else []))
-    targets = {"single_warm_float64_s": single["float64"]["warm_s"], "single_warm_float64_best_s": best_single,
-               "single_target_s": TARGET_SINGLE_S, "single_met": best_single <= TARGET_SINGLE_S,
-               "batch_ratio_float64": batch["float64"]["throughput_vs_numpy"], "batch_target_ratio": TARGET_BATCH_RATIO,
-               "batch_met": batch["float64"]["throughput_vs_numpy"] >= TARGET_BATCH_RATIO}
+    targets = {
+        "single_warm_float64_s": single["float64"]["warm_s"],
+        "single_warm_float64_best_s": best_single,
+        "single_target_s": TARGET_SINGLE_S,
+        "single_met": best_single <= TARGET_SINGLE_S,
+        "batch_ratio_float64": batch["float64"]["throughput_vs_numpy"],
+        "batch_target_ratio": TARGET_BATCH_RATIO,
+        "batch_met": batch["float64"]["throughput_vs_numpy"] >= TARGET_BATCH_RATIO,
+    }
 
     device = jax.devices()[0].device_kind
-    print(f"2 vehicles x 50 nodes x {STEPS} steps (dt {DT * 1e6:.0f} us), {device}, {os.cpu_count()} CPUs, "
-          f"load average {load_before:.1f} -> {load_after:.1f}; impact ends at {impact['end_time_s']:.4f} s, "
-          f"{impact['contact_steps']} steps in contact, |dV| {np.linalg.norm(impact['delta_v_mps'][0]):.1f} m/s")
+    print(
+        f"2 vehicles x 50 nodes x {STEPS} steps (dt {DT * 1e6:.0f} us), {device}, {os.cpu_count()} CPUs, "
+        f"load average {load_before:.1f} -> {load_after:.1f}; impact ends at {impact['end_time_s']:.4f} s, "
+        f"{impact['contact_steps']} steps in contact, |dV| {np.linalg.norm(impact['delta_v_mps'][0]):.1f} m/s"
+    )
     print(f"{'':<34}{'compile [s]':>12}{'warm [ms]':>11}{'us/step':>9}{'runs/s':>9}{'vs NumPy':>10}")
     rows = [(f"(a) one run, {name}", row) for name, row in single.items()]
     rows += [(f"    one run, {name}, 1 core", row) for name, row in (pinned or {}).items()]
     for label, row in rows:
-        print(f"{label:<34}{row['compile_s']:12.2f}{1e3 * row['warm_s']:11.1f}{row['per_step_us']:9.1f}"
-              f"{row['runs_per_s']:9.2f}{row['speedup_vs_numpy']:9.1f}x")
+        print(
+            f"{label:<34}{row['compile_s']:12.2f}{1e3 * row['warm_s']:11.1f}{row['per_step_us']:9.1f}"
+            f"{row['runs_per_s']:9.2f}{row['speedup_vs_numpy']:9.1f}x"
+        )
     print(f"{'    simulate() with input checks':<34}{'':>12}{1e3 * single['float64']['public_call_s']:11.1f}")
     for name, row in batch.items():
-        print(f"{'(b) batch of 256, ' + name:<34}{row['compile_s']:12.2f}{1e3 * row['warm_s']:11.0f}"
-              f"{1e6 * row['warm_s'] / (256 * STEPS):9.2f}{row['runs_per_s']:9.1f}{row['throughput_vs_numpy']:9.1f}x")
-    print(f"{'(c) NumPy loop, float64':<34}{'':>12}{1e3 * numpy_s:11.0f}{1e6 * numpy_s / STEPS:9.1f}{numpy_rate:9.2f}{1.0:9.1f}x")
+        print(
+            f"{'(b) batch of 256, ' + name:<34}{row['compile_s']:12.2f}{1e3 * row['warm_s']:11.0f}"
+            f"{1e6 * row['warm_s'] / (256 * STEPS):9.2f}{row['runs_per_s']:9.1f}{row['throughput_vs_numpy']:9.1f}x"
+        )
+    print(
+        f"{'(c) NumPy loop, float64':<34}{'':>12}{1e3 * numpy_s:11.0f}{1e6 * numpy_s / STEPS:9.1f}{numpy_rate:9.2f}{1.0:9.1f}x"
+    )
     one_core = f" / {1e3 * pinned['float64']['warm_s']:.0f} ms on 1 core" if pinned else ""
-    print(f"targets: one float64 run {1e3 * single['float64']['warm_s']:.0f} ms{one_core} <= {1e3 * TARGET_SINGLE_S:.0f} ms "
-          f"{'met' if targets['single_met'] else 'NOT met'}; batch {targets['batch_ratio_float64']:.1f}x >= "
-          f"{TARGET_BATCH_RATIO:.0f}x NumPy {'met' if targets['batch_met'] else 'NOT met'}")
+    print(
+        f"targets: one float64 run {1e3 * single['float64']['warm_s']:.0f} ms{one_core} <= {1e3 * TARGET_SINGLE_S:.0f} ms "
+        f"{'met' if targets['single_met'] else 'NOT met'}; batch {targets['batch_ratio_float64']:.1f}x >= "
+        f"{TARGET_BATCH_RATIO:.0f}x NumPy {'met' if targets['batch_met'] else 'NOT met'}"
+    )
 
     RESULTS.parent.mkdir(parents=True, exist_ok=True)
-    RESULTS.write_text(json.dumps({
-        "nodes": 50, "steps": STEPS, "dt_s": DT, "batch": 256, "device": device, "cpus": os.cpu_count(),
-        "load_average": [load_before, load_after], "machine": platform.machine(), "jax": jax.__version__,
-        "numpy": np.__version__, "impact": impact, "single": single, "single_one_core": pinned, "batch_runs": batch,
-        "numpy_baseline": {"warm_s": numpy_s, "runs_per_s": numpy_rate, "per_step_us": 1e6 * numpy_s / STEPS},
-        "targets": targets,
-    }, indent=2) + "\n")
+    RESULTS.write_text(
+        json.dumps(
+            {
+                "nodes": 50,
+                "steps": STEPS,
+                "dt_s": DT,
+                "batch": 256,
+                "device": device,
+                "cpus": os.cpu_count(),
+                "load_average": [load_before, load_after],
+                "machine": platform.machine(),
+                "jax": jax.__version__,
+                "numpy": np.__version__,
+                "impact": impact,
+                "single": single,
+                "single_one_core": pinned,
+                "batch_runs": batch,
+                "numpy_baseline": {
+                    "warm_s": numpy_s,
+                    "runs_per_s": numpy_rate,
+                    "per_step_us": 1e6 * numpy_s / STEPS,
+                },
+                "targets": targets,
+            },
+            indent=2,
+        )
+        + "\n"
+    )
     print(f"wrote {RESULTS}")
 
 

@@ -87,7 +87,9 @@ def _prev(x):
 
 def _rotate(theta, points):
     c, s = np.cos(theta), np.sin(theta)
-    return np.stack([c * points[..., 0] - s * points[..., 1], s * points[..., 0] + c * points[..., 1]], axis=-1)
+    return np.stack(
+        [c * points[..., 0] - s * points[..., 1], s * points[..., 0] + c * points[..., 1]], axis=-1
+    )
 
 
 def _cross(a, b):
@@ -157,8 +159,14 @@ def _ratio(numerator, denominator):
 
 
 def _pair_pressure(h, *, c_node, set_node, u_node, c_partner, set_partner, u_partner):
-    slopes = np.stack([c_node + c_partner, c_node + u_partner * c_partner,
-                       u_node * c_node + c_partner, u_node * c_node + u_partner * c_partner])
+    slopes = np.stack(
+        [
+            c_node + c_partner,
+            c_node + u_partner * c_partner,
+            u_node * c_node + c_partner,
+            u_node * c_node + u_partner * c_partner,
+        ]
+    )
     offsets = np.stack([0.0 * h, set_partner, set_node, set_node + set_partner])
     p = np.maximum(np.min((h - offsets) / slopes, axis=0), 0.0)
     d_node = np.maximum(p * c_node, set_node + u_node * p * c_node)
@@ -195,15 +203,32 @@ def _pairs(side, other, inside, direction):
     """Stage (4)–(5) for one vehicle's nodes, all at once: force (N), own and partner deflection,
     partner edge and λ, stored energy, engagement (0 to 1)."""
     h, edge, lam = _ray_exit(side.points, direction, other.points)
-    c_p, s_p, u_p = (_interpolate(v, edge, lam) for v in (other.compliance, other.permanent_set, other.unloading))
+    c_p, s_p, u_p = (
+        _interpolate(v, edge, lam) for v in (other.compliance, other.permanent_set, other.unloading)
+    )
     c, s, u, w = side.compliance, side.permanent_set, side.unloading, side.width
-    p, d_node, d_partner = _pair_pressure(np.where(inside, h, 0.0), c_node=c, set_node=s, u_node=u, c_partner=c_p,
-                                          set_partner=s_p, u_partner=u_p)
+    p, d_node, d_partner = _pair_pressure(
+        np.where(inside, h, 0.0),
+        c_node=c,
+        set_node=s,
+        u_node=u,
+        c_partner=c_p,
+        set_partner=s_p,
+        u_partner=u_p,
+    )
     p = np.where(inside, p, 0.0)
     stored = 0.5 * w * (u * c + u_p * c_p) * p**2
     bearing = inside & (w > 0.0)
     engaged = np.where(bearing, np.minimum(h, w) / side.share, 0.0)
-    return p * w, np.where(bearing, d_node, 0.0), np.where(bearing, d_partner, 0.0), edge, lam, stored, engaged
+    return (
+        p * w,
+        np.where(bearing, d_node, 0.0),
+        np.where(bearing, d_partner, 0.0),
+        edge,
+        lam,
+        stored,
+        engaged,
+    )
 
 
 def _partner_deflection(n_nodes, edge, lam, deflection):
@@ -237,12 +262,19 @@ def _rod_drag(side, deflection, direction, tolerance):
 
 def _spring(side, deflection):
     """The bilinear spring force at a deflection."""
-    return np.minimum(side.k_d * deflection, side.k_d / side.unloading * np.maximum(deflection - side.permanent_set, 0.0))
+    return np.minimum(
+        side.k_d * deflection, side.k_d / side.unloading * np.maximum(deflection - side.permanent_set, 0.0)
+    )
 
 
-def _rods(side_a, side_b, *, deflection_a, deflection_b, direction, tolerance, pressure_force, work_a, work_b):
+def _rods(
+    side_a, side_b, *, deflection_a, deflection_b, direction, tolerance, pressure_force, work_a, work_b
+):
     results = []
-    for side, deflection, sign, work in ((side_a, deflection_a, 1.0, work_a), (side_b, deflection_b, -1.0, work_b)):
+    for side, deflection, sign, work in (
+        (side_a, deflection_a, 1.0, work_a),
+        (side_b, deflection_b, -1.0, work_b),
+    ):
         dragged = _rod_drag(side, deflection, sign * direction, tolerance)
         before, after = _spring(side, deflection), _spring(side, dragged)
         share = _ratio(work, work_a + work_b) if pressure_force > 0.0 else 0.0
@@ -280,8 +312,10 @@ def _contact(sc, normals, *, pos, heading, vel, yaw, x_a, x_b, last_normal, last
     if pressure_force > 0.0:
         centre = _ratio((weight_a * force_a) @ contact_a + (weight_b * force_b) @ contact_b, pressure_force)
     else:
-        centre = _ratio(inside_a.astype(points_a.dtype) @ points_a + inside_b.astype(points_b.dtype) @ points_b,
-                        np.sum(inside_a) + np.sum(inside_b))
+        centre = _ratio(
+            inside_a.astype(points_a.dtype) @ points_a + inside_b.astype(points_b.dtype) @ points_b,
+            np.sum(inside_a) + np.sum(inside_b),
+        )
     face_a = _unit(force_a @ _rotate(heading[0], normals[0]), np.zeros(2, points_a.dtype))
     face_b = _unit(force_b @ _rotate(heading[1], normals[1]), np.zeros(2, points_b.dtype))
     stiff_a = _ratio(force_a @ (va.k_long / side_a.share), np.sum(force_a))
@@ -299,16 +333,29 @@ def _contact(sc, normals, *, pos, heading, vel, yaw, x_a, x_b, last_normal, last
     deflection_a = np.where(inside_a, own_a, _partner_deflection(len(va.nodes), edge_b, lam_b, partner_b))
     deflection_b = np.where(inside_b, own_b, _partner_deflection(len(vb.nodes), edge_a, lam_a, partner_a))
     force_rods, stored_rods, deflection_a, deflection_b = _rods(
-        side_a, side_b, deflection_a=deflection_a, deflection_b=deflection_b, direction=push, tolerance=tolerance,
+        side_a,
+        side_b,
+        deflection_a=deflection_a,
+        deflection_b=deflection_b,
+        direction=push,
+        tolerance=tolerance,
         pressure_force=pressure_force,
         work_a=weight_a * np.sum(own_a * force_a) + weight_b * np.sum(partner_b * force_b),
         work_b=weight_a * np.sum(partner_a * force_a) + weight_b * np.sum(own_b * force_b),
     )
     magnitude = pressure_force + force_rods if any_inside else 0.0
     stored = weight_a * np.sum(stored_a) + weight_b * np.sum(stored_b) + stored_rods if any_inside else 0.0
-    return dict(force_on_b=magnitude * direction, centre=centre, direction=direction, push=push, normal=normal,
-                in_contact=any_inside and magnitude > 0.0, stored=stored, deflection_a=deflection_a,
-                deflection_b=deflection_b)
+    return dict(
+        force_on_b=magnitude * direction,
+        centre=centre,
+        direction=direction,
+        push=push,
+        normal=normal,
+        in_contact=any_inside and magnitude > 0.0,
+        stored=stored,
+        deflection_a=deflection_a,
+        deflection_b=deflection_b,
+    )
 
 
 # --------------------------------------------------------------------------- tyres
@@ -338,9 +385,37 @@ def _tyre_forces(tyres, velocity, yaw_rate, heading, *, slip_speed):
 # --------------------------------------------------------------------------- the step
 
 
-def _loads(sc, normals, *, pos, heading, vel, yaw, x_a, x_b, last_normal, last_direction, blend, tolerance, active, slip_speed):
-    contact = _contact(sc, normals, pos=pos, heading=heading, vel=vel, yaw=yaw, x_a=x_a, x_b=x_b, last_normal=last_normal,
-                       last_direction=last_direction, blend=blend, tolerance=tolerance)
+def _loads(
+    sc,
+    normals,
+    *,
+    pos,
+    heading,
+    vel,
+    yaw,
+    x_a,
+    x_b,
+    last_normal,
+    last_direction,
+    blend,
+    tolerance,
+    active,
+    slip_speed,
+):
+    contact = _contact(
+        sc,
+        normals,
+        pos=pos,
+        heading=heading,
+        vel=vel,
+        yaw=yaw,
+        x_a=x_a,
+        x_b=x_b,
+        last_normal=last_normal,
+        last_direction=last_direction,
+        blend=blend,
+        tolerance=tolerance,
+    )
     force_b = contact["force_on_b"] if active else np.zeros_like(contact["force_on_b"])
     contact["force_on_b"] = force_b
     arm_a = contact["centre"] - pos[0]
@@ -359,7 +434,9 @@ def _powers(contact, *, tyres, tyre_moments, pos, vel, yaw):
     relative = _velocity_at(pos[0], vel[0], yaw[0], centre) - _velocity_at(pos[1], vel[1], yaw[1], centre)
     tangent = _perp(normal)
     tyre_power = [-(tyres[i] @ vel[i]) - tyre_moments[i] * yaw[i] for i in range(2)]
-    return np.array([(force @ normal) * (relative @ normal), (force @ tangent) * (relative @ tangent), *tyre_power])
+    return np.array(
+        [(force @ normal) * (relative @ normal), (force @ tangent) * (relative @ tangent), *tyre_power]
+    )
 
 
 def _advance(x_max, directions, *, deflection, local_direction, active):
@@ -371,10 +448,12 @@ def _advance(x_max, directions, *, deflection, local_direction, active):
 
 def _accumulate(energy, power, old_power, dt):
     deform, old = power[0], old_power[0]
-    return energy + 0.5 * dt * np.concatenate([
-        [max(deform, 0.0) + max(old, 0.0), max(-deform, 0.0) + max(-old, 0.0)],
-        power[1:] + old_power[1:],
-    ])
+    return energy + 0.5 * dt * np.concatenate(
+        [
+            [max(deform, 0.0) + max(old, 0.0), max(-deform, 0.0) + max(-old, 0.0)],
+            power[1:] + old_power[1:],
+        ]
+    )
 
 
 def simulate_numpy(sc, *, dt, steps, rod_tolerance=ROD_TOLERANCE, slip_speed=SLIP_SPEED) -> NumpyRun:
@@ -396,9 +475,23 @@ def simulate_numpy(sc, *, dt, steps, rod_tolerance=ROD_TOLERANCE, slip_speed=SLI
     initial_yaw = np.array([sc.initial_a.yaw_rate, sc.initial_b.yaw_rate], dtype)
 
     n = len(va.nodes)
-    shapes = dict(position=(2, 2), heading=(2,), velocity=(2, 2), yaw_rate=(2,), acceleration=(2, 2),
-                  yaw_acceleration=(2,), contact_force=(2,), impact_centre=(2,), pdof=(), kinetic_energy=(2,),
-                  tyre_energy=(2,), absorbed_energy=(), recovered_energy=(), friction_energy=(), stored_energy=())
+    shapes = dict(
+        position=(2, 2),
+        heading=(2,),
+        velocity=(2, 2),
+        yaw_rate=(2,),
+        acceleration=(2, 2),
+        yaw_acceleration=(2,),
+        contact_force=(2,),
+        impact_centre=(2,),
+        pdof=(),
+        kinetic_energy=(2,),
+        tyre_energy=(2,),
+        absorbed_energy=(),
+        recovered_energy=(),
+        friction_energy=(),
+        stored_energy=(),
+    )
     history = {key: np.zeros((steps + 1, *shape), dtype) for key, shape in shapes.items()}
     history["in_contact"] = np.zeros(steps + 1, bool)
     history["done"] = np.zeros(steps + 1, bool)
@@ -410,11 +503,15 @@ def simulate_numpy(sc, *, dt, steps, rod_tolerance=ROD_TOLERANCE, slip_speed=SLI
         history["contact_force"][i] = contact["force_on_b"] if live else 0.0
         history["impact_centre"][i] = contact["centre"]
         in_contact = live and contact["in_contact"]
-        history["pdof"][i] = np.arctan2(contact["direction"][1], contact["direction"][0]) if in_contact else np.nan
+        history["pdof"][i] = (
+            np.arctan2(contact["direction"][1], contact["direction"][0]) if in_contact else np.nan
+        )
         history["in_contact"][i], history["done"][i] = in_contact, done
         history["kinetic_energy"][i] = 0.5 * masses * np.sum(vel**2, axis=-1) + 0.5 * inertias * yaw**2
         history["tyre_energy"][i] = energy[3:]
-        history["absorbed_energy"][i], history["recovered_energy"][i], history["friction_energy"][i] = energy[:3]
+        history["absorbed_energy"][i], history["recovered_energy"][i], history["friction_energy"][i] = energy[
+            :3
+        ]
         history["stored_energy"][i] = contact["stored"] if live else 0.0
 
     pos, heading, vel, yaw = initial_pos, initial_heading, initial_vel, initial_yaw
@@ -423,15 +520,39 @@ def simulate_numpy(sc, *, dt, steps, rod_tolerance=ROD_TOLERANCE, slip_speed=SLI
     dir_b = np.tile(np.array([-1.0, 0.0], dtype), (len(vb.nodes), 1))
     first_normal = _unit(pos[1] - pos[0], np.array([1.0, 0.0], dtype))
     forces, moments, contact, tyres, tyre_moments = _loads(
-        sc, normals, pos=pos, heading=heading, vel=vel, yaw=yaw, x_a=x_a, x_b=x_b, last_normal=first_normal,
-        last_direction=first_normal, blend=1.0, tolerance=tolerance, active=True, slip_speed=slip_speed)
+        sc,
+        normals,
+        pos=pos,
+        heading=heading,
+        vel=vel,
+        yaw=yaw,
+        x_a=x_a,
+        x_b=x_b,
+        last_normal=first_normal,
+        last_direction=first_normal,
+        blend=1.0,
+        tolerance=tolerance,
+        active=True,
+        slip_speed=slip_speed,
+    )
     power = _powers(contact, tyres=tyres, tyre_moments=tyre_moments, pos=pos, vel=vel, yaw=yaw)
     accel, alpha = forces / masses[:, None], moments / inertias
     normal, direction, engaged, done = contact["normal"], contact["direction"], contact["in_contact"], False
     relaxed = min(dt / PLANE_RELAXATION_S, 1.0)  # the impact plane's blend per step once engaged
     energy = np.zeros(5, dtype)
-    record(0, pos=pos, heading=heading, vel=vel, yaw=yaw, accel=accel, alpha=alpha, energy=energy, done=done, contact=contact,
-           live=True)
+    record(
+        0,
+        pos=pos,
+        heading=heading,
+        vel=vel,
+        yaw=yaw,
+        accel=accel,
+        alpha=alpha,
+        energy=energy,
+        done=done,
+        contact=contact,
+        live=True,
+    )
 
     for i in range(1, steps + 1):
         live = not done
@@ -441,31 +562,69 @@ def simulate_numpy(sc, *, dt, steps, rod_tolerance=ROD_TOLERANCE, slip_speed=SLI
         moved_pos = pos + dt * half_v
         moved_heading = heading + dt * half_w
         forces, moments, contact, tyres, tyre_moments = _loads(
-            sc, normals, pos=moved_pos, heading=moved_heading, vel=half_v, yaw=half_w, x_a=x_a, x_b=x_b, last_normal=normal,
-            last_direction=direction, blend=relaxed if engaged else 1.0, tolerance=tolerance, active=live,
-            slip_speed=slip_speed)
+            sc,
+            normals,
+            pos=moved_pos,
+            heading=moved_heading,
+            vel=half_v,
+            yaw=half_w,
+            x_a=x_a,
+            x_b=x_b,
+            last_normal=normal,
+            last_direction=direction,
+            blend=relaxed if engaged else 1.0,
+            tolerance=tolerance,
+            active=live,
+            slip_speed=slip_speed,
+        )
         new_accel = forces / masses[:, None]
         new_alpha = moments / inertias
         # Kick (half).
         new_vel = half_v + 0.5 * dt * new_accel
         new_yaw = half_w + 0.5 * dt * new_alpha
         if live:
-            new_power = _powers(contact, tyres=tyres, tyre_moments=tyre_moments, pos=moved_pos, vel=new_vel, yaw=new_yaw)
+            new_power = _powers(
+                contact, tyres=tyres, tyre_moments=tyre_moments, pos=moved_pos, vel=new_vel, yaw=new_yaw
+            )
             in_contact = contact["in_contact"]
-            x_a, dir_a = _advance(x_a, dir_a, deflection=contact["deflection_a"],
-                                  local_direction=_rotate(-moved_heading[0], -contact["push"]), active=in_contact)
-            x_b, dir_b = _advance(x_b, dir_b, deflection=contact["deflection_b"],
-                                  local_direction=_rotate(-moved_heading[1], contact["push"]), active=in_contact)
-            done = (not in_contact and bool(np.all(np.sqrt(np.sum(new_vel**2, axis=-1)) < REST_SPEED))
-                    and bool(np.all(np.abs(new_yaw) < REST_SPEED)))  # at rest
+            x_a, dir_a = _advance(
+                x_a,
+                dir_a,
+                deflection=contact["deflection_a"],
+                local_direction=_rotate(-moved_heading[0], -contact["push"]),
+                active=in_contact,
+            )
+            x_b, dir_b = _advance(
+                x_b,
+                dir_b,
+                deflection=contact["deflection_b"],
+                local_direction=_rotate(-moved_heading[1], contact["push"]),
+                active=in_contact,
+            )
+            done = (
+                not in_contact
+                and bool(np.all(np.sqrt(np.sum(new_vel**2, axis=-1)) < REST_SPEED))
+                and bool(np.all(np.abs(new_yaw) < REST_SPEED))
+            )  # at rest
             energy = _accumulate(energy, new_power, power, dt)
             pos, heading, vel, yaw = moved_pos, moved_heading, new_vel, new_yaw
             accel, alpha, power = new_accel, new_alpha, new_power
             normal, direction, engaged = contact["normal"], contact["direction"], in_contact
         else:  # frozen
             accel, alpha, power = np.zeros_like(accel), np.zeros_like(alpha), np.zeros_like(power)
-        record(i, pos=pos, heading=heading, vel=vel, yaw=yaw, accel=accel, alpha=alpha, energy=energy, done=done,
-               contact=contact, live=live)
+        record(
+            i,
+            pos=pos,
+            heading=heading,
+            vel=vel,
+            yaw=yaw,
+            accel=accel,
+            alpha=alpha,
+            energy=energy,
+            done=done,
+            contact=contact,
+            live=live,
+        )
 
     time = dt * np.arange(steps + 1, dtype=dtype)
     # The impact ends at the sample after the last contact (still in contact at the end: NaN).
@@ -475,7 +634,8 @@ def simulate_numpy(sc, *, dt, steps, rod_tolerance=ROD_TOLERANCE, slip_speed=SLI
     end_time = float(time[end]) if ended else float("nan")
     x_max = np.stack([x_a, x_b])
     return NumpyRun(
-        time=time, **history,
+        time=time,
+        **history,
         max_deflection=x_max,
         residual_crush=np.stack([(1.0 - va.unloading) * x_a, (1.0 - vb.unloading) * x_b]),
         residual_direction=np.stack([dir_a, dir_b]),

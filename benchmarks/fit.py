@@ -47,7 +47,7 @@ from models import numpy_kelvin, timed  # noqa: E402  (shared with the model ben
 
 import jaxcrash  # noqa: E402
 from jaxcrash.fit import Tolerances  # noqa: E402
-from jaxcrash.fit.api import _compiled_prepare, _settings, _bounds  # noqa: E402
+from jaxcrash.fit.api import _bounds, _compiled_prepare, _settings  # noqa: E402
 from jaxcrash.fit.problem import _problem, compiled_solve, unpack_measured  # noqa: E402
 from jaxcrash.io import read_test  # noqa: E402
 from jaxcrash.models import kelvin  # noqa: E402
@@ -86,16 +86,29 @@ def new_numbers():
     traces = np.stack([pulse.accel_mps2] * 4)
 
     def batch_with(value):
-        return jaxcrash.fit_batch(pulse.time_s, traces, v0=pulse.impact_speed_mps, model="halfsine",
-                                  fixed={"T": value})
+        return jaxcrash.fit_batch(
+            pulse.time_s, traces, v0=pulse.impact_speed_mps, model="halfsine", fixed={"T": value}
+        )
 
-    after = {"fit, new bound": (timed_once(lambda: fit_with(0.18)),
-                                [timed_once(lambda h=h: fit_with(h)) for h in (0.2, 0.25, 0.3)]),
-             "fit_batch, new fixed value": (timed_once(lambda: batch_with(0.095)),
-                                            [timed_once(lambda v=v: batch_with(v)) for v in (0.09, 0.1, 0.11)])}
-    return {name: {"first_call_s": first, "new_value_s": times, "before_new_value_s": BEFORE_NEW_NUMBERS[name],
-                   "speedup": float(np.mean(BEFORE_NEW_NUMBERS[name][1:]) / np.mean(times))}
-            for name, (first, times) in after.items()}
+    after = {
+        "fit, new bound": (
+            timed_once(lambda: fit_with(0.18)),
+            [timed_once(lambda h=h: fit_with(h)) for h in (0.2, 0.25, 0.3)],
+        ),
+        "fit_batch, new fixed value": (
+            timed_once(lambda: batch_with(0.095)),
+            [timed_once(lambda v=v: batch_with(v)) for v in (0.09, 0.1, 0.11)],
+        ),
+    }
+    return {
+        name: {
+            "first_call_s": first,
+            "new_value_s": times,
+            "before_new_value_s": BEFORE_NEW_NUMBERS[name],
+            "speedup": float(np.mean(BEFORE_NEW_NUMBERS[name][1:]) / np.mean(times)),
+        }
+        for name, (first, times) in after.items()
+    }
 
 
 def single_fits(repeats):
@@ -109,8 +122,9 @@ def single_fits(repeats):
         warm = timed(lambda: jaxcrash.fit(pulse, name, multistart=False, rating=False), repeats)
 
         model = jaxcrash.get(name)
-        structure, options = _settings(name, result.free, _bounds(name, None), "linear", 1.0, 0.0, 0.0, "lm", 200,
-                                       TOLERANCES)
+        structure, options = _settings(
+            name, result.free, _bounds(name, None), "linear", 1.0, 0.0, 0.0, "lm", 200, TOLERANCES
+        )
         data = _measured_of(pulse, result)
         _, _, z0, residuals = _problem(structure, options, jnp.asarray(pulse.time_s), data, result.start)
         fun = jax.jit(residuals)
@@ -118,8 +132,9 @@ def single_fits(repeats):
         fun(z0).block_until_ready(), jac(z0).block_until_ready()
 
         def scipy_fit():
-            return scipy.optimize.least_squares(lambda z: np.asarray(fun(z)), np.asarray(z0),
-                                                jac=lambda z: np.asarray(jac(z)), method="lm")
+            return scipy.optimize.least_squares(
+                lambda z: np.asarray(fun(z)), np.asarray(z0), jac=lambda z: np.asarray(jac(z)), method="lm"
+            )
 
         scipy_result = scipy_fit()
         scipy_s = timed(scipy_fit, repeats)
@@ -129,22 +144,38 @@ def single_fits(repeats):
         t_host = np.asarray(pulse.time_s)
         jax.block_until_ready(solve(options, t_host, data, result.start))
         solve_s = timed(lambda: jax.block_until_ready(solve(options, t_host, data, result.start)), repeats)
-        rows.append({"model": name, "compile_s": first - warm, "warm_s": warm, "solve_s": solve_s,
-                     "scipy_s": scipy_s, "speedup_vs_scipy": scipy_s / warm,
-                     "solve_speedup_vs_scipy": scipy_s / solve_s, "cost": result.cost, "scipy_cost": float(scipy_result.cost),
-                     "iterations": result.iterations, "scipy_nfev": int(scipy_result.nfev),
-                     "rmse_g": result.rmse_g, "params": dict(result.params._asdict()),
-                     "n_params": len(model.Params._fields)})
+        rows.append(
+            {
+                "model": name,
+                "compile_s": first - warm,
+                "warm_s": warm,
+                "solve_s": solve_s,
+                "scipy_s": scipy_s,
+                "speedup_vs_scipy": scipy_s / warm,
+                "solve_speedup_vs_scipy": scipy_s / solve_s,
+                "cost": result.cost,
+                "scipy_cost": float(scipy_result.cost),
+                "iterations": result.iterations,
+                "scipy_nfev": int(scipy_result.nfev),
+                "rmse_g": result.rmse_g,
+                "params": dict(result.params._asdict()),
+                "n_params": len(model.Params._fields),
+            }
+        )
     return rows
 
 
 def _measured_of(pulse, result):
     from jaxcrash.fit.problem import Measured
 
-    return Measured(accel=jnp.asarray(pulse.accel_mps2), v0=jnp.asarray(pulse.impact_speed_mps),
-                    mass=jnp.asarray(pulse.mass_kg), peak=jnp.asarray(abs(pulse.metrics["peak_accel"])),
-                    dynamic_crush=jnp.asarray(pulse.metrics["dynamic_crush"]),
-                    window=jnp.asarray(result.window_s))
+    return Measured(
+        accel=jnp.asarray(pulse.accel_mps2),
+        v0=jnp.asarray(pulse.impact_speed_mps),
+        mass=jnp.asarray(pulse.mass_kg),
+        peak=jnp.asarray(abs(pulse.metrics["peak_accel"])),
+        dynamic_crush=jnp.asarray(pulse.metrics["dynamic_crush"]),
+        window=jnp.asarray(result.window_s),
+    )
 
 
 def synthetic_kelvin(n, m, seed=0):
@@ -163,8 +194,9 @@ def batch_fits(n, m, repeats):
     t, accel, mass, v0, k_true, c_true = synthetic_kelvin(n, m)
     variants = {}
     for dtype in ("float64", "float32"):
-        run = partial(jaxcrash.fit_batch, t, accel, v0=v0, mass=mass, model="kelvin",
-                      tolerances=TOLERANCES, dtype=dtype)
+        run = partial(
+            jaxcrash.fit_batch, t, accel, v0=v0, mass=mass, model="kelvin", tolerances=TOLERANCES, dtype=dtype
+        )
         start = time.perf_counter()
         result = run()
         cold = time.perf_counter() - start
@@ -173,10 +205,18 @@ def batch_fits(n, m, repeats):
     result, cold, warm = variants["float64"]
 
     # The same starts and windows as jaxcrash, for both baselines.
-    structure, options = _settings("kelvin", ("k", "c"), _bounds("kelvin", None), "linear", 1.0, 0.0, 0.0, "lm", 200,
-                                   TOLERANCES)
+    structure, options = _settings(
+        "kelvin", ("k", "c"), _bounds("kelvin", None), "linear", 1.0, 0.0, 0.0, "lm", 200, TOLERANCES
+    )
     scalars, start_array, _, _ = _compiled_prepare(structure, True)(
-        options, np.zeros(0), jnp.asarray(t), jnp.asarray(accel), jnp.full(n, v0), jnp.full(n, mass), jnp.zeros(2))
+        options,
+        np.zeros(0),
+        jnp.asarray(t),
+        jnp.asarray(accel),
+        jnp.full(n, v0),
+        jnp.full(n, mass),
+        jnp.zeros(2),
+    )
     data = jax.vmap(unpack_measured)(jnp.asarray(accel), scalars)
     starts = kelvin.Params(*jnp.asarray(start_array).T)
     windows = np.asarray(data.window)
@@ -210,8 +250,13 @@ def batch_fits(n, m, repeats):
 
     # (c) roofline: forward-mode passes of the Kelvin acceleration, vmapped, alone.
     ks, cs = jnp.asarray(result.params["k"]), jnp.asarray(result.params["c"])
-    passes = jax.jit(jax.vmap(lambda k, c: jax.jacfwd(
-        lambda p: kelvin.response(kelvin.Params(*p), jnp.asarray(t), v0=v0, mass=mass)[2])(jnp.stack([k, c]))))
+    passes = jax.jit(
+        jax.vmap(
+            lambda k, c: jax.jacfwd(
+                lambda p: kelvin.response(kelvin.Params(*p), jnp.asarray(t), v0=v0, mass=mass)[2]
+            )(jnp.stack([k, c]))
+        )
+    )
     passes(ks, cs).block_until_ready()
     pass_s = timed(lambda: passes(ks, cs).block_until_ready(), repeats)
     roofline = n * m / pass_s
@@ -221,28 +266,40 @@ def batch_fits(n, m, repeats):
     rows = {}
     for name, (fit, cold_s, warm_s) in variants.items():
         ratio = cost64(fit.params["k"], fit.params["c"]) / scipy_cost
-        rows[name] = {"cold_s": cold_s, "warm_s": warm_s, "per_trace_ms": 1e3 * warm_s / n,
-                      "speedup_vs_scipy": scipy_s / warm_s,
-                      "speedup_vs_optimistix": optimistix.get("warm_s", np.nan) / warm_s,
-                      "iterations_mean": float(np.mean(fit.iterations)),
-                      "iterations_max": int(np.max(fit.iterations)),
-                      "converged_fraction": float(np.mean(fit.converged)),
-                      "cost_ratio_vs_scipy_median": float(np.median(ratio)),
-                      "cost_ratio_vs_scipy_max": float(np.max(ratio)),
-                      "no_worse_than_scipy_fraction": float(np.mean(ratio <= 1 + 1e-6)),
-                      "k_median_rel_error": float(np.median(np.abs(fit.params["k"] / k_true - 1))),
-                      "c_median_rel_error": float(np.median(np.abs(fit.params["c"] / c_true - 1)))}
+        rows[name] = {
+            "cold_s": cold_s,
+            "warm_s": warm_s,
+            "per_trace_ms": 1e3 * warm_s / n,
+            "speedup_vs_scipy": scipy_s / warm_s,
+            "speedup_vs_optimistix": optimistix.get("warm_s", np.nan) / warm_s,
+            "iterations_mean": float(np.mean(fit.iterations)),
+            "iterations_max": int(np.max(fit.iterations)),
+            "converged_fraction": float(np.mean(fit.converged)),
+            "cost_ratio_vs_scipy_median": float(np.median(ratio)),
+            "cost_ratio_vs_scipy_max": float(np.max(ratio)),
+            "no_worse_than_scipy_fraction": float(np.mean(ratio <= 1 + 1e-6)),
+            "k_median_rel_error": float(np.median(np.abs(fit.params["k"] / k_true - 1))),
+            "c_median_rel_error": float(np.median(np.abs(fit.params["c"] / c_true - 1))),
+        }
     if "cost" in optimistix:
-        optimistix["cost_ratio_jaxcrash_over_optimistix_max"] = float(np.max(result.cost / optimistix.pop("cost")))
+        optimistix["cost_ratio_jaxcrash_over_optimistix_max"] = float(
+            np.max(result.cost / optimistix.pop("cost"))
+        )
     return {
-        "traces": n, "samples": m,
+        "traces": n,
+        "samples": m,
         "jaxcrash": rows,
-        "scipy_lm_loop": {"total_s": scipy_s, "per_trace_ms": 1e3 * scipy_s / n,
-                          "nfev_mean": float(np.mean([r.nfev for r in scipy_results]))},
+        "scipy_lm_loop": {
+            "total_s": scipy_s,
+            "per_trace_ms": 1e3 * scipy_s / n,
+            "nfev_mean": float(np.mean([r.nfev for r in scipy_results])),
+        },
         "optimistix_lm_vmap": optimistix,
-        "roofline": {"forward_passes_samples_per_s": roofline,
-                     "fit_samples_per_s": fit_passes / warm,
-                     "fraction_of_roofline": fit_passes / warm / roofline},
+        "roofline": {
+            "forward_passes_samples_per_s": roofline,
+            "fit_samples_per_s": fit_passes / warm,
+            "fraction_of_roofline": fit_passes / warm / roofline,
+        },
     }
 
 
@@ -250,9 +307,14 @@ def _optimistix_batch(t, data, starts, n):
     try:
         import optimistix as optx
     except ImportError:
-        return {"skipped": "optimistix not installed (pip install '.[bench]')", "cost": np.nan, "warm_s": np.nan}
-    structure, options = _settings("kelvin", ("k", "c"), _bounds("kelvin", None), "linear", 1.0, 0.0, 0.0, "lm", 200,
-                                   TOLERANCES)
+        return {
+            "skipped": "optimistix not installed (pip install '.[bench]')",
+            "cost": np.nan,
+            "warm_s": np.nan,
+        }
+    structure, options = _settings(
+        "kelvin", ("k", "c"), _bounds("kelvin", None), "linear", 1.0, 0.0, 0.0, "lm", 200, TOLERANCES
+    )
     solver = optx.LevenbergMarquardt(rtol=1e-8, atol=1e-8)
 
     def one(data, start):
@@ -268,8 +330,14 @@ def _optimistix_batch(t, data, starts, n):
     start = time.perf_counter()
     jax.block_until_ready(batched(data, starts))
     warm = time.perf_counter() - start
-    return {"cold_s": cold, "warm_s": warm, "per_trace_ms": 1e3 * warm / n, "cost": np.asarray(cost),
-            "steps_mean": float(np.mean(steps)), "converged_fraction": float(np.mean(ok))}
+    return {
+        "cold_s": cold,
+        "warm_s": warm,
+        "per_trace_ms": 1e3 * warm / n,
+        "cost": np.asarray(cost),
+        "steps_mean": float(np.mean(steps)),
+        "converged_fraction": float(np.mean(ok)),
+    }
 
 
 def main():
@@ -283,12 +351,25 @@ def main():
     numbers = new_numbers()
     print("(d) test 10146, halfsine: seconds per call with a new number (after a first call compiled)")
     for name, row in numbers.items():
-        print(f"  {name:<28} before {' '.join(f'{s:6.2f}' for s in row['before_new_value_s'])}   "
-              f"after {' '.join(f'{s:6.3f}' for s in row['new_value_s'])}   ({row['speedup']:.0f}x; "
-              f"first call {row['first_call_s']:.2f} s)")
+        print(
+            f"  {name:<28} before {' '.join(f'{s:6.2f}' for s in row['before_new_value_s'])}   "
+            f"after {' '.join(f'{s:6.3f}' for s in row['new_value_s'])}   ({row['speedup']:.0f}x; "
+            f"first call {row['first_call_s']:.2f} s)"
+        )
     NEW_NUMBERS.parent.mkdir(parents=True, exist_ok=True)
-    NEW_NUMBERS.write_text(json.dumps({"dtype": "float64", "device": jax.devices()[0].device_kind,
-                                       "cpus": os.cpu_count(), "jax": jax.__version__, **numbers}, indent=2) + "\n")
+    NEW_NUMBERS.write_text(
+        json.dumps(
+            {
+                "dtype": "float64",
+                "device": jax.devices()[0].device_kind,
+                "cpus": os.cpu_count(),
+                "jax": jax.__version__,
+                **numbers,
+            },
+            indent=2,
+        )
+        + "\n"
+    )
     print(f"wrote {NEW_NUMBERS}")
     if args.only_new_numbers:
         return
@@ -297,35 +378,63 @@ def main():
     # compiled programs), the same batch measured ~40 % slower here; the cause is not found.
     batch = batch_fits(args.traces, args.samples, args.repeats)
     s, o, r = batch["scipy_lm_loop"], batch["optimistix_lm_vmap"], batch["roofline"]
-    print(f"\n(b) {args.traces} synthetic Kelvin traces x {args.samples} samples "
-          f"(SciPy loop {s['per_trace_ms']:.3f} ms/trace, nfev {s['nfev_mean']:.1f}; "
-          + (o["skipped"] if "skipped" in o else f"optimistix LM vmap {o['per_trace_ms']:.3f} ms/trace, "
-             f"{o['steps_mean']:.1f} steps") + ")")
-    print(f"  {'jaxcrash.fit_batch':<28}{'ms/trace':>9}{'vs SciPy':>10}{'vs optx':>9}{'iters':>7}"
-          f"{'cost/SciPy med':>16}{'max':>12}{'no worse':>10}")
+    print(
+        f"\n(b) {args.traces} synthetic Kelvin traces x {args.samples} samples "
+        f"(SciPy loop {s['per_trace_ms']:.3f} ms/trace, nfev {s['nfev_mean']:.1f}; "
+        + (
+            o["skipped"]
+            if "skipped" in o
+            else f"optimistix LM vmap {o['per_trace_ms']:.3f} ms/trace, {o['steps_mean']:.1f} steps"
+        )
+        + ")"
+    )
+    print(
+        f"  {'jaxcrash.fit_batch':<28}{'ms/trace':>9}{'vs SciPy':>10}{'vs optx':>9}{'iters':>7}"
+        f"{'cost/SciPy med':>16}{'max':>12}{'no worse':>10}"
+    )
     for name, row in batch["jaxcrash"].items():
-        print(f"  {name:<28}{row['per_trace_ms']:9.3f}{row['speedup_vs_scipy']:9.1f}x{row['speedup_vs_optimistix']:8.1f}x"
-              f"{row['iterations_mean']:7.2f}{row['cost_ratio_vs_scipy_median']:16.10f}{row['cost_ratio_vs_scipy_max']:12.8f}"
-              f"{100 * row['no_worse_than_scipy_fraction']:9.1f}%")
-    print(f"(c) roofline {r['forward_passes_samples_per_s'] / 1e6:.1f} Msamples/s of forward-mode passes; "
-          f"the batched fit (float64) sustains {r['fit_samples_per_s'] / 1e6:.1f} "
-          f"({100 * r['fraction_of_roofline']:.0f} %)")
+        print(
+            f"  {name:<28}{row['per_trace_ms']:9.3f}{row['speedup_vs_scipy']:9.1f}x{row['speedup_vs_optimistix']:8.1f}x"
+            f"{row['iterations_mean']:7.2f}{row['cost_ratio_vs_scipy_median']:16.10f}{row['cost_ratio_vs_scipy_max']:12.8f}"
+            f"{100 * row['no_worse_than_scipy_fraction']:9.1f}%"
+        )
+    print(
+        f"(c) roofline {r['forward_passes_samples_per_s'] / 1e6:.1f} Msamples/s of forward-mode passes; "
+        f"the batched fit (float64) sustains {r['fit_samples_per_s'] / 1e6:.1f} "
+        f"({100 * r['fraction_of_roofline']:.0f} %)"
+    )
 
     single = single_fits(args.repeats)
     print()
     print(f"(a) one fit of test 10146 curves 93+94 (CFC 60), float64, {os.cpu_count()} CPUs")
-    print(f"{'model':<11}{'compile [s]':>12}{'fit() [ms]':>11}{'solve [ms]':>11}{'SciPy [ms]':>11}"
-          f"{'fit()':>7}{'solve':>7}{'iters':>7}{'cost':>12}{'SciPy cost':>12}")
+    print(
+        f"{'model':<11}{'compile [s]':>12}{'fit() [ms]':>11}{'solve [ms]':>11}{'SciPy [ms]':>11}"
+        f"{'fit()':>7}{'solve':>7}{'iters':>7}{'cost':>12}{'SciPy cost':>12}"
+    )
     for row in single:
-        print(f"{row['model']:<11}{row['compile_s']:12.2f}{1e3 * row['warm_s']:11.2f}{1e3 * row['solve_s']:11.2f}"
-              f"{1e3 * row['scipy_s']:11.2f}{row['speedup_vs_scipy']:6.1f}x{row['solve_speedup_vs_scipy']:6.1f}x"
-              f"{row['iterations']:7d}{row['cost']:12.4f}{row['scipy_cost']:12.4f}")
+        print(
+            f"{row['model']:<11}{row['compile_s']:12.2f}{1e3 * row['warm_s']:11.2f}{1e3 * row['solve_s']:11.2f}"
+            f"{1e3 * row['scipy_s']:11.2f}{row['speedup_vs_scipy']:6.1f}x{row['solve_speedup_vs_scipy']:6.1f}x"
+            f"{row['iterations']:7d}{row['cost']:12.4f}{row['scipy_cost']:12.4f}"
+        )
 
     RESULTS.parent.mkdir(parents=True, exist_ok=True)
-    RESULTS.write_text(json.dumps({
-        "dtype": "float64", "device": jax.devices()[0].device_kind, "cpus": os.cpu_count(),
-        "machine": platform.machine(), "jax": jax.__version__, "single": single, "batch": batch,
-    }, indent=2, default=float) + "\n")
+    RESULTS.write_text(
+        json.dumps(
+            {
+                "dtype": "float64",
+                "device": jax.devices()[0].device_kind,
+                "cpus": os.cpu_count(),
+                "machine": platform.machine(),
+                "jax": jax.__version__,
+                "single": single,
+                "batch": batch,
+            },
+            indent=2,
+            default=float,
+        )
+        + "\n"
+    )
     print(f"wrote {RESULTS}")
 
 

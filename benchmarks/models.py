@@ -60,7 +60,12 @@ def numpy_kelvin(k, c, mass, v0, t):
     decay = np.exp(-zeta * omega * tc)
     x = v0 * decay * np.sin(wd * tc) / wd
     v = v0 * decay * (np.cos(wd * tc) - zeta / np.sqrt(1 - zeta**2) * np.sin(wd * tc))
-    a = v0 * omega * decay * (-2 * zeta * np.cos(wd * tc) + (2 * zeta**2 - 1) / np.sqrt(1 - zeta**2) * np.sin(wd * tc))
+    a = (
+        v0
+        * omega
+        * decay
+        * (-2 * zeta * np.cos(wd * tc) + (2 * zeta**2 - 1) / np.sqrt(1 - zeta**2) * np.sin(wd * tc))
+    )
     return x + v * (t - tc), v, np.where(t <= t_f, a, 0.0)
 
 
@@ -80,7 +85,11 @@ def main():
         if name == "kelvin":  # keep every variant underdamped, the branch the NumPy baseline has
             params = model.Params(k=params.k, c=0.5 * params.c)
         batch = model.Params(*(jnp.asarray(float(p)) * scales for p in params))
-        evaluate = jax.jit(jax.vmap(lambda p, model=model: jnp.stack(model.response(p, t, v0=case.speed_mps, mass=case.mass_kg))))
+        evaluate = jax.jit(
+            jax.vmap(
+                lambda p, model=model: jnp.stack(model.response(p, t, v0=case.speed_mps, mass=case.mass_kg))
+            )
+        )
         start = time.perf_counter()
         evaluate(batch).block_until_ready()
         compile_s = time.perf_counter() - start
@@ -106,18 +115,35 @@ def main():
             row.update(numpy_warm_s=numpy_s, speedup_vs_numpy=numpy_s / warm_s)
         rows.append(row)
 
-    print(f"{args.variants} variants x {args.samples} samples, float64, {jax.devices()[0].device_kind}, {os.cpu_count()} CPUs")
-    print(f"{'model':<11}{'compile [s]':>12}{'warm [ms]':>11}{'Msamples/s':>12}{'NumPy [ms]':>12}{'speed-up':>10}")
+    print(
+        f"{args.variants} variants x {args.samples} samples, float64, {jax.devices()[0].device_kind}, {os.cpu_count()} CPUs"
+    )
+    print(
+        f"{'model':<11}{'compile [s]':>12}{'warm [ms]':>11}{'Msamples/s':>12}{'NumPy [ms]':>12}{'speed-up':>10}"
+    )
     for row in rows:
         numpy_ms = f"{1e3 * row['numpy_warm_s']:12.1f}" if "numpy_warm_s" in row else f"{'-':>12}"
         speedup = f"{row['speedup_vs_numpy']:9.1f}x" if "speedup_vs_numpy" in row else f"{'-':>10}"
-        print(f"{row['model']:<11}{row['compile_s']:12.2f}{1e3 * row['warm_s']:11.1f}{row['samples_per_s'] / 1e6:12.1f}{numpy_ms}{speedup}")
+        print(
+            f"{row['model']:<11}{row['compile_s']:12.2f}{1e3 * row['warm_s']:11.1f}{row['samples_per_s'] / 1e6:12.1f}{numpy_ms}{speedup}"
+        )
     RESULTS.parent.mkdir(parents=True, exist_ok=True)
-    RESULTS.write_text(json.dumps({
-        "variants": args.variants, "samples": args.samples, "dtype": "float64",
-        "device": jax.devices()[0].device_kind, "cpus": os.cpu_count(), "machine": platform.machine(),
-        "jax": jax.__version__, "rows": rows,
-    }, indent=2) + "\n")
+    RESULTS.write_text(
+        json.dumps(
+            {
+                "variants": args.variants,
+                "samples": args.samples,
+                "dtype": "float64",
+                "device": jax.devices()[0].device_kind,
+                "cpus": os.cpu_count(),
+                "machine": platform.machine(),
+                "jax": jax.__version__,
+                "rows": rows,
+            },
+            indent=2,
+        )
+        + "\n"
+    )
     print(f"wrote {RESULTS}")
 
 

@@ -30,10 +30,12 @@ def synthetic_family(n, seed=0):
     """(t, accel (n × M), the Macmillan Params of each trace)."""
     rng = np.random.default_rng(seed)
     t = np.arange(-0.01, 0.2, 1e-4)
-    params = macmillan.Params(beta=rng.uniform(1.0, 3.0, n), T=rng.uniform(0.07, 0.11, n),
-                              eps=rng.uniform(0.1, 0.25, n))
+    params = macmillan.Params(
+        beta=rng.uniform(1.0, 3.0, n), T=rng.uniform(0.07, 0.11, n), eps=rng.uniform(0.1, 0.25, n)
+    )
     _, _, a = jax.vmap(lambda p: macmillan.response(p, jnp.asarray(t), v0=SPEED))(
-        macmillan.Params(*(jnp.asarray(x) for x in params)))
+        macmillan.Params(*(jnp.asarray(x) for x in params))
+    )
     return t, np.asarray(a) + rng.normal(scale=STANDARD_GRAVITY, size=(n, t.size)), params
 
 
@@ -47,12 +49,18 @@ def main():
     elapsed = time.perf_counter() - start
     peak_fraction = 1.0 / (truth.beta + 1.0)  # Macmillan's t_peak/T
     slope, intercept = np.polyfit(peak_fraction, fits.params["k_peak"], 1)
-    print(f"{args.traces} Macmillan pulses, triangle fits: {fits.converged.mean():.1%} converged, "
-          f"{1e3 * elapsed / args.traces:.2f} ms per fit (compilation included)")
-    print(f"  triangle k_peak = {slope:.3f} · 1/(β + 1) {intercept:+.3f}   (median σ of k_peak "
-          f"{np.median(fits.stderr['k_peak']):.4f})")
-    print(f"  fitted triangle T / Macmillan T: median {np.median(fits.params['T'] / truth.T):.3f}; "
-          f"RMSE median {np.median(fits.rmse_g):.2f} g")
+    print(
+        f"{args.traces} Macmillan pulses, triangle fits: {fits.converged.mean():.1%} converged, "
+        f"{1e3 * elapsed / args.traces:.2f} ms per fit (compilation included)"
+    )
+    print(
+        f"  triangle k_peak = {slope:.3f} · 1/(β + 1) {intercept:+.3f}   (median σ of k_peak "
+        f"{np.median(fits.stderr['k_peak']):.4f})"
+    )
+    print(
+        f"  fitted triangle T / Macmillan T: median {np.median(fits.params['T'] / truth.T):.3f}; "
+        f"RMSE median {np.median(fits.rmse_g):.2f} g"
+    )
     return fits, truth
 
 

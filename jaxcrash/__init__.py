@@ -11,9 +11,12 @@ fits thousands of traces in one compiled call (:mod:`jaxcrash.fit`).
 
 __version__ = "0.1.0"
 
-from . import models, units  # noqa: E402  (the version first: submodules report it)
-from .models import MODELS, get  # noqa: E402
-from . import fit  # noqa: E402  (a callable package: jaxcrash.fit(...) fits)
+from . import (  # noqa: E402  (the version first: submodules report it)
+    fit,  # noqa: E402  (a callable package: jaxcrash.fit(...) fits)
+    models,
+    units,
+)
 from .fit import FitResult, fit_batch  # noqa: E402
+from .models import MODELS, get  # noqa: E402
 
 __all__ = ["MODELS", "FitResult", "fit", "fit_batch", "get", "models", "units", "__version__"]

@@ -52,13 +52,25 @@ def mchenry_ode(k1, k2, residual, mass, v0, t_eval):
     """Load on k1 until v = 0, then unload on k2 about the residual crush until x = C."""
     stopped = lambda t, y: y[1]  # noqa: E731
     stopped.terminal, stopped.direction = True, -1
-    load = solve_ivp(lambda t, y: [y[1], -k1 * y[0] / mass], (0.0, 10.0), [0.0, v0], events=stopped,
-                     dense_output=True, **TIGHT)
+    load = solve_ivp(
+        lambda t, y: [y[1], -k1 * y[0] / mass],
+        (0.0, 10.0),
+        [0.0, v0],
+        events=stopped,
+        dense_output=True,
+        **TIGHT,
+    )
     t_x = load.t_events[0][0]
     released = lambda t, y: y[0] - residual  # noqa: E731
     released.terminal, released.direction = True, -1
-    unload = solve_ivp(lambda t, y: [y[1], -k2 * (y[0] - residual) / mass], (t_x, 10.0), load.sol(t_x),
-                       events=released, dense_output=True, **TIGHT)
+    unload = solve_ivp(
+        lambda t, y: [y[1], -k2 * (y[0] - residual) / mass],
+        (t_x, 10.0),
+        load.sol(t_x),
+        events=released,
+        dense_output=True,
+        **TIGHT,
+    )
     t_end = unload.t_events[0][0]
 
     def solution(t):

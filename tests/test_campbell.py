@@ -17,11 +17,15 @@ def test_speed_line_and_coefficients_are_consistent():
     """V = b1·C + b0 for a vehicle of stiffness B·L: A and B from (3.15) reproduce k = m·b1²."""
     mass, width, b0, b1 = 1500.0, 1.6, 3.0, 25.0
     a, b = campbell.coefficients_from_speed_line(b0, b1, mass, width)
-    np.testing.assert_allclose(campbell.stiffness(b, width), campbell.params_from_speed_line(b1, mass).k, rtol=1e-14)
+    np.testing.assert_allclose(
+        campbell.stiffness(b, width), campbell.params_from_speed_line(b1, mass).k, rtol=1e-14
+    )
     # The barrier crush of the linear model at speed V − b0 is (V − b0)/b1 (3.11).
     params = campbell.params_from_coefficients(b, width)
     v = 15.0
-    np.testing.assert_allclose(campbell.characteristics(params, v0=v - b0, mass=mass)["dynamic_crush"], (v - b0) / b1, rtol=1e-12)
+    np.testing.assert_allclose(
+        campbell.characteristics(params, v0=v - b0, mass=mass)["dynamic_crush"], (v - b0) / b1, rtol=1e-12
+    )
     # Energy of the crush: ½m(V² − b0²)... equals ∫(G + A C + B C²/2) dl over the width (3.16).
     crush = (v - b0) / b1
     energy = campbell.absorbed_energy(a, b, np.full(11, crush), width)
@@ -30,7 +34,9 @@ def test_speed_line_and_coefficients_are_consistent():
 
 def test_absorbed_energy_integrates_a_profile():
     profile = lambda s: 0.2 + 0.3 * s / 1.5  # noqa: E731
-    reference, _ = quad(lambda s: campbell.no_damage_energy(A, B) + A * profile(s) + B * profile(s) ** 2 / 2, 0, 1.5)
+    reference, _ = quad(
+        lambda s: campbell.no_damage_energy(A, B) + A * profile(s) + B * profile(s) ** 2 / 2, 0, 1.5
+    )
     samples = profile(np.linspace(0, 1.5, 2001))
     np.testing.assert_allclose(campbell.absorbed_energy(A, B, samples, 1.5), reference, rtol=1e-7)
 
@@ -52,7 +58,8 @@ def test_two_vehicle_relations():
     e1, e2 = 0.2, 0.4
     np.testing.assert_allclose(
         campbell.pair_restitution(force**2 / (2 * k1), e1, force**2 / (2 * k2), e2),
-        campbell.pair_restitution_linear(k1, e1, k2, e2), rtol=1e-14,
+        campbell.pair_restitution_linear(k1, e1, k2, e2),
+        rtol=1e-14,
     )
 
 

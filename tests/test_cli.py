@@ -79,7 +79,9 @@ def test_demo_writes_a_readable_png(demo):
 def test_json_case_and_params_match_the_demo_case(document, case_params):
     assert document["jaxcrash_version"] == jaxcrash.__version__
     assert document["case"] == {
-        "mass_kg": CASE.mass_kg, "speed_mps": CASE.speed_mps, "restitution": CASE.restitution,
+        "mass_kg": CASE.mass_kg,
+        "speed_mps": CASE.speed_mps,
+        "restitution": CASE.restitution,
     }
     assert list(document["models"]) == list(MODELS)
     for name, params in case_params.items():
@@ -87,7 +89,9 @@ def test_json_case_and_params_match_the_demo_case(document, case_params):
         assert list(written) == list(params._fields)
         for field, value in params._asdict().items():
             assert written[field]["unit"] == MODELS[name].PARAM_UNITS[field]
-            np.testing.assert_allclose(written[field]["value"], float(value), rtol=1e-5, err_msg=f"{name}.{field}")
+            np.testing.assert_allclose(
+                written[field]["value"], float(value), rtol=1e-5, err_msg=f"{name}.{field}"
+            )
 
 
 @pytest.mark.parametrize("name", list(MODELS))
@@ -127,7 +131,9 @@ def test_run_demo_kinematics_agree_with_the_characteristics():
     for name, run in result.runs.items():
         characteristics = run.characteristics
         # The grid reaches past every pulse, so the last sample is in free flight at V + ΔV.
-        assert run.velocity_mps[-1] == pytest.approx(CASE.speed_mps + characteristics["delta_v"], rel=1e-4, abs=1e-3), name
+        assert run.velocity_mps[-1] == pytest.approx(
+            CASE.speed_mps + characteristics["delta_v"], rel=1e-4, abs=1e-3
+        ), name
         assert run.accel_mps2.min() == pytest.approx(characteristics["peak_accel"], rel=0.01), name
         assert run.crush_m.max() == pytest.approx(characteristics["dynamic_crush"], rel=1e-3), name
 

@@ -14,15 +14,14 @@ import warnings
 
 import numpy as np
 import pytest
+from cli_contract import assert_one_line_error, run, snapshot, temporaries
+from data_root import nhtsa_test_dir
 
 import jaxcrash.app.cli as cli
 from jaxcrash.app import compare, fitting, measured
 from jaxcrash.app.inputs import data_root
 from jaxcrash.io import DataError
 from jaxcrash.units import STANDARD_GRAVITY
-
-from cli_contract import assert_one_line_error, run, snapshot, temporaries
-from data_root import nhtsa_test_dir
 
 #: The header and the two rear-seat crossmember channels of test 10146: enough to fit.
 TEST_FILES = ("v10146.EV5", "v10146.093", "v10146.094")
@@ -58,21 +57,25 @@ def _case(test, output: str) -> str:
 # --------------------------------------------------------------------------- 1. inputs are never outputs
 
 
-@pytest.mark.parametrize("output, where", [
-    ('json = "case.toml"', "[output] json"),                       # suffix guards the case file itself
-    ('json = "a.json"\nplot = "b.png"', "also the [output] json"),  # b.png links to a.json
-    ('json = "{ws}/v10146/v10146.094"', "[output] json"),          # a measured channel
-    ('json = "{ws}/v10146/new.json"', "lies inside the test"),      # a new file inside the test folder
-    ('json = "{ws}/v10146/../v10146/x.json"', "lies inside the test"),
-    ('json = "link.json"', "the test"),                            # a symlink onto a channel file
-    ('json = "{data}/fit.json"', "the data root"),
-])
+@pytest.mark.parametrize(
+    "output, where",
+    [
+        ('json = "case.toml"', "[output] json"),  # suffix guards the case file itself
+        ('json = "a.json"\nplot = "b.png"', "also the [output] json"),  # b.png links to a.json
+        ('json = "{ws}/v10146/v10146.094"', "[output] json"),  # a measured channel
+        ('json = "{ws}/v10146/new.json"', "lies inside the test"),  # a new file inside the test folder
+        ('json = "{ws}/v10146/../v10146/x.json"', "lies inside the test"),
+        ('json = "link.json"', "the test"),  # a symlink onto a channel file
+        ('json = "{data}/fit.json"', "the data root"),
+    ],
+)
 def test_an_output_on_an_input_is_refused_before_any_work(capsys, workspace, scratch, output, where):
     (scratch / "link.json").symlink_to(workspace / "v10146" / "v10146.093")
     (scratch / "b.png").symlink_to(scratch / "a.json")
     case = scratch / "case.toml"
-    case.write_text(_case(workspace / "v10146", output.format(ws=workspace, data=data_root())),
-                    encoding="utf-8")
+    case.write_text(
+        _case(workspace / "v10146", output.format(ws=workspace, data=data_root())), encoding="utf-8"
+    )
     inputs = snapshot(scratch)
     assert_one_line_error(*run(capsys, "fit", case), where)
     assert snapshot(scratch) == inputs
@@ -88,8 +91,10 @@ def test_a_plot_onto_the_scenario_file_is_refused(capsys, scratch):
 
 def test_a_pulse_plot_into_the_test_folder_is_refused(capsys, workspace, scratch):
     header = workspace / "v10146" / "v10146.EV5"
-    assert_one_line_error(*run(capsys, "pulse", header, "--channel", 93, "--plot",
-                               workspace / "v10146" / "pulse.png"), "the test's folder")
+    assert_one_line_error(
+        *run(capsys, "pulse", header, "--channel", 93, "--plot", workspace / "v10146" / "pulse.png"),
+        "the test's folder",
+    )
 
 
 # --------------------------------------------------------------------------- 1. all outputs or none
@@ -97,9 +102,11 @@ def test_a_pulse_plot_into_the_test_folder_is_refused(capsys, workspace, scratch
 
 def _failing(content):
     """A renderer that writes part of its file, then finds the disk full."""
+
     def render(stream):
         stream.write(b"partial")
         raise OSError(errno.ENOSPC, "No space left on device")
+
     return render
 
 
@@ -108,8 +115,9 @@ def _failing(content):
 def test_a_failed_output_leaves_no_other_output(capsys, monkeypatch, scratch, command, failing):
     monkeypatch.setattr(compare if command == "compare" else fitting, failing, _failing)
     plot, document = scratch / "p.png", scratch / "p.json"
-    line = assert_one_line_error(*_drop_stdout(run(capsys, command, "--plot", plot, "--json", document)),
-                                 "No space left on device")
+    line = assert_one_line_error(
+        *_drop_stdout(run(capsys, command, "--plot", plot, "--json", document)), "No space left on device"
+    )
     assert str(plot if failing == "png" else document) in line
     assert list(scratch.iterdir()) == []
 
@@ -141,47 +149,54 @@ def test_the_longest_legal_name_is_written(capsys, scratch):
 def test_a_name_too_long_is_refused_before_any_work(capsys, scratch):
     limit = os.pathconf(scratch, "PC_NAME_MAX")
     too_long = scratch / ("n" * (limit + 1 - len(".json")) + ".json")
-    assert_one_line_error(*run(capsys, "compare", "--plot", scratch / "c.png", "--json", too_long),
-                          f"at most {limit}")
+    assert_one_line_error(
+        *run(capsys, "compare", "--plot", scratch / "c.png", "--json", too_long), f"at most {limit}"
+    )
     assert list(scratch.iterdir()) == []
 
 
 # --------------------------------------------------------------------------- 2. no tracebacks
 
 
-@pytest.mark.parametrize("document, where", [
-    ('[test]\npath = "x"\nchannels = [93]\n[fit]\nmodels = 5\n', "[fit] models"),
-    ('fit = "all"\n[test]\npath = "x"\nchannels = [93]\n', "[fit] must be a table"),
-    ('output = 3\n[test]\npath = "x"\nchannels = [93]\n', "[output] must be a table"),
-    ('[test]\npath = "x"\nchannels = [93]\n[output]\njsn = "a.json"\n', "unknown key 'jsn'"),
-    ('[test]\npath = "x"\nchannels = [true]\n', "[test] channels[0]"),
-    ('[test]\npath = "x"\nchannels = [0]\n', "[test] channels[0]"),
-    ('[test]\npath = "x"\nchannels = 93\n', "[test] channels"),
-    ('[test]\npath = 3\nchannels = [93]\n', "[test] path"),
-    ('[test]\npath = "x"\nchannels = [93]\ncfc = 61\n', "[test] cfc"),
-    ('[test]\npath = "x"\nchannels = [93]\n[fit]\nwindow_s = [0.1, 0.0]\n', "[fit] window_s"),
-    ('[test]\npath = "x"\nchannels = [93]\n[fit]\nwindow_s = [0.0, inf]\n', "[fit] window_s[1]"),
-    ('[test]\npath = "x"\nchannels = [93]\n[fit]\nloss = "l2"\n', "[fit] loss"),
-    ('[test]\npath = "x"\nchannels = [93]\n[fit]\nmodels = ["kelvin", "nope"]\n', "'nope'"),
-    ('title = 3\n[test]\npath = "x"\nchannels = [93]\n', "title"),
-    ('[tests]\npath = "x"\n', "unknown key 'tests'"),
-    ('[test]\nchannels = [93]\n', "path"),
-    ("[test\n", "not valid TOML"),
-])
+@pytest.mark.parametrize(
+    "document, where",
+    [
+        ('[test]\npath = "x"\nchannels = [93]\n[fit]\nmodels = 5\n', "[fit] models"),
+        ('fit = "all"\n[test]\npath = "x"\nchannels = [93]\n', "[fit] must be a table"),
+        ('output = 3\n[test]\npath = "x"\nchannels = [93]\n', "[output] must be a table"),
+        ('[test]\npath = "x"\nchannels = [93]\n[output]\njsn = "a.json"\n', "unknown key 'jsn'"),
+        ('[test]\npath = "x"\nchannels = [true]\n', "[test] channels[0]"),
+        ('[test]\npath = "x"\nchannels = [0]\n', "[test] channels[0]"),
+        ('[test]\npath = "x"\nchannels = 93\n', "[test] channels"),
+        ("[test]\npath = 3\nchannels = [93]\n", "[test] path"),
+        ('[test]\npath = "x"\nchannels = [93]\ncfc = 61\n', "[test] cfc"),
+        ('[test]\npath = "x"\nchannels = [93]\n[fit]\nwindow_s = [0.1, 0.0]\n', "[fit] window_s"),
+        ('[test]\npath = "x"\nchannels = [93]\n[fit]\nwindow_s = [0.0, inf]\n', "[fit] window_s[1]"),
+        ('[test]\npath = "x"\nchannels = [93]\n[fit]\nloss = "l2"\n', "[fit] loss"),
+        ('[test]\npath = "x"\nchannels = [93]\n[fit]\nmodels = ["kelvin", "nope"]\n', "'nope'"),
+        ('title = 3\n[test]\npath = "x"\nchannels = [93]\n', "title"),
+        ('[tests]\npath = "x"\n', "unknown key 'tests'"),
+        ("[test]\nchannels = [93]\n", "path"),
+        ("[test\n", "not valid TOML"),
+    ],
+)
 def test_case_files_are_checked_like_scenario_files(capsys, scratch, document, where):
     case = scratch / "case.toml"
     case.write_text(document, encoding="utf-8")
     assert_one_line_error(*run(capsys, "fit", case), str(case), where)
 
 
-@pytest.mark.parametrize("command", [
-    ["info", "{long}"],
-    ["pulse", "{long}", "--channel", "1"],
-    ["fit", "{long}", "--channel", "1"],
-    ["fit", "{long}.toml"],
-    ["simulate", "{long}.toml"],
-    ["pulse", "{csv}", "--channel", "1", "--speed-kmh", "50", "--plot", "{long}.png"],
-])
+@pytest.mark.parametrize(
+    "command",
+    [
+        ["info", "{long}"],
+        ["pulse", "{long}", "--channel", "1"],
+        ["fit", "{long}", "--channel", "1"],
+        ["fit", "{long}.toml"],
+        ["simulate", "{long}.toml"],
+        ["pulse", "{csv}", "--channel", "1", "--speed-kmh", "50", "--plot", "{long}.png"],
+    ],
+)
 def test_names_longer_than_the_file_system_allows(capsys, workspace, scratch, command):
     long = str(scratch / ("x" * 300))
     argv = [part.format(long=long, csv=workspace / "sled.csv") for part in command]
@@ -206,24 +221,27 @@ def test_pulse_json_with_undefined_quantities_is_strict_json(capsys, scratch):
 # --------------------------------------------------------------------------- 5. options are validated
 
 
-@pytest.mark.parametrize("options, where", [
-    (["--max-steps", "0"], "--max-steps"),
-    (["--max-steps", "-1"], "--max-steps"),
-    (["--max-steps", "many"], "--max-steps"),
-    (["--fix", "bogus=1", "--model", "kelvin"], "no parameter 'bogus' in kelvin"),
-    (["--fix", "T=nan", "--model", "halfsine"], "finite"),
-    (["--fix", "T"], "NAME=VALUE"),
-    (["--window", "0.1", "0.0"], "--window"),
-    (["--window", "0", "inf"], "--window"),
-    (["--speed-kmh", "1e-300"], "--speed-kmh"),
-    (["--speed-kmh", "inf"], "--speed-kmh"),
-    (["--mass-kg", "inf"], "--mass-kg"),
-    (["--mass-kg", "0"], "--mass-kg"),
-    (["--channel", "0"], "--channel"),
-    (["--model", "nope"], "unknown model 'nope'"),
-    (["--solver", "newton"], "--solver"),
-    (["--bogus-option"], "unrecognized arguments"),
-])
+@pytest.mark.parametrize(
+    "options, where",
+    [
+        (["--max-steps", "0"], "--max-steps"),
+        (["--max-steps", "-1"], "--max-steps"),
+        (["--max-steps", "many"], "--max-steps"),
+        (["--fix", "bogus=1", "--model", "kelvin"], "no parameter 'bogus' in kelvin"),
+        (["--fix", "T=nan", "--model", "halfsine"], "finite"),
+        (["--fix", "T"], "NAME=VALUE"),
+        (["--window", "0.1", "0.0"], "--window"),
+        (["--window", "0", "inf"], "--window"),
+        (["--speed-kmh", "1e-300"], "--speed-kmh"),
+        (["--speed-kmh", "inf"], "--speed-kmh"),
+        (["--mass-kg", "inf"], "--mass-kg"),
+        (["--mass-kg", "0"], "--mass-kg"),
+        (["--channel", "0"], "--channel"),
+        (["--model", "nope"], "unknown model 'nope'"),
+        (["--solver", "newton"], "--solver"),
+        (["--bogus-option"], "unrecognized arguments"),
+    ],
+)
 def test_bad_options_are_usage_errors(capsys, workspace, scratch, options, where):
     argv = ["fit", workspace / "sled.csv", "--speed-kmh", "50", "--channel", "1", *options]
     assert_one_line_error(*run(capsys, *argv), where)
@@ -245,12 +263,16 @@ def test_one_refused_model_does_not_stop_the_others(capsys, monkeypatch, workspa
 
     monkeypatch.setattr(fitting, "fit_pulse", fit_refusing_halfsine)
     monkeypatch.setattr(fitting, "fittable_models", lambda: ["halfsine", "triangular"])
-    status, out, err = run(capsys, "fit", workspace / "sled.csv", "--channel", 1, "--speed-kmh", 56, "--cfc", "none")
+    status, out, err = run(
+        capsys, "fit", workspace / "sled.csv", "--channel", 1, "--speed-kmh", 56, "--cfc", "none"
+    )
     assert status == fitting.NOT_CONVERGED
     assert "halfsine: not fitted: sled.csv: halfsine: no physical start" in out
     assert any(line.split()[:2] == ["triangular", "yes"] for line in out.splitlines())
-    assert err.strip().splitlines() == ["jaxcrash: fit did not converge: halfsine: not fitted "
-                                        "(sled.csv: halfsine: no physical start (for this test))"]
+    assert err.strip().splitlines() == [
+        "jaxcrash: fit did not converge: halfsine: not fitted "
+        "(sled.csv: halfsine: no physical start (for this test))"
+    ]
 
 
 # --------------------------------------------------------------------------- 6. one line means one line
@@ -288,7 +310,8 @@ def test_an_internal_error_is_one_line_with_the_traceback_on_request(capsys, mon
     assert status == cli.INTERNAL_ERROR and out == ""
     assert err.strip().splitlines() == [
         "jaxcrash: internal error: ZeroDivisionError: division by zero "
-        "(please report it; JAXCRASH_DEBUG=1 shows the traceback)"]
+        "(please report it; JAXCRASH_DEBUG=1 shows the traceback)"
+    ]
     monkeypatch.setenv("JAXCRASH_DEBUG", "1")
     with pytest.raises(ZeroDivisionError):
         cli.main(["info", str(workspace / "sled.csv")])
@@ -297,8 +320,22 @@ def test_an_internal_error_is_one_line_with_the_traceback_on_request(capsys, mon
 def test_the_half_sine_fits_through_the_checked_paths(capsys, workspace, scratch):
     # The legitimate path through the same checks: outputs written, the physics right.
     plot = scratch / "fit.png"
-    status, out, err = run(capsys, "fit", workspace / "sled.csv", "--channel", 1, "--speed-kmh", 56,
-                           "--cfc", "none", "--model", "halfsine", "--json", "--plot", plot)
+    status, out, err = run(
+        capsys,
+        "fit",
+        workspace / "sled.csv",
+        "--channel",
+        1,
+        "--speed-kmh",
+        56,
+        "--cfc",
+        "none",
+        "--model",
+        "halfsine",
+        "--json",
+        "--plot",
+        plot,
+    )
     assert status == 0, err
     document = json.loads(out)
     assert document["params"]["P"] == pytest.approx(40 * STANDARD_GRAVITY, rel=1e-3)

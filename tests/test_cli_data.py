@@ -12,17 +12,29 @@ import sys
 
 import numpy as np
 import pytest
+from data_root import nhtsa_test_dir
 
 from jaxcrash.app.cli import main
 from jaxcrash.io import read_ev5
 from jaxcrash.signal import barrier_force, condition
 from jaxcrash.units import STANDARD_GRAVITY
 
-from data_root import nhtsa_test_dir
-
-PULSE_KEYS = ("test", "channels", "sample_rate_hz", "cfc", "impact_speed_mps", "mass_kg",
-              "peak_accel_g", "time_of_peak_s", "delta_v_mps", "t_dynamic_crush_s",
-              "dynamic_crush_m", "restitution", "centroid_time_s", "olc_g")
+PULSE_KEYS = (
+    "test",
+    "channels",
+    "sample_rate_hz",
+    "cfc",
+    "impact_speed_mps",
+    "mass_kg",
+    "peak_accel_g",
+    "time_of_peak_s",
+    "delta_v_mps",
+    "t_dynamic_crush_s",
+    "dynamic_crush_m",
+    "restitution",
+    "centroid_time_s",
+    "olc_g",
+)
 
 
 @pytest.fixture(scope="module")
@@ -32,8 +44,10 @@ def folder():
 
 def _fingerprint(folder):
     names = ("v10146.EV5", "v10146.093", "v10146.094", "v10146.107")
-    return {name: ((folder / name).stat().st_mtime_ns, hashlib.sha256((folder / name).read_bytes()).hexdigest())
-            for name in names}
+    return {
+        name: ((folder / name).stat().st_mtime_ns, hashlib.sha256((folder / name).read_bytes()).hexdigest())
+        for name in names
+    }
 
 
 def _run(capsys, *argv):
@@ -68,9 +82,26 @@ def test_pulse_json_and_plot_in_a_subprocess(folder, tmp_path):
     before = _fingerprint(folder)
     plot = tmp_path / "pulse.png"
     completed = subprocess.run(
-        [sys.executable, "-m", "jaxcrash", "pulse", str(folder), "--channel", "93",
-         "--channel", "94", "--cfc", "60", "--json", "--plot", str(plot)],
-        capture_output=True, text=True, timeout=300)
+        [
+            sys.executable,
+            "-m",
+            "jaxcrash",
+            "pulse",
+            str(folder),
+            "--channel",
+            "93",
+            "--channel",
+            "94",
+            "--cfc",
+            "60",
+            "--json",
+            "--plot",
+            str(plot),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert completed.returncode == 0, completed.stderr
     document = json.loads(completed.stdout)
     for key in PULSE_KEYS:
@@ -116,25 +147,29 @@ def test_unknown_channel(capsys, folder):
 
 
 def test_listed_curve_without_file(capsys, folder):
-    _assert_one_line_error(*_run(capsys, "pulse", str(folder), "--channel", "1"),
-                           "v10146.EV5:", "curve 1", "absent")
+    _assert_one_line_error(
+        *_run(capsys, "pulse", str(folder), "--channel", "1"), "v10146.EV5:", "curve 1", "absent"
+    )
 
 
 def test_force_channel_is_not_a_pulse(capsys, folder):
-    _assert_one_line_error(*_run(capsys, "pulse", str(folder), "--channel", "107"),
-                           "v10146.107", "not acceleration")
+    _assert_one_line_error(
+        *_run(capsys, "pulse", str(folder), "--channel", "107"), "v10146.107", "not acceleration"
+    )
 
 
 def test_unwritable_plot_writes_nothing(capsys, folder, tmp_path):
     target = tmp_path / "no" / "such" / "pulse.png"
-    _assert_one_line_error(*_run(capsys, "pulse", str(folder), "--channel", "93", "--plot", str(target)),
-                           "does not exist")
+    _assert_one_line_error(
+        *_run(capsys, "pulse", str(folder), "--channel", "93", "--plot", str(target)), "does not exist"
+    )
     assert not (tmp_path / "no").exists()
 
 
 def test_plot_must_be_png(capsys, folder, tmp_path):
-    _assert_one_line_error(*_run(capsys, "pulse", str(folder), "--channel", "93", "--plot",
-                                 str(tmp_path / "pulse.pdf")), ".png")
+    _assert_one_line_error(
+        *_run(capsys, "pulse", str(folder), "--channel", "93", "--plot", str(tmp_path / "pulse.pdf")), ".png"
+    )
     assert list(tmp_path.iterdir()) == []
 
 
@@ -149,8 +184,9 @@ def test_pulse_of_a_csv_half_sine(capsys, tmp_path):
     accel_g = np.where((t >= 0) & (t <= 0.09), -40 * np.sin(np.pi * t / 0.09), 0.0)
     path = tmp_path / "sled.csv"
     _write_csv(path, t, accel_g)
-    status, out, err = _run(capsys, "pulse", str(path), "--channel", "1", "--cfc", "none",
-                            "--speed-kmh", "80", "--json")
+    status, out, err = _run(
+        capsys, "pulse", str(path), "--channel", "1", "--cfc", "none", "--speed-kmh", "80", "--json"
+    )
     assert status == 0, err
     document = json.loads(out)
     assert document["peak_accel_g"] == pytest.approx(-40.0, rel=1e-4)
@@ -168,14 +204,16 @@ def test_csv_without_impact_speed(capsys, tmp_path):
 def test_csv_record_too_short_for_the_filter(capsys, tmp_path):
     path = tmp_path / "short.csv"
     _write_csv(path, np.arange(-0.0005, 0.0005, 1e-4), np.zeros(10))
-    _assert_one_line_error(*_run(capsys, "pulse", str(path), "--channel", "1", "--speed-kmh", "50"),
-                           "short.csv", "too short")
+    _assert_one_line_error(
+        *_run(capsys, "pulse", str(path), "--channel", "1", "--speed-kmh", "50"), "short.csv", "too short"
+    )
 
 
 def test_csv_non_numeric_sample_names_the_line(capsys, tmp_path):
     path = tmp_path / "bad.csv"
     path.write_text("time (s),accel (g)\n0.0,1.0\n0.0001,abc\n", encoding="utf-8")
     before = path.read_bytes()
-    _assert_one_line_error(*_run(capsys, "pulse", str(path), "--channel", "1", "--speed-kmh", "50"),
-                           "bad.csv:3")
+    _assert_one_line_error(
+        *_run(capsys, "pulse", str(path), "--channel", "1", "--speed-kmh", "50"), "bad.csv:3"
+    )
     assert path.read_bytes() == before

@@ -13,11 +13,10 @@ import sys
 
 import numpy as np
 import pytest
+from data_root import REPO, nhtsa_test_dir
 
 from jaxcrash.app.cli import main
 from jaxcrash.fit import fittable_models
-
-from data_root import REPO, nhtsa_test_dir
 
 CASE = REPO / "fits" / "v10146-crossmembers.toml"
 FIT_KEYS = ("model", "params", "stderr", "derived", "rmse_g", "iso18571", "converged", "iterations")
@@ -47,7 +46,10 @@ def test_case_reproduces_the_committed_results(capsys, folder, monkeypatch):
             assert key in fit, (name, key)
         assert fit["converged"], name
         for parameter, value in fit["params"].items():
-            assert value == pytest.approx(committed["fits"][name]["params"][parameter], rel=1e-6), (name, parameter)
+            assert value == pytest.approx(committed["fits"][name]["params"][parameter], rel=1e-6), (
+                name,
+                parameter,
+            )
         assert fit["rmse_g"] == pytest.approx(committed["fits"][name]["rmse_g"], rel=1e-6)
         assert 0 <= fit["iso18571"]["overall"] <= 1
     # --json prints and writes nothing beside the case.
@@ -56,8 +58,20 @@ def test_case_reproduces_the_committed_results(capsys, folder, monkeypatch):
 
 def test_fit_one_channel_json_and_plot(capsys, folder, tmp_path):
     plot = tmp_path / "fit.png"
-    status, out, err = _run(capsys, "fit", str(folder), "--channel", "93", "--channel", "94",
-                            "--model", "halfsine", "--json", "--plot", str(plot))
+    status, out, err = _run(
+        capsys,
+        "fit",
+        str(folder),
+        "--channel",
+        "93",
+        "--channel",
+        "94",
+        "--model",
+        "halfsine",
+        "--json",
+        "--plot",
+        str(plot),
+    )
     assert status == 0, err
     document = json.loads(out)
     for key in FIT_KEYS:
@@ -79,16 +93,18 @@ def test_fit_table_lists_every_model(capsys, folder):
 
 
 def test_fixed_parameter(capsys, folder):
-    status, out, err = _run(capsys, "fit", str(folder), "--channel", "93", "--model", "halfsine",
-                            "--fix", "T=0.1", "--json")
+    status, out, err = _run(
+        capsys, "fit", str(folder), "--channel", "93", "--model", "halfsine", "--fix", "T=0.1", "--json"
+    )
     assert status == 0, err
     document = json.loads(out)
     assert document["params"]["T"] == 0.1 and document["free"] == ["P"] and document["stderr"]["T"] == 0.0
 
 
 def test_non_convergence_exits_3_with_its_reason(capsys, folder):
-    status, out, err = _run(capsys, "fit", str(folder), "--channel", "93", "--model", "triangular",
-                            "--max-steps", "1")
+    status, out, err = _run(
+        capsys, "fit", str(folder), "--channel", "93", "--model", "triangular", "--max-steps", "1"
+    )
     assert status == 3
     assert "did not converge" in err and "triangular" in err and "maximum number of steps" in err
     assert "NO" in out  # the table shows it too
@@ -104,8 +120,9 @@ def _one_line_error(status, out, err, *fragments):
 
 def test_bad_input(capsys, folder, tmp_path):
     _one_line_error(*_run(capsys, "fit", str(folder), "--channel", "93", "--model", "nosuch"), "nosuch")
-    _one_line_error(*_run(capsys, "fit", str(folder), "--channel", "93", "--window", "0.2", "0.5"),
-                    "outside the record")
+    _one_line_error(
+        *_run(capsys, "fit", str(folder), "--channel", "93", "--window", "0.2", "0.5"), "outside the record"
+    )
     _one_line_error(*_run(capsys, "fit", str(folder)), "--channel")
     _one_line_error(*_run(capsys, "fit", str(folder), "--channel", "93", "--fix", "T=fast"), "NAME=VALUE")
     bad_case = tmp_path / "bad.toml"
@@ -115,10 +132,15 @@ def test_bad_input(capsys, folder, tmp_path):
     t = np.arange(-0.01, 0.2, 1e-4)
     accel = np.where((t >= 0) & (t < 0.09), -30 * np.sin(np.pi * t / 0.09), 0.0)
     csv.write_text("time (s),accel (g)\n" + "\n".join(f"{a:.6f},{b:.6f}" for a, b in zip(t, accel)) + "\n")
-    _one_line_error(*_run(capsys, "fit", str(csv), "--channel", "1", "--model", "kelvin", "--speed-kmh", "56"),
-                    "kelvin", "mass")
+    _one_line_error(
+        *_run(capsys, "fit", str(csv), "--channel", "1", "--model", "kelvin", "--speed-kmh", "56"),
+        "kelvin",
+        "mass",
+    )
     plot = tmp_path / "out" / "fit.png"
-    _one_line_error(*_run(capsys, "fit", str(folder), "--channel", "93", "--plot", str(plot)), "does not exist")
+    _one_line_error(
+        *_run(capsys, "fit", str(folder), "--channel", "93", "--plot", str(plot)), "does not exist"
+    )
     assert set(tmp_path.iterdir()) == {bad_case, csv}  # nothing written by the failed commands
 
 
@@ -137,8 +159,14 @@ def test_synthetic_demo_is_labelled(capsys, tmp_path, monkeypatch):
 def test_demo_fits_test_10146(folder, tmp_path):
     env = dict(os.environ, JAXCRASH_DATA=str(folder.parents[1]))
     plot = tmp_path / "demo.png"
-    completed = subprocess.run([sys.executable, "-m", "jaxcrash", "demo", "--plot", str(plot)],
-                               capture_output=True, text=True, timeout=600, env=env, cwd=tmp_path)
+    completed = subprocess.run(
+        [sys.executable, "-m", "jaxcrash", "demo", "--plot", str(plot)],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        env=env,
+        cwd=tmp_path,
+    )
     assert completed.returncode == 0, completed.stderr
     assert completed.stdout.startswith("NHTSA test 10146")
     first_words = {line.split()[0] for line in completed.stdout.splitlines() if line.strip()}
@@ -154,19 +182,36 @@ def test_iso_mme_test_end_to_end(capsys, tmp_path):
     rate, peak_g, duration = 10_000, 35.0, 0.085
     t = np.arange(-200, 2000) / rate
     accel_g = np.where((t >= 0) & (t <= duration), -peak_g * np.sin(np.pi * t / duration), 0.0)
-    spec = dict(name="HS01", velocity_style="kmh",
-                objects=[dict(number=1, name="Sled", mass=1200, speed_kmh=64.0)],
-                channels=[dict(number=1, unit="g", rate=rate, dt=1 / rate, t0=float(t[0]), n=t.size,
-                               code="10VEHC000000ACXP", obj=1, loc="VEHC", axis="X",
-                               name="VEHICLE CG X", values=[float(a) for a in accel_g])])
+    spec = dict(
+        name="HS01",
+        velocity_style="kmh",
+        objects=[dict(number=1, name="Sled", mass=1200, speed_kmh=64.0)],
+        channels=[
+            dict(
+                number=1,
+                unit="g",
+                rate=rate,
+                dt=1 / rate,
+                t0=float(t[0]),
+                n=t.size,
+                code="10VEHC000000ACXP",
+                obj=1,
+                loc="VEHC",
+                axis="X",
+                name="VEHICLE CG X",
+                values=[float(a) for a in accel_g],
+            )
+        ],
+    )
     folder = write_mme(tmp_path, spec)
     status, out, err = _run(capsys, "pulse", str(folder), "--channel", "1", "--cfc", "none", "--json")
     assert status == 0, err
     pulse = json.loads(out)
     assert pulse["impact_speed_kmh"] == pytest.approx(64.0) and pulse["mass_kg"] == 1200
     assert pulse["delta_v_mps"] == pytest.approx(-2 * peak_g * 9.80665 * duration / math.pi, rel=1e-4)
-    status, out, err = _run(capsys, "fit", str(folder), "--channel", "1", "--cfc", "none",
-                            "--model", "halfsine", "--json")
+    status, out, err = _run(
+        capsys, "fit", str(folder), "--channel", "1", "--cfc", "none", "--model", "halfsine", "--json"
+    )
     assert status == 0, err
     fit = json.loads(out)
     assert fit["params"]["P"] == pytest.approx(peak_g * 9.80665, rel=1e-6)

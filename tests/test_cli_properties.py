@@ -15,19 +15,50 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from cli_contract import assert_one_line_error, run, snapshot, temporaries
 from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
-from cli_contract import assert_one_line_error, run, snapshot, temporaries
 
 def examples(count: int):
-    return settings(max_examples=count, deadline=None, derandomize=True,
-                    suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
+    return settings(
+        max_examples=count,
+        deadline=None,
+        derandomize=True,
+        suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow],
+    )
+
 
 #: Values a hostile or careless file may hold where a number, a name or a list is expected.
 HOSTILE = st.one_of(
-    st.sampled_from([0, -1, 1, 3, 93, 10**9, 2**63 - 1, True, False, "", "all", "none", "x" * 300,
-                     0.0, -0.0, 1e-300, 1e300, math.inf, -math.inf, math.nan, [], [0.1, 0.0], {}, {"a": 1}]),
+    st.sampled_from(
+        [
+            0,
+            -1,
+            1,
+            3,
+            93,
+            10**9,
+            2**63 - 1,
+            True,
+            False,
+            "",
+            "all",
+            "none",
+            "x" * 300,
+            0.0,
+            -0.0,
+            1e-300,
+            1e300,
+            math.inf,
+            -math.inf,
+            math.nan,
+            [],
+            [0.1, 0.0],
+            {},
+            {"a": 1},
+        ]
+    ),
     st.floats(allow_nan=True, allow_infinity=True),
     st.integers(min_value=-10, max_value=10**6),
     st.text(max_size=12),
@@ -42,7 +73,13 @@ def toml_value(value) -> str:
     if isinstance(value, int):
         return str(value)
     if isinstance(value, float):
-        return "nan" if math.isnan(value) else ("inf" if value > 0 else "-inf") if math.isinf(value) else repr(value)
+        return (
+            "nan"
+            if math.isnan(value)
+            else ("inf" if value > 0 else "-inf")
+            if math.isinf(value)
+            else repr(value)
+        )
     if isinstance(value, str):
         return json.dumps(value, ensure_ascii=False)  # JSON's string escapes are TOML's
     if isinstance(value, list):
@@ -52,11 +89,15 @@ def toml_value(value) -> str:
 
 def toml_document(document: dict) -> str:
     """A document of top-level keys, tables and arrays of tables (lists of dicts)."""
+
     def tables(value):
         return isinstance(value, list) and value and all(isinstance(v, dict) for v in value)
 
-    lines = [f"{key} = {toml_value(value)}" for key, value in document.items()
-             if not (isinstance(value, dict) or tables(value))]
+    lines = [
+        f"{key} = {toml_value(value)}"
+        for key, value in document.items()
+        if not (isinstance(value, dict) or tables(value))
+    ]
     for key, value in document.items():
         if isinstance(value, dict):
             lines += [f"[{key}]"] + [f"{k} = {toml_value(v)}" for k, v in value.items()]
@@ -72,8 +113,10 @@ def sled(tmp_path_factory) -> Path:
     t = np.arange(-0.01, 0.2, 1e-4)
     accel_g = np.where((t >= 0) & (t <= 0.09), -40 * np.sin(np.pi * t / 0.09), 0.0)
     path = tmp_path_factory.mktemp("sled") / "sled.csv"
-    path.write_text("time (s),sled accel (g)\n" + "\n".join(f"{a:.6f},{b:.6f}" for a, b in zip(t, accel_g)) + "\n",
-                    encoding="utf-8")
+    path.write_text(
+        "time (s),sled accel (g)\n" + "\n".join(f"{a:.6f},{b:.6f}" for a, b in zip(t, accel_g)) + "\n",
+        encoding="utf-8",
+    )
     return path
 
 
@@ -124,7 +167,9 @@ def test_any_plot_path_is_written_whole_or_refused(capsys, sled, parts, suffix, 
         before = {str(p) for p in folder.rglob("*")}
         plot = "/".join(parts) + suffix
         plot = str(folder / plot) if absolute else plot
-        status, out, err = run(capsys, "pulse", data, "--channel", 1, "--speed-kmh", 56, "--cfc", "none", "--plot", plot)
+        status, out, err = run(
+            capsys, "pulse", data, "--channel", 1, "--speed-kmh", 56, "--cfc", "none", "--plot", plot
+        )
         assert_contract(status, out, err, folder, inputs, before)
         if status == 0:
             written = Path(plot).resolve()
@@ -134,16 +179,33 @@ def test_any_plot_path_is_written_whole_or_refused(capsys, sled, parts, suffix, 
 
 # --------------------------------------------------------------------------- case files
 
+
 def case_documents(test_path: str):
     valid_test = {"path": test_path, "channels": [1], "cfc": "none"}
-    keys = st.sampled_from(["path", "channels", "cfc", "models", "window_s", "loss", "json", "plot", "title", "jsn"])
-    tables = {"path": "test", "channels": "test", "cfc": "test", "models": "fit", "window_s": "fit", "loss": "fit",
-              "json": "output", "plot": "output", "jsn": "output", "title": None}
-    legal = {"models": st.sampled_from([["halfsine"], ["triangular"], "all", ["kelvin", "campbell"]]),
-             "window_s": st.sampled_from([[0.0, 0.15], [-0.01, 0.2], [0.0, 0.01]]),
-             "loss": st.sampled_from(["linear", "soft_l1"]),
-             "json": st.sampled_from(["fit.json", "../fit.json", "sled.csv", "case.toml", "in/x.json", "link.json"]),
-             "plot": st.sampled_from(["fit.png", "fit.json", "in/fit.png", "case.png"])}
+    keys = st.sampled_from(
+        ["path", "channels", "cfc", "models", "window_s", "loss", "json", "plot", "title", "jsn"]
+    )
+    tables = {
+        "path": "test",
+        "channels": "test",
+        "cfc": "test",
+        "models": "fit",
+        "window_s": "fit",
+        "loss": "fit",
+        "json": "output",
+        "plot": "output",
+        "jsn": "output",
+        "title": None,
+    }
+    legal = {
+        "models": st.sampled_from([["halfsine"], ["triangular"], "all", ["kelvin", "campbell"]]),
+        "window_s": st.sampled_from([[0.0, 0.15], [-0.01, 0.2], [0.0, 0.01]]),
+        "loss": st.sampled_from(["linear", "soft_l1"]),
+        "json": st.sampled_from(
+            ["fit.json", "../fit.json", "sled.csv", "case.toml", "in/x.json", "link.json"]
+        ),
+        "plot": st.sampled_from(["fit.png", "fit.json", "in/fit.png", "case.png"]),
+    }
 
     @st.composite
     def documents(draw):
@@ -184,31 +246,69 @@ def test_any_case_file_runs_or_is_refused_in_one_line(capsys, sled, data):
 #: set array shapes (n_nodes, steps) get only values outside their range, so that a valid
 #: mutation reuses the compiled run instead of compiling a new shape.
 SIMULATION_MUTABLE = ("dt_s", "contact_friction", "rod_tolerance", "max_steps", "steps", "duration_s", "dt")
-VEHICLE_MUTABLE = ("mass_kg", "length_m", "width_m", "corner_radius_m", "n_nodes", "cg_from_front_m", "axles_m",
-                   "wheel_radius_m", "front_stiffness_N_per_m", "unloading", "position_m", "heading_deg",
-                   "speed_kmh", "velocity_mps", "yaw_rate_degps", "yaw_inertia_kgm2", "tyres", "stiffness_N_per_m",
-                   "polygon_m", "test", "name", "mass")
+VEHICLE_MUTABLE = (
+    "mass_kg",
+    "length_m",
+    "width_m",
+    "corner_radius_m",
+    "n_nodes",
+    "cg_from_front_m",
+    "axles_m",
+    "wheel_radius_m",
+    "front_stiffness_N_per_m",
+    "unloading",
+    "position_m",
+    "heading_deg",
+    "speed_kmh",
+    "velocity_mps",
+    "yaw_rate_degps",
+    "yaw_inertia_kgm2",
+    "tyres",
+    "stiffness_N_per_m",
+    "polygon_m",
+    "test",
+    "name",
+    "mass",
+)
 #: Values outside the range of each key that sets an array shape.
 SHAPE_VALUES = {
     "n_nodes": st.sampled_from([0, 1, 3, 1001, 10**6, "16", 16.0, True]),
     "steps": st.sampled_from([0, -1, 10**10, 2**63 - 1, "500", 1.5, True, []]),
     "max_steps": st.sampled_from([0, -1, 499, "x", 1.5, True]),
     "duration_s": st.sampled_from([0, -1.0, "0.1", math.inf, math.nan, 1e300, []]),
-    "polygon_m": st.sampled_from([[], [[0, 0], [1, 0], [0, 1]], [[0, 0], [1, 1]], "x", 5,
-                                  [[0, 0], [1, 0], [1, 1], [0, 1]], [[0, 0], [2, 0], [0, 1], [2, 1]]]),
+    "polygon_m": st.sampled_from(
+        [
+            [],
+            [[0, 0], [1, 0], [0, 1]],
+            [[0, 0], [1, 1]],
+            "x",
+            5,
+            [[0, 0], [1, 0], [1, 1], [0, 1]],
+            [[0, 0], [2, 0], [0, 1], [2, 1]],
+        ]
+    ),
 }
 SCENARIO_VALUES = st.one_of(
     HOSTILE,
     st.floats(min_value=-10.0, max_value=2000.0),  # often in range: the run goes ahead
-    st.sampled_from([[0.9, 30.0], [3.6, 0.9], [0.5, 3.5], {"mu": 0.8, "track_m": 1.5}, {"mu": -1},
-                     {"side": [0, 1]}, {"front": [1e5, 1e4]}, "nhtsa/v10146"]),
+    st.sampled_from(
+        [
+            [0.9, 30.0],
+            [3.6, 0.9],
+            [0.5, 3.5],
+            {"mu": 0.8, "track_m": 1.5},
+            {"mu": -1},
+            {"side": [0, 1]},
+            {"front": [1e5, 1e4]},
+            "nhtsa/v10146",
+        ]
+    ),
 )
 
 
 @st.composite
 def scenario_documents(draw):
     import tomllib
-
     from test_cli_simulate import small
 
     document = tomllib.loads(small())
@@ -230,7 +330,9 @@ def test_any_scenario_file_runs_or_is_refused_in_one_line(capsys, document, plot
         scenario.write_text(toml_document(document), encoding="utf-8")
         inputs = snapshot(scenario)
         before = {str(p) for p in folder.rglob("*")}
-        status, out, err = run(capsys, "simulate", scenario, "--json", *(["--plot", "crash.png"] if plot else []))
+        status, out, err = run(
+            capsys, "simulate", scenario, "--json", *(["--plot", "crash.png"] if plot else [])
+        )
         assert_contract(status, out, err, folder, inputs, before)
         if status == 0:
             assert out.startswith("{") and (folder / "crash.png").is_file() == plot

@@ -82,7 +82,9 @@ def test_head_on_example_is_symmetric_and_conserves_momentum(head_on):
     # Momentum: m_A ΔV_A + m_B ΔV_B = 0 (no tyres), so equal masses get equal and opposite ΔV.
     scale = a["mass_kg"] * math.hypot(*a["delta_v_mps"])
     for axis in (0, 1):
-        assert abs(a["mass_kg"] * a["delta_v_mps"][axis] + b["mass_kg"] * b["delta_v_mps"][axis]) < 1e-9 * scale
+        assert (
+            abs(a["mass_kg"] * a["delta_v_mps"][axis] + b["mass_kg"] * b["delta_v_mps"][axis]) < 1e-9 * scale
+        )
     assert a["delta_v_kmh"] == pytest.approx(b["delta_v_kmh"], rel=1e-9)
     # Each car is stopped and rebounds as from a wall at 50 km/h: ΔV = 50(1 + ε) km/h, ε = √γ² ≈ 0.2.
     assert 55.0 < a["delta_v_kmh"] < 62.0
@@ -104,19 +106,47 @@ def test_head_on_example_energy_balance(head_on):
     assert e["tyres_J"] == 0.0
     # kinetic + absorbed − recovered + friction + tyres = initial (the document's own numbers).
     total = e["final_kinetic_J"] + e["absorbed_J"] - e["recovered_J"] + e["contact_friction_J"] + e["tyres_J"]
-    assert total - e["initial_kinetic_J"] == pytest.approx(e["balance_error_J"], abs=1e-6 * e["initial_kinetic_J"])
+    assert total - e["initial_kinetic_J"] == pytest.approx(
+        e["balance_error_J"], abs=1e-6 * e["initial_kinetic_J"]
+    )
     assert 0.0 < e["recovered_J"] < e["absorbed_J"]
 
 
 def test_document_keys_carry_units(head_on):
-    for key in ("scenario", "title", "dt_s", "steps", "end_time_s", "separated", "vehicles", "pdof_deg",
-                "peak_contact_force_N", "energy"):
+    for key in (
+        "scenario",
+        "title",
+        "dt_s",
+        "steps",
+        "end_time_s",
+        "separated",
+        "vehicles",
+        "pdof_deg",
+        "peak_contact_force_N",
+        "energy",
+    ):
         assert key in head_on
-    for key in ("name", "mass_kg", "delta_v_mps", "delta_v_kmh", "delta_omega_radps", "peak_acceleration_g",
-                "max_crush_m", "residual_crush_m"):
+    for key in (
+        "name",
+        "mass_kg",
+        "delta_v_mps",
+        "delta_v_kmh",
+        "delta_omega_radps",
+        "peak_acceleration_g",
+        "max_crush_m",
+        "residual_crush_m",
+    ):
         assert key in head_on["vehicles"][0]
-    assert set(head_on["energy"]) == {"initial_kinetic_J", "final_kinetic_J", "absorbed_J", "recovered_J",
-                                      "contact_friction_J", "tyres_J", "stored_J", "balance_error_J"}
+    assert set(head_on["energy"]) == {
+        "initial_kinetic_J",
+        "final_kinetic_J",
+        "absorbed_J",
+        "recovered_J",
+        "contact_friction_J",
+        "tyres_J",
+        "stored_J",
+        "balance_error_J",
+    }
     assert head_on["title"].startswith("Two identical cars") and head_on["scenario"].endswith("head-on.toml")
 
 
@@ -146,8 +176,10 @@ def _summary(row: dict) -> list[float]:
 def test_sweep_rows_match_single_runs(tmp_path):
     values = [10.0, 20.0, 30.0]
     sweep = tmp_path / "sweep.toml"
-    sweep.write_text(small(sweep=f'\n[sweep]\nvehicle = "B"\nparameter = "speed_kmh"\nvalues = {values}\n'),
-                     encoding="utf-8")
+    sweep.write_text(
+        small(sweep=f'\n[sweep]\nvehicle = "B"\nparameter = "speed_kmh"\nvalues = {values}\n'),
+        encoding="utf-8",
+    )
     plot = tmp_path / "sweep.png"
     status, out, err = _run("simulate", str(sweep), "--json", "--plot", str(plot))
     assert status == 0, err
@@ -159,9 +191,13 @@ def test_sweep_rows_match_single_runs(tmp_path):
         single = tmp_path / f"single{index}.toml"
         single.write_text(small(values[index]), encoding="utf-8")
         # With --plot (record_nodes), as test_table_and_plot: one compiled program for both.
-        status, out, err = _run("simulate", str(single), "--json", "--plot", str(tmp_path / f"single{index}.png"))
+        status, out, err = _run(
+            "simulate", str(single), "--json", "--plot", str(tmp_path / f"single{index}.png")
+        )
         assert status == 0, err
-        assert _summary(document["rows"][index]) == pytest.approx(_summary(json.loads(out)), rel=1e-9, abs=1e-9)
+        assert _summary(document["rows"][index]) == pytest.approx(
+            _summary(json.loads(out)), rel=1e-9, abs=1e-9
+        )
     # Text: one row per value.
     status, out, err = _run("simulate", str(sweep))
     assert status == 0, err
@@ -176,39 +212,82 @@ def _vehicle_b(text: str, old: str, new: str) -> str:
 
 
 #: 16 distinct points on a figure eight: a polygon whose edges cross.
-FIGURE_EIGHT = [[round(2 * math.cos(t), 6), round(0.8 * math.sin(2 * t), 6)]
-                for t in (2 * math.pi * (k + 0.5) / 16 for k in range(16))]
+FIGURE_EIGHT = [
+    [round(2 * math.cos(t), 6), round(0.8 * math.sin(2 * t), 6)]
+    for t in (2 * math.pi * (k + 0.5) / 16 for k in range(16))
+]
 
 BAD = [
     ("bad TOML", lambda t: t.replace("dt_s = 2e-4", "dt_s = = 2e-4"), "not valid TOML"),
     ("unknown key", lambda t: _vehicle_b(t, "mass_kg = 1000", "mass_kgs = 1000"), "mass_kgs"),
     ("unknown simulation key", lambda t: t.replace("steps = 500", "steps = 500\ndt_max = 1"), "dt_max"),
     ("unknown top-level key", lambda t: "titel = 'x'\n" + t, "titel"),
-    ("unknown tyre key", lambda t: _vehicle_b(t, "unloading = 0.1", "unloading = 0.1\ntyres = { mu = 0.8, grip = 1 }"),
-     "grip"),
-    ("not a simple polygon", lambda t: _vehicle_b(
-        t, "length_m = 4.0\nwidth_m = 1.7\ncorner_radius_m = 0.2\nn_nodes = 16\n", f"polygon_m = {FIGURE_EIGHT}\n"),
-     "simple polygon"),
+    (
+        "unknown tyre key",
+        lambda t: _vehicle_b(t, "unloading = 0.1", "unloading = 0.1\ntyres = { mu = 0.8, grip = 1 }"),
+        "grip",
+    ),
+    (
+        "not a simple polygon",
+        lambda t: _vehicle_b(
+            t,
+            "length_m = 4.0\nwidth_m = 1.7\ncorner_radius_m = 0.2\nn_nodes = 16\n",
+            f"polygon_m = {FIGURE_EIGHT}\n",
+        ),
+        "simple polygon",
+    ),
     ("zero mass", lambda t: _vehicle_b(t, "mass_kg = 1000", "mass_kg = 0"), "mass_kg must be positive"),
-    ("negative stiffness", lambda t: _vehicle_b(t, "front_stiffness_N_per_m = 8e5", "front_stiffness_N_per_m = -8e5"),
-     "front_stiffness_N_per_m must be positive"),
-    ("zero node stiffness", lambda t: _vehicle_b(t, "unloading = 0.1",
-                                                 "unloading = 0.1\nstiffness_N_per_m = { side = [0, 2e4] }"),
-     "k_long must be positive"),
+    (
+        "negative stiffness",
+        lambda t: _vehicle_b(t, "front_stiffness_N_per_m = 8e5", "front_stiffness_N_per_m = -8e5"),
+        "front_stiffness_N_per_m must be positive",
+    ),
+    (
+        "zero node stiffness",
+        lambda t: _vehicle_b(
+            t, "unloading = 0.1", "unloading = 0.1\nstiffness_N_per_m = { side = [0, 2e4] }"
+        ),
+        "k_long must be positive",
+    ),
     ("unloading out of range", lambda t: _vehicle_b(t, "unloading = 0.1", "unloading = 1.5"), "unloading"),
-    ("overlap at t = 0", lambda t: _vehicle_b(t, "position_m = [2.01, 0.4]", "position_m = [1.5, 0.4]"), "overlap"),
+    (
+        "overlap at t = 0",
+        lambda t: _vehicle_b(t, "position_m = [2.01, 0.4]", "position_m = [1.5, 0.4]"),
+        "overlap",
+    ),
     ("dt above the stability bound", lambda t: t.replace("dt_s = 2e-4", "dt_s = 0.05"), "stability bound"),
-    ("speed and velocity", lambda t: _vehicle_b(t, "speed_kmh", "velocity_mps = [-1, 0]\nspeed_kmh"), "exactly one"),
-    ("four vehicles", lambda t: t + t[t.index("[[vehicle]]"):], "exactly two"),
+    (
+        "speed and velocity",
+        lambda t: _vehicle_b(t, "speed_kmh", "velocity_mps = [-1, 0]\nspeed_kmh"),
+        "exactly one",
+    ),
+    ("four vehicles", lambda t: t + t[t.index("[[vehicle]]") :], "exactly two"),
     ("same names", lambda t: _vehicle_b(t, "", "").replace('name = "B"', 'name = "A"'), "different names"),
-    ("both duration and steps", lambda t: t.replace("steps = 500", "steps = 500\nduration_s = 0.1"), "exactly one"),
-    ("a word for a number", lambda t: _vehicle_b(t, "mass_kg = 1000", 'mass_kg = "heavy"'), "mass_kg must be a number"),
-    ("sweep of an unknown parameter", lambda t: t + '[sweep]\nvehicle = "A"\nparameter = "colour"\nvalues = [1]\n',
-     "cannot be swept"),
-    ("sweep into an overlap", lambda t: t + '[sweep]\nvehicle = "B"\nparameter = "length_m"\nvalues = [4.0, 4.5]\n',
-     "length_m = 4.5"),
-    ("tyres without axles", lambda t: _vehicle_b(t, "unloading = 0.1",
-                                                 "unloading = 0.1\ntyres = { mu = 0.8, track_m = 1.5 }"), "axles_m"),
+    (
+        "both duration and steps",
+        lambda t: t.replace("steps = 500", "steps = 500\nduration_s = 0.1"),
+        "exactly one",
+    ),
+    (
+        "a word for a number",
+        lambda t: _vehicle_b(t, "mass_kg = 1000", 'mass_kg = "heavy"'),
+        "mass_kg must be a number",
+    ),
+    (
+        "sweep of an unknown parameter",
+        lambda t: t + '[sweep]\nvehicle = "A"\nparameter = "colour"\nvalues = [1]\n',
+        "cannot be swept",
+    ),
+    (
+        "sweep into an overlap",
+        lambda t: t + '[sweep]\nvehicle = "B"\nparameter = "length_m"\nvalues = [4.0, 4.5]\n',
+        "length_m = 4.5",
+    ),
+    (
+        "tyres without axles",
+        lambda t: _vehicle_b(t, "unloading = 0.1", "unloading = 0.1\ntyres = { mu = 0.8, track_m = 1.5 }"),
+        "axles_m",
+    ),
 ]
 
 
@@ -234,12 +313,18 @@ def test_missing_file_directory_and_bad_plot_path(tmp_path):
     status, _, err = _run("simulate", str(missing))
     assert status == 2 and err.strip() == f"jaxcrash: error: {missing}: no such scenario file"
     status, _, err = _run("simulate", str(tmp_path))
-    assert status == 2 and err.startswith(f"jaxcrash: error: {tmp_path}: ") and len(err.strip().splitlines()) == 1
+    assert (
+        status == 2
+        and err.startswith(f"jaxcrash: error: {tmp_path}: ")
+        and len(err.strip().splitlines()) == 1
+    )
     scenario = tmp_path / "ok.toml"
     scenario.write_text(small(), encoding="utf-8")
     plot = tmp_path / "out" / "plot.png"
     status, out, err = _run("simulate", str(scenario), "--plot", str(plot))
-    assert status == 2 and out == "" and err.startswith(f"jaxcrash: error: {plot}: ") and "does not exist" in err
+    assert (
+        status == 2 and out == "" and err.startswith(f"jaxcrash: error: {plot}: ") and "does not exist" in err
+    )
     status, out, err = _run("simulate", str(scenario), "--plot", str(tmp_path / "plot.jpg"))
     assert status == 2 and ".png" in err
     assert sorted(tmp_path.iterdir()) == [scenario]
@@ -247,25 +332,43 @@ def test_missing_file_directory_and_bad_plot_path(tmp_path):
 
 def test_every_sweepable_key_loads(tmp_path):
     """Each SWEEPABLE key (and contact_friction) makes a batch of the values asked for."""
-    text = _vehicle_b(small().replace("[2.01, 0.4]", "[2.4, 0.4]"), "unloading = 0.1",
-                      "unloading = 0.1\naxles_m = [0.8, 3.2]\ncg_from_front_m = 2.0\n"
-                      "tyres = { mu = 0.8, braking = 0.5, track_m = 1.5 }")
-    values = {"speed_kmh": [20, 40], "heading_deg": [179, 181], "yaw_rate_degps": [0, 10], "mass_kg": [900, 1100],
-              "yaw_inertia_kgm2": [1500, 2000], "front_stiffness_N_per_m": [6e5, 9e5], "unloading": [0.05, 0.2],
-              "length_m": [3.9, 4.1], "width_m": [1.6, 1.8], "corner_radius_m": [0.1, 0.3],
-              "cg_from_front_m": [1.9, 2.1], "tyres.mu": [0.5, 0.9], "tyres.braking": [0, 1]}
+    text = _vehicle_b(
+        small().replace("[2.01, 0.4]", "[2.4, 0.4]"),
+        "unloading = 0.1",
+        "unloading = 0.1\naxles_m = [0.8, 3.2]\ncg_from_front_m = 2.0\n"
+        "tyres = { mu = 0.8, braking = 0.5, track_m = 1.5 }",
+    )
+    values = {
+        "speed_kmh": [20, 40],
+        "heading_deg": [179, 181],
+        "yaw_rate_degps": [0, 10],
+        "mass_kg": [900, 1100],
+        "yaw_inertia_kgm2": [1500, 2000],
+        "front_stiffness_N_per_m": [6e5, 9e5],
+        "unloading": [0.05, 0.2],
+        "length_m": [3.9, 4.1],
+        "width_m": [1.6, 1.8],
+        "corner_radius_m": [0.1, 0.3],
+        "cg_from_front_m": [1.9, 2.1],
+        "tyres.mu": [0.5, 0.9],
+        "tyres.braking": [0, 1],
+    }
     assert set(values) == set(SWEEPABLE)
     for parameter, chosen in [*values.items(), ("contact_friction", [0.0, 0.5])]:
         target = "" if parameter == "contact_friction" else 'vehicle = "B"\n'
         path = tmp_path / f"{parameter}.toml"
-        path.write_text(text + f'[sweep]\n{target}parameter = "{parameter}"\nvalues = {chosen}\n', encoding="utf-8")
+        path.write_text(
+            text + f'[sweep]\n{target}parameter = "{parameter}"\nvalues = {chosen}\n', encoding="utf-8"
+        )
         sweep = load_scenario(path).sweep
         assert sweep.parameter == parameter and list(sweep.values) == chosen
         assert sweep.scenarios.initial_b.velocity.shape == (2, 2)
     # from/to/count: evenly spaced.
     path = tmp_path / "range.toml"
-    path.write_text(text + '[sweep]\nvehicle = "A"\nparameter = "speed_kmh"\nfrom = 10\nto = 100\ncount = 7\n',
-                    encoding="utf-8")
+    path.write_text(
+        text + '[sweep]\nvehicle = "A"\nparameter = "speed_kmh"\nfrom = 10\nto = 100\ncount = 7\n',
+        encoding="utf-8",
+    )
     assert list(load_scenario(path).sweep.values) == pytest.approx([10, 25, 40, 55, 70, 85, 100])
 
 

@@ -6,10 +6,10 @@ import functools
 import jax
 import jax.numpy as jnp
 import numpy as np
+import oracles
 import pytest
 from scipy.integrate import quad
 
-import oracles
 from jaxcrash.models import campbell, kelvin, mchenry
 
 
@@ -30,7 +30,9 @@ def evaluate(case, t):
 
 def characteristics_of(case):
     model, _, params, v0, mass = case
-    return {key: float(value) for key, value in jitted_characteristics(model)(params, v0=v0, mass=mass).items()}
+    return {
+        key: float(value) for key, value in jitted_characteristics(model)(params, v0=v0, mass=mass).items()
+    }
 
 
 def sample_times(ch, count=61):
@@ -72,7 +74,9 @@ def test_lumped_models_solve_their_equation_of_motion(ode_case):
     else:
         crush = v0 * np.sqrt(mass / params.k1)
         residual = np.clip(params.beta * (crush - params.x0), 0.0, crush)  # the constitutive law (3.42)
-        (x_ref, v_ref), t_end = oracles.mchenry_ode(params.k1, params.gamma**2 * params.k1, residual, mass, v0, t)
+        (x_ref, v_ref), t_end = oracles.mchenry_ode(
+            params.k1, params.gamma**2 * params.k1, residual, mass, v0, t
+        )
     x, v, _ = evaluate(ode_case, t)
     np.testing.assert_allclose(ch["t_end"], t_end, rtol=1e-9)
     np.testing.assert_allclose(v, v_ref, rtol=0, atol=1e-8 * v0)
@@ -92,8 +96,14 @@ def test_characteristics_identities(case):
     np.testing.assert_allclose(x_end, ch["residual_crush"], rtol=1e-10, atol=1e-12 * crush_scale)
     np.testing.assert_allclose(-v_end / v0, ch["restitution"], rtol=1e-10, atol=1e-12)
     np.testing.assert_allclose(v_end - v0, ch["delta_v"], rtol=1e-10)
-    impulse, _ = quad(lambda s: float(evaluate(case, np.array(s))[2]), 0.0, t_end,
-                      points=[ch["t_peak"], t_x], epsabs=1e-11, limit=200)
+    impulse, _ = quad(
+        lambda s: float(evaluate(case, np.array(s))[2]),
+        0.0,
+        t_end,
+        points=[ch["t_peak"], t_x],
+        epsabs=1e-11,
+        limit=200,
+    )
     np.testing.assert_allclose(impulse, ch["delta_v"], rtol=1e-8)
     dense = np.linspace(0.0, t_end, 20001)
     x, _, _ = evaluate(case, dense)

@@ -31,8 +31,14 @@ STEPS = 1200
 K_NODE = 4.0e5
 
 # 28 nodes on a sharp 4.0 × 1.6 m rectangle (spacing 0.4 m): five front-plane nodes.
-FLAT = {"length": 4.0, "width": 1.6, "mass": MASS, "n_nodes": 28, "corner_radius": 0.0,
-        "stiffness": {"front": (K_NODE, 2e5), "corner": (K_NODE, 2e5)}}
+FLAT = {
+    "length": 4.0,
+    "width": 1.6,
+    "mass": MASS,
+    "n_nodes": 28,
+    "corner_radius": 0.0,
+    "stiffness": {"front": (K_NODE, 2e5), "corner": (K_NODE, 2e5)},
+}
 
 
 def flat(unloading=1.0):
@@ -40,8 +46,16 @@ def flat(unloading=1.0):
 
 
 def car(unloading=0.49, n_nodes=40, mass=MASS):
-    return vehicle_from_dimensions(4.5, 1.8, mass=mass, corner_radius=0.3, n_nodes=n_nodes, unloading=unloading,
-                                   axles=(0.9, 3.6), front_stiffness=1.0e6)
+    return vehicle_from_dimensions(
+        4.5,
+        1.8,
+        mass=mass,
+        corner_radius=0.3,
+        n_nodes=n_nodes,
+        unloading=unloading,
+        axles=(0.9, 3.6),
+        front_stiffness=1.0e6,
+    )
 
 
 def head_on(vehicle_a, vehicle_b=None, *, speed=SPEED, gap=0.002, offset=0.0, angle=0.0, friction=0.0, **kw):
@@ -51,8 +65,11 @@ def head_on(vehicle_a, vehicle_b=None, *, speed=SPEED, gap=0.002, offset=0.0, an
     front_b = float(np.max(np.asarray(vehicle_b.nodes)[:, 0]))
     a = body(position=(-front_a - gap / 2, 0.0), velocity=(speed, 0.0))
     heading_b = np.pi + angle
-    b = body(position=(front_b * np.cos(angle) + gap / 2 + 0.5 * 1.8 * abs(np.sin(angle)), offset), heading=heading_b,
-             velocity=(-speed * np.cos(angle), -speed * np.sin(angle)))
+    b = body(
+        position=(front_b * np.cos(angle) + gap / 2 + 0.5 * 1.8 * abs(np.sin(angle)), offset),
+        heading=heading_b,
+        velocity=(-speed * np.cos(angle), -speed * np.sin(angle)),
+    )
     return scenario(vehicle_a, vehicle_b, a, b, contact_friction=friction, **kw)
 
 
@@ -82,7 +99,12 @@ def test_pair_pressure_solves_the_congruence():
         u1, u2 = rng.uniform(0.1, 1.0, 2)
         s1, s2 = rng.uniform(0, 0.2, 2) * rng.integers(0, 2, 2)
         h = rng.uniform(0, 0.6)
-        p, d1, d2 = (float(v) for v in pair_pressure(h, c_node=c1, set_node=s1, u_node=u1, c_partner=c2, set_partner=s2, u_partner=u2))
+        p, d1, d2 = (
+            float(v)
+            for v in pair_pressure(
+                h, c_node=c1, set_node=s1, u_node=u1, c_partner=c2, set_partner=s2, u_partner=u2
+            )
+        )
         if h <= s1 + s2:
             assert p == 0.0
             continue
@@ -98,12 +120,12 @@ def test_pair_pressure_solves_the_congruence():
 def test_in_or_on_matches_matplotlib_and_takes_the_boundary():
     from matplotlib.path import Path
 
-
     rng = np.random.default_rng(7)
     polygon = np.asarray(car().nodes)
     points = rng.uniform(-2.6, 2.6, size=(3000, 2))
-    np.testing.assert_array_equal(np.asarray(in_or_on(jnp.asarray(points), jnp.asarray(polygon))),
-                                  Path(polygon).contains_points(points))
+    np.testing.assert_array_equal(
+        np.asarray(in_or_on(jnp.asarray(points), jnp.asarray(polygon))), Path(polygon).contains_points(points)
+    )
     on = 0.5 * (polygon + np.roll(polygon, -1, axis=0))  # edge midpoints, and the nodes themselves
     assert np.all(np.asarray(in_or_on(jnp.asarray(np.concatenate([on, polygon])), jnp.asarray(polygon))))
 
@@ -114,7 +136,9 @@ def test_in_or_on_counts_a_ray_through_a_vertex_once():
     head-on run: A's front (the flat car turned by ~1e-16 rad, shifted by ~1e-17 m, as rounding
     leaves it mid-impact) and B's front nodes 0.16 m behind it, level with A's front nodes."""
     # Recorded: A's front nodes 27, 0, 1 and B's front-centre node, one step before it fell "outside".
-    polygon = np.array([[1.0, -0.39999999999999947], [1.0, 1.9454913634799818e-16], [1.0, 0.4], [-1.0, 0.4], [-1.0, -0.4]])
+    polygon = np.array(
+        [[1.0, -0.39999999999999947], [1.0, 1.9454913634799818e-16], [1.0, 0.4], [-1.0, 0.4], [-1.0, -0.4]]
+    )
     assert polygon[0, 1] + (polygon[1, 1] - polygon[0, 1]) != polygon[1, 1]  # a_y + e_y rounds away from b_y
     recorded = np.array([[0.0, 2.162180761087577e-16], [0.0, 1.9454913634799818e-16]])
     assert np.all(np.asarray(in_or_on(jnp.asarray(recorded), jnp.asarray(polygon))))
@@ -175,7 +199,9 @@ def test_head_on_bilinear_restitution_is_sqrt_u(unloading):
     np.testing.assert_allclose(np.asarray(run.max_deflection)[:, front], crush, rtol=2e-3)
     np.testing.assert_allclose(np.asarray(run.residual_crush)[:, front], (1 - unloading) * crush, rtol=2e-3)
     ke0 = MASS * SPEED**2
-    np.testing.assert_allclose(run.absorbed_energy[-1] - run.recovered_energy[-1], (1 - unloading) * ke0, rtol=2e-3)
+    np.testing.assert_allclose(
+        run.absorbed_energy[-1] - run.recovered_energy[-1], (1 - unloading) * ke0, rtol=2e-3
+    )
 
 
 def test_against_a_heavy_stiff_partner_is_the_barrier_run():
@@ -184,13 +210,21 @@ def test_against_a_heavy_stiff_partner_is_the_barrier_run():
     angle within 10 %, as the barrier model keeps each spring's direction at the initial heading
     while the car here turns by ~0.1 rad during the contact."""
     vehicle = car()
-    wall = vehicle_from_dimensions(2.0, 8.0, mass=1.5e9, n_nodes=40, stiffness={c: (1e8, 1e8) for c in ("front", "side", "rear", "corner")})
+    wall = vehicle_from_dimensions(
+        2.0,
+        8.0,
+        mass=1.5e9,
+        n_nodes=40,
+        stiffness={c: (1e8, 1e8) for c in ("front", "side", "rear", "corner")},
+    )
     for heading, tolerance in ((0.0, 0.01), (0.25, 0.1)):
         front = float(np.max(np.asarray(vehicle.nodes) @ np.array([np.cos(heading), -np.sin(heading)])))
         a = body(position=(-front - 0.001, 0.0), heading=heading, velocity=(SPEED, 0.0))
         b = body(position=(1.0, 0.0), heading=np.pi)
         run = simulate(scenario(vehicle, wall, a, b), dt=DT, steps=STEPS)
-        wall_run = simulate_barrier(vehicle, speed=SPEED, dt=DT, steps=STEPS, heading=heading, initial_gap=0.001)
+        wall_run = simulate_barrier(
+            vehicle, speed=SPEED, dt=DT, steps=STEPS, heading=heading, initial_gap=0.001
+        )
         np.testing.assert_allclose(run.delta_v[0], wall_run.delta_v, rtol=tolerance, atol=1e-3 * SPEED)
         np.testing.assert_allclose(run.delta_omega[0], wall_run.delta_omega, rtol=tolerance, atol=1e-9)
         peak = -float(np.min(run.acceleration[:, 0, 0]))
@@ -205,8 +239,12 @@ def oblique(friction=0.3, tyres=False, n_nodes=40, dt=DT, steps=STEPS):
     vehicle_b = car(0.3, n_nodes, mass=1200.0)
     kw = {}
     if tyres:
-        kw = {"tyres_a": tyres_at_axles(mass=MASS, cg_from_front=2.25, axles=(0.9, 3.6), track=1.55, braking=1.0),
-              "tyres_b": tyres_at_axles(mass=1200.0, cg_from_front=2.25, axles=(0.9, 3.6), track=1.55, mu=0.7)}
+        kw = {
+            "tyres_a": tyres_at_axles(
+                mass=MASS, cg_from_front=2.25, axles=(0.9, 3.6), track=1.55, braking=1.0
+            ),
+            "tyres_b": tyres_at_axles(mass=1200.0, cg_from_front=2.25, axles=(0.9, 3.6), track=1.55, mu=0.7),
+        }
     return head_on(vehicle_a, vehicle_b, offset=0.6, angle=0.35, friction=friction, **kw)
 
 
@@ -240,7 +278,9 @@ def test_tyres_take_momentum_out():
     run = simulate(sc, dt=DT, steps=STEPS)
     p, _ = momentum(run, sc)
     lost = np.linalg.norm(p[-1] - p[0])
-    bound = float(jnp.sum(sc.tyres_a.mu * sc.tyres_a.normal_load) + jnp.sum(sc.tyres_b.mu * sc.tyres_b.normal_load))
+    bound = float(
+        jnp.sum(sc.tyres_a.mu * sc.tyres_a.normal_load) + jnp.sum(sc.tyres_b.mu * sc.tyres_b.normal_load)
+    )
     duration = float(run.time[-1])
     assert 0.3 * bound * duration < lost <= bound * duration * 1.0001
 
@@ -265,7 +305,8 @@ def test_mirror_image_mirrors_the_run():
     sc = sc._replace(vehicle_a=lopsided_a)
     flip = np.array([1.0, -1.0])
     mirror = sc._replace(
-        vehicle_a=mirrored(sc.vehicle_a), vehicle_b=mirrored(sc.vehicle_b),
+        vehicle_a=mirrored(sc.vehicle_a),
+        vehicle_b=mirrored(sc.vehicle_b),
         initial_a=body(sc.initial_a.position * flip, -sc.initial_a.heading, sc.initial_a.velocity * flip),
         initial_b=body(sc.initial_b.position * flip, -sc.initial_b.heading, sc.initial_b.velocity * flip),
     )
@@ -280,14 +321,19 @@ def test_mirror_image_mirrors_the_run():
 def test_refining_dt_and_nodes_converges():
     """An offset oblique impact: ΔV and Δω settle as Δt halves and as the contours are refined
     (node stiffness per metre of contour, so the structure stays the same)."""
+
     def offset_oblique(n_nodes):
-        return head_on(car(0.49, n_nodes), car(0.3, n_nodes, mass=1200.0), offset=0.7, angle=0.2, friction=0.3)
+        return head_on(
+            car(0.49, n_nodes), car(0.3, n_nodes, mass=1200.0), offset=0.7, angle=0.2, friction=0.3
+        )
 
     def outcome(run):
         assert np.isfinite(float(run.end_time))  # the impact is over
         return np.concatenate([np.asarray(run.delta_v).ravel(), np.asarray(run.delta_omega)])
 
-    by_dt = [outcome(simulate(offset_oblique(40), dt=dt, steps=int(0.25 / dt))) for dt in (1e-4, 5e-5, 2.5e-5)]
+    by_dt = [
+        outcome(simulate(offset_oblique(40), dt=dt, steps=int(0.25 / dt))) for dt in (1e-4, 5e-5, 2.5e-5)
+    ]
     coarse, fine = np.max(np.abs(by_dt[1] - by_dt[0])), np.max(np.abs(by_dt[2] - by_dt[1]))
     assert fine < 0.8 * coarse and fine < 1e-4 * 2 * SPEED
     by_nodes = [outcome(simulate(offset_oblique(n), dt=5e-5, steps=5000)) for n in (40, 80, 160)]
@@ -310,7 +356,9 @@ def test_gradients_agree_with_finite_differences():
 
     def delta_v(stiffness_scale, mass_b, speed, heading_b):
         sc = base._replace(
-            vehicle_a=base.vehicle_a._replace(k_long=jnp.where(front, stiffness_scale, 1.0) * base.vehicle_a.k_long),
+            vehicle_a=base.vehicle_a._replace(
+                k_long=jnp.where(front, stiffness_scale, 1.0) * base.vehicle_a.k_long
+            ),
             vehicle_b=base.vehicle_b._replace(mass=mass_b),
             initial_a=base.initial_a._replace(velocity=jnp.stack([speed, 0.0])),
             initial_b=base.initial_b._replace(heading=heading_b),
@@ -337,7 +385,9 @@ def test_vmap_over_256_speeds_and_angles_matches_single_runs():
     base = head_on(vehicle, offset=0.5, friction=0.2)
 
     def run(speed, angle):
-        b = base.initial_b._replace(heading=jnp.pi + angle, velocity=-speed * jnp.stack([jnp.cos(angle), jnp.sin(angle)]))
+        b = base.initial_b._replace(
+            heading=jnp.pi + angle, velocity=-speed * jnp.stack([jnp.cos(angle), jnp.sin(angle)])
+        )
         b = b._replace(position=base.initial_b.position + jnp.stack([0.9 * jnp.abs(jnp.sin(angle)), 0.0]))
         return simulate(base._replace(initial_b=b), dt=2e-4, steps=500)
 
@@ -358,14 +408,22 @@ def test_point_acceleration_is_the_rigid_body_kinematics():
     point = np.array([1.2, 0.4])  # a crossmember accelerometer ahead of the CG
     local = np.asarray(point_acceleration(run, 0, point))
     theta = np.asarray(run.heading[:, 0])
-    rotation = np.stack([np.stack([np.cos(theta), -np.sin(theta)], -1), np.stack([np.sin(theta), np.cos(theta)], -1)], -2)
+    rotation = np.stack(
+        [np.stack([np.cos(theta), -np.sin(theta)], -1), np.stack([np.sin(theta), np.cos(theta)], -1)], -2
+    )
     track = np.asarray(run.position[:, 0]) + rotation @ point
     second = (track[2:] - 2 * track[1:-1] + track[:-2]) / DT**2
     expected = np.einsum("tji,tj->ti", rotation[1:-1], second)  # into the vehicle frame
-    contact = np.asarray(run.in_contact)[1:-1] & np.asarray(run.in_contact)[2:] & np.asarray(run.in_contact)[:-2]
+    contact = (
+        np.asarray(run.in_contact)[1:-1] & np.asarray(run.in_contact)[2:] & np.asarray(run.in_contact)[:-2]
+    )
     scale = np.max(np.abs(expected[contact]))
     assert np.max(np.abs(local[1:-1][contact] - expected[contact])) < 0.05 * scale
-    np.testing.assert_allclose(point_acceleration(run, 0, [0.0, 0.0]), np.einsum("tji,tj->ti", rotation, np.asarray(run.acceleration[:, 0])), atol=1e-9)
+    np.testing.assert_allclose(
+        point_acceleration(run, 0, [0.0, 0.0]),
+        np.einsum("tji,tj->ti", rotation, np.asarray(run.acceleration[:, 0])),
+        atol=1e-9,
+    )
 
 
 def test_deformed_contours_and_residual_crush():
@@ -378,7 +436,11 @@ def test_deformed_contours_and_residual_crush():
     # At peak the deformed fronts meet: congruence (3.159).
     np.testing.assert_allclose(np.asarray(a)[front, 0], np.asarray(b)[front, 0], atol=1e-9)
     final = np.asarray(deformed_contour(sc.vehicle_a, run, 0))
-    np.testing.assert_allclose(final[front, 0] - float(run.position[-1, 0, 0]), 2.0 - np.asarray(run.residual_crush[0])[front], atol=1e-9)
+    np.testing.assert_allclose(
+        final[front, 0] - float(run.position[-1, 0, 0]),
+        2.0 - np.asarray(run.residual_crush[0])[front],
+        atol=1e-9,
+    )
     with pytest.raises(ContourError, match="record_nodes"):
         deformed_contour(sc.vehicle_a, simulate(sc, dt=DT, steps=STEPS), 0, 10)
 

@@ -30,7 +30,9 @@ FLAT = {"length": 4.0, "width": 1.6, "mass": MASS, "n_nodes": 28, "corner_radius
 
 
 def flat_vehicle(unloading=1.0):
-    return vehicle_from_dimensions(**FLAT, stiffness={"front": (K_NODE, 2e5), "corner": (K_NODE, 2e5)}, unloading=unloading)
+    return vehicle_from_dimensions(
+        **FLAT, stiffness={"front": (K_NODE, 2e5), "corner": (K_NODE, 2e5)}, unloading=unloading
+    )
 
 
 def front_plane(vehicle):
@@ -43,7 +45,9 @@ def front_stiffness(vehicle):
 
 
 def rounded_vehicle(unloading=0.49):
-    return vehicle_from_dimensions(4.5, 1.8, mass=MASS, corner_radius=0.3, n_nodes=50, unloading=unloading, axles=(0.9, 3.6))
+    return vehicle_from_dimensions(
+        4.5, 1.8, mass=MASS, corner_radius=0.3, n_nodes=50, unloading=unloading, axles=(0.9, 3.6)
+    )
 
 
 def contact_duration(run):
@@ -133,7 +137,11 @@ def test_full_width_frontal_elastic_is_the_campbell_half_sine():
     crush = np.asarray(run.position[:, 0] - run.position[0, 0])[loading]
     assert np.max(np.abs(a[loading] - np.asarray(a_c))) < 1e-4 * peak
     assert np.max(np.abs(crush - np.asarray(x_c))) < 1e-3 * SPEED / omega
-    np.testing.assert_allclose(run.max_deflection[front_plane(vehicle)], campbell.characteristics(campbell.Params(k=k), v0=SPEED, mass=MASS)["dynamic_crush"], rtol=1e-4)
+    np.testing.assert_allclose(
+        run.max_deflection[front_plane(vehicle)],
+        campbell.characteristics(campbell.Params(k=k), v0=SPEED, mass=MASS)["dynamic_crush"],
+        rtol=1e-4,
+    )
     np.testing.assert_allclose(run.residual_crush, 0.0, atol=1e-12)
     assert not np.any(np.asarray(run.max_deflection)[~front_plane(vehicle)])
     np.testing.assert_allclose(run.yaw_rate, 0.0, atol=1e-12)  # symmetric frontal: no yaw
@@ -149,7 +157,9 @@ def test_bilinear_unloading_restitution(unloading):
     epsilon = -float(run.velocity[-1, 0]) / SPEED
     np.testing.assert_allclose(epsilon, np.sqrt(unloading), rtol=1e-4)
     np.testing.assert_allclose(run.delta_v[0], -SPEED * (1 + np.sqrt(unloading)), rtol=1e-3)
-    np.testing.assert_allclose(contact_duration(run), 0.5 * np.pi / omega * (1 + np.sqrt(unloading)), rtol=3e-3)
+    np.testing.assert_allclose(
+        contact_duration(run), 0.5 * np.pi / omega * (1 + np.sqrt(unloading)), rtol=3e-3
+    )
     crush = SPEED / omega
     np.testing.assert_allclose(run.max_deflection[front_plane(vehicle)], crush, rtol=1e-4)
     np.testing.assert_allclose(run.residual_crush[front_plane(vehicle)], (1 - unloading) * crush, rtol=1e-4)
@@ -163,7 +173,9 @@ def test_energy_balance_and_impulse():
     ke0 = 0.5 * MASS * SPEED**2
     errors = []
     for dt in (2e-4, 1e-4):
-        run = simulate_barrier(vehicle, speed=SPEED, dt=dt, steps=int(0.2 / dt), heading=0.35, initial_gap=0.05)
+        run = simulate_barrier(
+            vehicle, speed=SPEED, dt=dt, steps=int(0.2 / dt), heading=0.35, initial_gap=0.05
+        )
         errors.append(float(np.max(np.abs(energy_error(run)))) / ke0)
         assert float(run.absorbed_energy[-1]) > 0.1 * ke0 and abs(float(run.delta_omega)) > 0.1
         impulse = np.trapezoid(np.asarray(run.contact_force), dx=dt, axis=0)
@@ -189,8 +201,13 @@ def test_convergence_as_dt_halves():
 def test_mirror_symmetry():
     """y → −y: the same x-motion, opposite y-motion and yaw (symmetric car at ±ψ, and a lopsided
     polygon against its mirror image)."""
-    lopsided = vehicle_from_polygon([[2.2, 0.9], [-2.0, 0.8], [-2.1, -0.9], [1.6, -0.85], [2.3, -0.2]], mass=MASS, unloading=0.5)
-    for vehicle, other, heading in ((rounded_vehicle(), rounded_vehicle(), 0.3), (lopsided, mirrored(lopsided), 0.1)):
+    lopsided = vehicle_from_polygon(
+        [[2.2, 0.9], [-2.0, 0.8], [-2.1, -0.9], [1.6, -0.85], [2.3, -0.2]], mass=MASS, unloading=0.5
+    )
+    for vehicle, other, heading in (
+        (rounded_vehicle(), rounded_vehicle(), 0.3),
+        (lopsided, mirrored(lopsided), 0.1),
+    ):
         a = simulate_barrier(vehicle, speed=SPEED, dt=1e-4, steps=1000, heading=heading)
         b = simulate_barrier(other, speed=SPEED, dt=1e-4, steps=1000, heading=-heading)
         assert float(jnp.max(jnp.abs(a.yaw_rate))) > 0.1
@@ -214,8 +231,10 @@ def test_gradients_agree_with_finite_differences():
     args = (1.3, SPEED)
     grads = jax.grad(delta_vx, argnums=(0, 1))(*args)
     for i, h in ((0, 1e-5), (1, 1e-5)):
-        up = list(args); down = list(args)
-        up[i] += h; down[i] -= h
+        up = list(args)
+        down = list(args)
+        up[i] += h
+        down[i] -= h
         fd = (delta_vx(*up) - delta_vx(*down)) / (2 * h)
         np.testing.assert_allclose(grads[i], fd, rtol=2e-3, atol=1e-6 * SPEED)
     assert abs(float(grads[0])) > 1e-2 and abs(float(grads[1])) > 1e-2  # not a trivial zero
@@ -247,7 +266,9 @@ def test_vmap_over_256_speeds_matches_a_loop():
 
 
 def test_float32_follows_the_inputs():
-    vehicle = jax.tree_util.tree_map(lambda a: a.astype(jnp.float32) if a.dtype == jnp.float64 else a, flat_vehicle(0.49))
+    vehicle = jax.tree_util.tree_map(
+        lambda a: a.astype(jnp.float32) if a.dtype == jnp.float64 else a, flat_vehicle(0.49)
+    )
     run = simulate_barrier(vehicle, speed=jnp.float32(SPEED), dt=jnp.float32(1e-4), steps=1200)
     assert run.velocity.dtype == jnp.float32
     np.testing.assert_allclose(-float(run.velocity[-1, 0]) / SPEED, 0.7, rtol=5e-3)

@@ -34,8 +34,13 @@ def header(folder) -> dict:
     fields = lines[start + 1].split("|")
     assert fields[0] == "1" and len(fields) >= 80
     mm = lambda i: float(fields[i]) / 1000.0
-    return {"mass_kg": float(fields[VEHTWT]), "wheelbase_m": mm(WHLBAS), "length_m": mm(VEHLEN),
-            "width_m": mm(VEHWID), "cg_behind_front_axle_m": mm(VEHCG)}
+    return {
+        "mass_kg": float(fields[VEHTWT]),
+        "wheelbase_m": mm(WHLBAS),
+        "length_m": mm(VEHLEN),
+        "width_m": mm(VEHWID),
+        "cg_behind_front_axle_m": mm(VEHCG),
+    }
 
 
 @pytest.fixture(scope="module")
@@ -56,7 +61,9 @@ def extent(vehicle) -> np.ndarray:
 def test_header_values_are_the_camry(header):
     # guards the independent parse itself against the data README's figures
     assert header["mass_kg"] == 1719.0
-    assert (header["length_m"], header["width_m"], header["wheelbase_m"]) == pytest.approx((4.896, 1.837, 2.825))
+    assert (header["length_m"], header["width_m"], header["wheelbase_m"]) == pytest.approx(
+        (4.896, 1.837, 2.825)
+    )
 
 
 def test_dimensions_and_mass_equal_the_header(built, header):
@@ -69,7 +76,11 @@ def test_dimensions_and_mass_equal_the_header(built, header):
     assert info["cg_behind_front_axle_m"] == pytest.approx(header["cg_behind_front_axle_m"], abs=1e-12)
     assert info["test"] == "v10146.EV5" and info["test_id"] == 10146 and info["vehicle_number"] == 1
     src = info["source"]
-    assert (src["length_m"], src["width_m"], src["mass_kg"]) == ("header VEHLEN", "header VEHWID", "header VEHTWT")
+    assert (src["length_m"], src["width_m"], src["mass_kg"]) == (
+        "header VEHLEN",
+        "header VEHWID",
+        "header VEHTWT",
+    )
     assert src["wheelbase_m"] == "header WHLBAS" and src["cg_behind_front_axle_m"] == "header VEHCG"
     assert info["track_m"] is None  # EV5 has no track width
     L, W, m = header["length_m"], header["width_m"], header["mass_kg"]
@@ -103,8 +114,9 @@ def test_axles_from_overhang_and_wheelbase(built, header):
 
 
 def test_overrides_replace_header_values(camry, header):
-    vehicle, info = vehicle_from_test(camry, length_m=5.0, width_m=1.9, mass_kg=1500.0,
-                                      front_overhang_m=0.95, n_nodes=40, corner_radius=0.2)
+    vehicle, info = vehicle_from_test(
+        camry, length_m=5.0, width_m=1.9, mass_kg=1500.0, front_overhang_m=0.95, n_nodes=40, corner_radius=0.2
+    )
     assert float(vehicle.mass) == 1500.0 and vehicle.n_nodes == 40
     np.testing.assert_allclose(extent(vehicle), [5.0, 1.9], atol=1e-12)
     assert info["axles_m"] == pytest.approx((0.95, 0.95 + header["wheelbase_m"]), abs=1e-12)
@@ -131,9 +143,14 @@ def test_cg_rule(camry, header):
     assert info["cg_behind_front_axle_m"] == pytest.approx(2.0 - overhang, abs=1e-12)
 
 
-@pytest.mark.parametrize("attr, key, code", [("length_m", "length_m", "VEHLEN"),
-                                             ("width_m", "width_m", "VEHWID"),
-                                             ("test_mass_kg", "mass_kg", "VEHTWT")])
+@pytest.mark.parametrize(
+    "attr, key, code",
+    [
+        ("length_m", "length_m", "VEHLEN"),
+        ("width_m", "width_m", "VEHWID"),
+        ("test_mass_kg", "mass_kg", "VEHTWT"),
+    ],
+)
 def test_missing_field_names_file_and_field(camry, attr, key, code):
     record = dataclasses.replace(camry.vehicles[0], **{attr: None})
     stripped = dataclasses.replace(camry, vehicles=(record,))
@@ -163,8 +180,9 @@ def test_bad_input(camry):
 
 def test_path_and_layering(folder, built):
     _, info = vehicle_from_test(folder)
-    assert {k: v for k, v in info.items() if k != "yaw_inertia_kgm2"} == \
-        {k: v for k, v in built[1].items() if k != "yaw_inertia_kgm2"}
+    assert {k: v for k, v in info.items() if k != "yaw_inertia_kgm2"} == {
+        k: v for k, v in built[1].items() if k != "yaw_inertia_kgm2"
+    }
     assert from_test_module.__doc__.startswith("Contour layer: ")
     io_dir = Path(from_test_module.__file__).resolve().parents[1] / "io"
     assert not any("contour" in p.read_text() for p in io_dir.glob("*.py"))

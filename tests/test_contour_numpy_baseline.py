@@ -12,10 +12,20 @@ import jax
 import numpy as np
 import pytest
 
-from jaxcrash.contour import body, collision, scenario, simulate, tyres, tyres_at_axles, vehicle_from_dimensions
+from jaxcrash.contour import (
+    body,
+    collision,
+    scenario,
+    simulate,
+    tyres,
+    tyres_at_axles,
+    vehicle_from_dimensions,
+)
 
 # Loaded from its file, so that benchmarks/ (models.py, fit.py, contour.py) stays off sys.path.
-_SPEC = importlib.util.spec_from_file_location("contour_numpy", Path(__file__).resolve().parents[1] / "benchmarks" / "contour_numpy.py")
+_SPEC = importlib.util.spec_from_file_location(
+    "contour_numpy", Path(__file__).resolve().parents[1] / "benchmarks" / "contour_numpy.py"
+)
 contour_numpy = importlib.util.module_from_spec(_SPEC)
 _SPEC.loader.exec_module(contour_numpy)
 
@@ -26,29 +36,54 @@ RTOL = 1e-9
 
 
 def car(unloading=0.49):
-    return vehicle_from_dimensions(LENGTH, WIDTH, mass=MASS, corner_radius=0.3, n_nodes=50, unloading=unloading,
-                                   axles=AXLES, front_stiffness=1.0e6)
+    return vehicle_from_dimensions(
+        LENGTH,
+        WIDTH,
+        mass=MASS,
+        corner_radius=0.3,
+        n_nodes=50,
+        unloading=unloading,
+        axles=AXLES,
+        front_stiffness=1.0e6,
+    )
 
 
 def car_tyres(mu=0.8, braking=0.0):
-    return tyres_at_axles(mass=MASS, cg_from_front=LENGTH / 2, axles=AXLES, track=1.55, mu=mu, braking=braking)
+    return tyres_at_axles(
+        mass=MASS, cg_from_front=LENGTH / 2, axles=AXLES, track=1.55, mu=mu, braking=braking
+    )
 
 
 def head_on_identical():
     v = car()
     gap = 0.002
-    return scenario(v, v, body((-LENGTH / 2 - gap / 2, 0.0), 0.0, (10.0, 0.0)),
-                    body((LENGTH / 2 + gap / 2, 0.0), np.pi, (-10.0, 0.0)))
+    return scenario(
+        v,
+        v,
+        body((-LENGTH / 2 - gap / 2, 0.0), 0.0, (10.0, 0.0)),
+        body((LENGTH / 2 + gap / 2, 0.0), np.pi, (-10.0, 0.0)),
+    )
 
 
 def oblique_offset():
     """B 0.35 rad off head-on and 0.6 m to the side, both braking on tyres, contact friction 0.3."""
     angle = 0.35
     a = body((-LENGTH / 2, 0.0), 0.0, (12.0, 0.0))
-    b = body((LENGTH / 2 * np.cos(angle) + 0.5 * WIDTH * np.sin(angle) + 0.02, 0.6), np.pi + angle,
-             (-12.0 * np.cos(angle), -12.0 * np.sin(angle)), yaw_rate=0.1)
-    return scenario(car(), car(0.36), a, b, tyres_a=car_tyres(braking=0.5), tyres_b=car_tyres(braking=1.0),
-                    contact_friction=0.3)
+    b = body(
+        (LENGTH / 2 * np.cos(angle) + 0.5 * WIDTH * np.sin(angle) + 0.02, 0.6),
+        np.pi + angle,
+        (-12.0 * np.cos(angle), -12.0 * np.sin(angle)),
+        yaw_rate=0.1,
+    )
+    return scenario(
+        car(),
+        car(0.36),
+        a,
+        b,
+        tyres_a=car_tyres(braking=0.5),
+        tyres_b=car_tyres(braking=1.0),
+        contact_friction=0.3,
+    )
 
 
 def side_impact():
@@ -95,7 +130,12 @@ def test_numpy_baseline_is_the_jax_step(name):
     np.testing.assert_allclose(base.yaw_rate, yaw, rtol=RTOL, atol=RTOL * max(np.max(np.abs(yaw)), 1e-3))
     energy = float(np.max(np.asarray(run.kinetic_energy)))
     for field in ("absorbed_energy", "recovered_energy", "friction_energy", "tyre_energy", "stored_energy"):
-        np.testing.assert_allclose(getattr(base, field), np.asarray(getattr(run, field)), rtol=RTOL, atol=RTOL * energy,
-                                   err_msg=field)
+        np.testing.assert_allclose(
+            getattr(base, field),
+            np.asarray(getattr(run, field)),
+            rtol=RTOL,
+            atol=RTOL * energy,
+            err_msg=field,
+        )
     crush = np.asarray(run.max_deflection)
     np.testing.assert_allclose(base.max_deflection, crush, rtol=RTOL, atol=RTOL * np.max(crush))

@@ -11,31 +11,58 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from reader_errors import check_error
 
 from jaxcrash.io import DataError, read_csv, read_test
-
-from reader_errors import check_error
 
 G = 9.80665  # m/s² per g (independent of jaxcrash.units)
 KMH = 1.0 / 3.6
 
 #: unit as written → (factor to SI, SI unit, quantity)
-UNITS = {"g": (G, "m/s^2", "acceleration"), "m/s^2": (1.0, "m/s^2", "acceleration"),
-         "m/s**2": (1.0, "m/s^2", "acceleration"), "N": (1.0, "N", "force"),
-         "kN": (1e3, "N", "force"), "mm": (1e-3, "m", "displacement"), "m": (1.0, "m", "displacement"),
-         "m/s": (1.0, "m/s", "velocity"), "km/h": (KMH, "m/s", "velocity")}
+UNITS = {
+    "g": (G, "m/s^2", "acceleration"),
+    "m/s^2": (1.0, "m/s^2", "acceleration"),
+    "m/s**2": (1.0, "m/s^2", "acceleration"),
+    "N": (1.0, "N", "force"),
+    "kN": (1e3, "N", "force"),
+    "mm": (1e-3, "m", "displacement"),
+    "m": (1.0, "m", "displacement"),
+    "m/s": (1.0, "m/s", "velocity"),
+    "km/h": (KMH, "m/s", "velocity"),
+}
 RATES = (10_000.0, 12_500.0, 20_000.0)
 DELIMS = {"comma": ",", "semicolon": ";", "tab": "\t", "space": " "}
 
 
-def make_spec(n_channels=2, rate=10_000.0, k0=0, n=20, seed=0, time_ms=False,
-              delim="comma", header="paren", crlf=False, comments=False):
+def make_spec(
+    n_channels=2,
+    rate=10_000.0,
+    k0=0,
+    n=20,
+    seed=0,
+    time_ms=False,
+    delim="comma",
+    header="paren",
+    crlf=False,
+    comments=False,
+):
     rng = np.random.default_rng(seed)
     names = [f"ch_{c}" for c in range(1, n_channels + 1)]
     units = [list(UNITS)[int(rng.integers(len(UNITS)))] for _ in names]
     values = rng.normal(0, 30, (n, n_channels))
-    return dict(names=names, units=units, rate=rate, k0=k0, n=n, values=values, time_ms=time_ms,
-                delim=delim, header=header, crlf=crlf, comments=comments)
+    return dict(
+        names=names,
+        units=units,
+        rate=rate,
+        k0=k0,
+        n=n,
+        values=values,
+        time_ms=time_ms,
+        delim=delim,
+        header=header,
+        crlf=crlf,
+        comments=comments,
+    )
 
 
 def render(spec) -> bytes:
@@ -82,11 +109,18 @@ def options(spec) -> dict:
 
 
 specs = st.builds(
-    make_spec, n_channels=st.integers(1, 5), rate=st.sampled_from(RATES), k0=st.integers(-300, 10),
-    n=st.integers(2, 60), seed=st.integers(0, 2**31 - 1), time_ms=st.booleans(),
+    make_spec,
+    n_channels=st.integers(1, 5),
+    rate=st.sampled_from(RATES),
+    k0=st.integers(-300, 10),
+    n=st.integers(2, 60),
+    seed=st.integers(0, 2**31 - 1),
+    time_ms=st.booleans(),
     delim=st.sampled_from(sorted(DELIMS)),
     header=st.sampled_from(["paren", "bracket", "units_row", "suffix", "user", "none"]),
-    crlf=st.booleans(), comments=st.booleans())
+    crlf=st.booleans(),
+    comments=st.booleans(),
+)
 FAST = settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
 
@@ -126,11 +160,21 @@ def test_generated_round_trip(spec, suffix):
 
 
 @settings(max_examples=25, deadline=None)
-@given(unit=st.sampled_from(sorted(UNITS)), time_unit=st.sampled_from(["s", "ms", "us"]),
-       n=st.integers(2, 30))
+@given(
+    unit=st.sampled_from(sorted(UNITS)), time_unit=st.sampled_from(["s", "ms", "us"]), n=st.integers(2, 30)
+)
 def test_unit_conversion(unit, time_unit, n):
-    factor = {"g": 9.80665, "m/s^2": 1, "m/s**2": 1, "N": 1, "kN": 1000, "mm": 0.001, "m": 1,
-              "m/s": 1, "km/h": 1000 / 3600}[unit]
+    factor = {
+        "g": 9.80665,
+        "m/s^2": 1,
+        "m/s**2": 1,
+        "N": 1,
+        "kN": 1000,
+        "mm": 0.001,
+        "m": 1,
+        "m/s": 1,
+        "km/h": 1000 / 3600,
+    }[unit]
     t_factor = {"s": 1.0, "ms": 1e-3, "us": 1e-6}[time_unit]
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "u.csv"
@@ -166,8 +210,7 @@ def test_caller_units_win_and_forms(tmp_path):
 
 def test_whitespace_header_and_quotes(tmp_path):
     path = tmp_path / "w.dat"
-    path.write_text("# lab export\ntime (s)   accel_x (g)   force [kN]\n"
-                    "0.0 1 2\n0.0001 2 3\n0.0002 3 4\n")
+    path.write_text("# lab export\ntime (s)   accel_x (g)   force [kN]\n0.0 1 2\n0.0001 2 3\n0.0002 3 4\n")
     test = read_csv(path)
     assert [ch.name for ch in test.channels] == ["accel_x", "force"]
     assert test.trace(2).values[-1] == 4000.0 and test.comment == "lab export"
@@ -212,8 +255,14 @@ def test_read_test_rejects_unknown(tmp_path):
 
 # --------------------------------------------------------------------------- malformed input
 
-GOOD = ["# header comment", "time (s), a (g), f (kN)", "0.0000, 1.0, 2.0", "0.0001, 1.5, 2.5",
-        "0.0002, 2.0, 3.0", "0.0003, 2.5, 3.5"]
+GOOD = [
+    "# header comment",
+    "time (s), a (g), f (kN)",
+    "0.0000, 1.0, 2.0",
+    "0.0001, 1.5, 2.5",
+    "0.0002, 2.0, 3.0",
+    "0.0003, 2.5, 3.5",
+]
 
 #: kind → (lines, expected line (None: none, True: any), text in message, options)
 BAD = {
@@ -222,8 +271,12 @@ BAD = {
     "only_comments": (["# one", "# two"], 2, "no data rows", {}),
     "header_only": (GOOD[:2], 2, "no data rows", {}),
     "one_row": (GOOD[:3], 3, "only one data row", {}),
-    "non_numeric": (GOOD[:4] + ["0.0002, abc, 3.0"] + GOOD[5:], 5,
-                    "non-numeric sample 'abc' in column 2 (a)", {}),
+    "non_numeric": (
+        GOOD[:4] + ["0.0002, abc, 3.0"] + GOOD[5:],
+        5,
+        "non-numeric sample 'abc' in column 2 (a)",
+        {},
+    ),
     "nan": (GOOD[:3] + ["0.0001, 1.5, nan"] + GOOD[4:], 4, "NaN sample in column 3 (f)", {}),
     "inf": (GOOD[:3] + ["0.0001, inf, 1"] + GOOD[4:], 4, "infinite sample in column 2 (a)", {}),
     "empty_cell": (GOOD[:3] + ["0.0001, , 1"] + GOOD[4:], 4, "empty sample in column 2 (a)", {}),
@@ -233,8 +286,12 @@ BAD = {
     "repeated_time": (GOOD[:4] + ["0.0001, 9, 9"] + GOOD[5:], 5, "time not increasing", {}),
     "irregular": (GOOD[:4] + ["0.00025, 2.0, 3.0"] + GOOD[5:], 5, "irregular time", {}),
     "missing_sample": (GOOD[:4] + GOOD[5:] + ["0.0004, 1, 1", "0.0005, 1, 1"], 5, "irregular time", {}),
-    "unknown_unit": ([GOOD[0], "time (s), a (furlong), f (kN)"] + GOOD[2:], 2,
-                     "unknown unit 'furlong' of column 2 (a)", {}),
+    "unknown_unit": (
+        [GOOD[0], "time (s), a (furlong), f (kN)"] + GOOD[2:],
+        2,
+        "unknown unit 'furlong' of column 2 (a)",
+        {},
+    ),
     "unknown_user_unit": (GOOD, 2, "unknown unit 'parsec' of column 3 (f)", {"units": {"f": "parsec"}}),
     "time_not_time": ([GOOD[0], "time (g), a (g), f (kN)"] + GOOD[2:], 2, "unknown time unit 'g'", {}),
     "no_unit": ([GOOD[0], "time (s), a, f (kN)"] + GOOD[2:], 2, "no unit for column 2 (a)", {}),
@@ -268,8 +325,9 @@ def test_generated_bad_sample_names_line_and_column(spec, data):
         path = Path(tmp) / "g.csv"
         lines = render(spec).decode().splitlines()
         first_data = len(lines) - spec["n"] - (2 if spec["comments"] else 0)
-        data_lines = [i for i in range(first_data, len(lines))
-                      if lines[i].strip() and not lines[i].startswith("#")]
+        data_lines = [
+            i for i in range(first_data, len(lines)) if lines[i].strip() and not lines[i].startswith("#")
+        ]
         i = data.draw(st.sampled_from(data_lines))
         col = data.draw(st.integers(2, len(spec["names"]) + 1))
         d = DELIMS[spec["delim"]]

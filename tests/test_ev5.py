@@ -9,10 +9,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from data_root import nhtsa_test_dir
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from data_root import nhtsa_test_dir
 from jaxcrash.io import DataError, read_ev5
 from jaxcrash.io import Test as EV5Test
 
@@ -153,35 +153,106 @@ def make_spec(n_vehicles=1, rate=10_000.0, nfp=-50, n=40, barrier=True, seed=0):
     vehicles = []
     for k in range(1, n_vehicles + 1):
         speed = 0.0 if k == 2 else round(float(rng.uniform(20, 65)), 2)
-        vehicles.append(dict(number=k, mass=int(rng.integers(900, 2500)), speed_kmh=speed,
-                             wheelbase=int(rng.integers(2300, 3200))))
+        vehicles.append(
+            dict(
+                number=k,
+                mass=int(rng.integers(900, 2500)),
+                speed_kmh=speed,
+                wheelbase=int(rng.integers(2300, 3200)),
+            )
+        )
     channels = []
     curve = 1
     for v in vehicles:
-        channels.append(dict(veh=v["number"], curve=curve, sentyp="AC", att="FLLR", axis="XG",
-                             unit="G'S", inivel=v["speed_kmh"], name=f"VEHICLE {v['number']} X"))
+        channels.append(
+            dict(
+                veh=v["number"],
+                curve=curve,
+                sentyp="AC",
+                att="FLLR",
+                axis="XG",
+                unit="G'S",
+                inivel=v["speed_kmh"],
+                name=f"VEHICLE {v['number']} X",
+            )
+        )
         curve += 1
     if barrier:
-        channels.append(dict(veh=0, curve=curve, sentyp="LC", att="LC0101", axis="XG",
-                             unit="NWT", inivel=0.0, name="BARRIER A-01 Fx"))
+        channels.append(
+            dict(
+                veh=0,
+                curve=curve,
+                sentyp="LC",
+                att="LC0101",
+                axis="XG",
+                unit="NWT",
+                inivel=0.0,
+                name="BARRIER A-01 Fx",
+            )
+        )
         curve += 1
-    channels.append(dict(veh=1, curve=curve, sentyp="DS", att="STWL", axis="XL", unit="MM",
-                         inivel=0.0, name="STEERING COLUMN DISPLACEMENT"))
+    channels.append(
+        dict(
+            veh=1,
+            curve=curve,
+            sentyp="DS",
+            att="STWL",
+            axis="XL",
+            unit="MM",
+            inivel=0.0,
+            name="STEERING COLUMN DISPLACEMENT",
+        )
+    )
     for ch in channels:
         ch["values"] = [float(x) for x in rng.normal(0, 30, n)]
-    return dict(vehicles=vehicles, channels=channels, rate=rate, delt=RATES[rate], nfp=nfp,
-                nlp=nfp + n - 1, barrier=barrier, test=12345)
+    return dict(
+        vehicles=vehicles,
+        channels=channels,
+        rate=rate,
+        delt=RATES[rate],
+        nfp=nfp,
+        nlp=nfp + n - 1,
+        barrier=barrier,
+        test=12345,
+    )
 
 
 def write_ev5(folder: Path, spec, *, crlf=False, trailing=False, blank_lines=False):
     folder.mkdir(parents=True, exist_ok=True)
     stem = f"v{spec['test']}"
     cfg = "VTB" if spec["barrier"] else "VTV"
-    lines = [f"# Source: NHTSA Vehicle Database - Test Number: {spec['test']}", "# Date: <1/1/2020>",
-             "----- EV5 -----", "----- TEST -----",
-             _record(20, ["V5", "GENERATED", "OBJ", "05/MAR/2019", "LAB", "C1", "R1", "NCA", cfg,
-                          "CON", "DRY", "20", "OTH", "OTH", spec["vehicles"][0]["speed_kmh"], 0, 0,
-                          0, len(spec["channels"]), "GEN"], trailing)]
+    lines = [
+        f"# Source: NHTSA Vehicle Database - Test Number: {spec['test']}",
+        "# Date: <1/1/2020>",
+        "----- EV5 -----",
+        "----- TEST -----",
+        _record(
+            20,
+            [
+                "V5",
+                "GENERATED",
+                "OBJ",
+                "05/MAR/2019",
+                "LAB",
+                "C1",
+                "R1",
+                "NCA",
+                cfg,
+                "CON",
+                "DRY",
+                "20",
+                "OTH",
+                "OTH",
+                spec["vehicles"][0]["speed_kmh"],
+                0,
+                0,
+                0,
+                len(spec["channels"]),
+                "GEN",
+            ],
+            trailing,
+        ),
+    ]
     lines.append("----- VEHICLE -----")
     for v in spec["vehicles"]:
         f = [""] * 81
@@ -192,10 +263,34 @@ def write_ev5(folder: Path, spec, *, crlf=False, trailing=False, blank_lines=Fal
         lines += ["----- BARRIER -----", "R|LCB|0|0|RIGID BARRIER"]
     lines += ["----- OCCUPANT -----", "----- RESTRAINT -----", "----- INSTRUMENTATION -----"]
     for ch in spec["channels"]:
-        lines.append(_record(20, [ch["veh"], ch["curve"], ch["sentyp"], "NA", ch["att"], ch["axis"],
-                                  "SEC", ch["unit"], 3000, "MFG", "01/JAN/2019", 100, 1,
-                                  ch["inivel"], spec["nfp"], spec["nlp"], spec["delt"],
-                                  ch.get("dastat", "AM"), "P", ch["name"]], trailing))
+        lines.append(
+            _record(
+                20,
+                [
+                    ch["veh"],
+                    ch["curve"],
+                    ch["sentyp"],
+                    "NA",
+                    ch["att"],
+                    ch["axis"],
+                    "SEC",
+                    ch["unit"],
+                    3000,
+                    "MFG",
+                    "01/JAN/2019",
+                    100,
+                    1,
+                    ch["inivel"],
+                    spec["nfp"],
+                    spec["nlp"],
+                    spec["delt"],
+                    ch.get("dastat", "AM"),
+                    "P",
+                    ch["name"],
+                ],
+                trailing,
+            )
+        )
         if blank_lines:
             lines.append("")
     lines.append("----- END -----")
@@ -211,9 +306,14 @@ def write_ev5(folder: Path, spec, *, crlf=False, trailing=False, blank_lines=Fal
 FACTORS = {"G'S": G, "NWT": 1.0, "MM": 1e-3}
 
 specs = st.builds(
-    make_spec, n_vehicles=st.integers(1, 2), rate=st.sampled_from(sorted(RATES)),
-    nfp=st.integers(-300, 10), n=st.integers(2, 60), barrier=st.booleans(),
-    seed=st.integers(0, 2**31 - 1))
+    make_spec,
+    n_vehicles=st.integers(1, 2),
+    rate=st.sampled_from(sorted(RATES)),
+    nfp=st.integers(-300, 10),
+    n=st.integers(2, 60),
+    barrier=st.booleans(),
+    seed=st.integers(0, 2**31 - 1),
+)
 FAST = settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
 
@@ -279,19 +379,45 @@ def _corrupt(kind, folder: Path, spec) -> str:
     return chan.name
 
 
-KINDS = ["truncated", "missing_file", "nan", "non_monotonic", "unknown_unit", "columns",
-         "non_numeric", "short", "irregular", "empty"]
-MESSAGES = {"truncated": "no ----- END ----- marker", "missing_file": "absent", "nan": "NaN",
-            "non_monotonic": "not increasing", "unknown_unit": "unknown unit YUNITS='FURLONG'",
-            "columns": "3 columns", "non_numeric": "non-numeric", "short": "rows, expected",
-            "irregular": "irregular time", "empty": "empty"}
+KINDS = [
+    "truncated",
+    "missing_file",
+    "nan",
+    "non_monotonic",
+    "unknown_unit",
+    "columns",
+    "non_numeric",
+    "short",
+    "irregular",
+    "empty",
+]
+MESSAGES = {
+    "truncated": "no ----- END ----- marker",
+    "missing_file": "absent",
+    "nan": "NaN",
+    "non_monotonic": "not increasing",
+    "unknown_unit": "unknown unit YUNITS='FURLONG'",
+    "columns": "3 columns",
+    "non_numeric": "non-numeric",
+    "short": "rows, expected",
+    "irregular": "irregular time",
+    "empty": "empty",
+}
 
 
 @pytest.mark.parametrize("kind", KINDS)
 @settings(max_examples=8, deadline=None)
-@given(spec=st.builds(make_spec, n_vehicles=st.integers(1, 2), rate=st.sampled_from(sorted(RATES)),
-                      nfp=st.integers(-300, 10), n=st.integers(3, 40), barrier=st.booleans(),
-                      seed=st.integers(0, 99)))
+@given(
+    spec=st.builds(
+        make_spec,
+        n_vehicles=st.integers(1, 2),
+        rate=st.sampled_from(sorted(RATES)),
+        nfp=st.integers(-300, 10),
+        n=st.integers(3, 40),
+        barrier=st.booleans(),
+        seed=st.integers(0, 99),
+    )
+)
 def test_malformed_raises_data_error(kind, spec):
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp) / "gen"

@@ -6,7 +6,6 @@ from pathlib import Path
 import numpy as np
 
 import jaxcrash
-
 from jaxcrash.models import campbell
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
@@ -29,7 +28,9 @@ def test_batch_fit_example_tracks_the_macmillan_peak_time():
     peak_fraction = 1.0 / (truth.beta + 1.0)
     assert np.corrcoef(peak_fraction, fits.params["k_peak"])[0, 1] > 0.9
     # Same ΔV: a triangle's ΔV is P·T/2 (3.124); Macmillan's is −V(1 + ε) (3.130).
-    np.testing.assert_allclose(fits.params["P"] * fits.params["T"] / 2, module["SPEED"] * (1 + truth.eps), rtol=0.05)
+    np.testing.assert_allclose(
+        fits.params["P"] * fits.params["T"] / 2, module["SPEED"] * (1 + truth.eps), rtol=0.05
+    )
 
 
 def _contour_example(name):
@@ -48,7 +49,9 @@ def _check_contour_physics(scenario_file, document):
     assert abs(energy["balance_error_J"]) < 1e-6 * energy["initial_kinetic_J"]
     assert energy["tyres_J"] > 0.0 and energy["contact_friction_J"] > -1e-3 * energy["initial_kinetic_J"]
     a, b = document["vehicles"]
-    momentum = np.add(np.multiply(a["mass_kg"], a["delta_v_mps"]), np.multiply(b["mass_kg"], b["delta_v_mps"]))
+    momentum = np.add(
+        np.multiply(a["mass_kg"], a["delta_v_mps"]), np.multiply(b["mass_kg"], b["delta_v_mps"])
+    )
     sc = scenario_file.scenario
     capacity = sum(float(np.sum(t.mu * t.normal_load)) for t in (sc.tyres_a, sc.tyres_b))
     assert np.linalg.norm(momentum) <= capacity * document["end_time_s"]

@@ -147,8 +147,7 @@ def test_grad_through_filter_matches_finite_differences():
     grad = jax.grad(loss)(params)
     step = 1e-6 * params
     fd = [
-        (loss(params.at[k].add(step[k])) - loss(params.at[k].add(-step[k]))) / (2 * step[k])
-        for k in range(2)
+        (loss(params.at[k].add(step[k])) - loss(params.at[k].add(-step[k]))) / (2 * step[k]) for k in range(2)
     ]
     np.testing.assert_allclose(np.asarray(grad), np.asarray(fd), rtol=1e-6)
     # The filter is linear: its vector–Jacobian product is the transposed filter.

@@ -20,11 +20,12 @@ from __future__ import annotations
 
 import json
 import math
-from functools import lru_cache
+from functools import cache
 
 import jax
 import numpy as np
 import pytest
+from data_root import nhtsa_test_dir
 from scipy.optimize import least_squares
 
 import jaxcrash
@@ -34,8 +35,6 @@ from jaxcrash.models import get as get_model
 from jaxcrash.signal import condition
 from jaxcrash.signal.iso18571 import iso18571_rating
 from jaxcrash.units import STANDARD_GRAVITY as G
-
-from data_root import nhtsa_test_dir
 
 MASS = 1500.0  # kg
 SPEED = 15.6  # m/s (56 km/h)
@@ -57,7 +56,7 @@ def _mass_for(model, mass=MASS):
     return mass if model.NEEDS_MASS else None
 
 
-@lru_cache(maxsize=None)
+@cache
 def _model_functions(name):
     """The model's acceleration and its characteristics (plus extra quantities), jitted once
     per model: straight from the model module, nothing of ``jaxcrash.fit``."""
@@ -143,12 +142,14 @@ def test_noise_free_recovery(name):
     expected = characteristics_of(name, result.params)
     assert set(result.derived) == set(expected)
     for key, value in expected.items():
-        np.testing.assert_allclose(result.derived[key][0], value, rtol=1e-9, atol=1e-12, equal_nan=True,
-                                   err_msg=key)
+        np.testing.assert_allclose(
+            result.derived[key][0], value, rtol=1e-9, atol=1e-12, equal_nan=True, err_msg=key
+        )
     # ...and, the parameters being right, those of the truth.
     for key, value in characteristics_of(name, truth).items():
-        np.testing.assert_allclose(result.derived[key][0], value, rtol=1e-4, atol=1e-9, equal_nan=True,
-                                   err_msg=key)
+        np.testing.assert_allclose(
+            result.derived[key][0], value, rtol=1e-4, atol=1e-9, equal_nan=True, err_msg=key
+        )
 
 
 # --------------------------------------------------------------------------- 2. calibration
@@ -209,10 +210,13 @@ def test_standard_errors_match_finite_differences(noisy_fit):
     sigma_sq = np.sum(residuals**2) / (n - p)
     covariance = sigma_sq * np.linalg.inv(jacobian.T @ jacobian)
     assert result.rmse_g == pytest.approx(np.sqrt(np.mean(residuals**2)), rel=1e-9)
-    np.testing.assert_allclose([result.stderr[f] for f in result.free], np.sqrt(np.diag(covariance)), rtol=1e-3)
+    np.testing.assert_allclose(
+        [result.stderr[f] for f in result.free], np.sqrt(np.diag(covariance)), rtol=1e-3
+    )
     scale = np.sqrt(np.diag(covariance))
-    np.testing.assert_allclose(result.covariance / np.outer(scale, scale), covariance / np.outer(scale, scale),
-                               rtol=0, atol=2e-3)
+    np.testing.assert_allclose(
+        result.covariance / np.outer(scale, scale), covariance / np.outer(scale, scale), rtol=0, atol=2e-3
+    )
 
     # Derived quantities by the delta method, gradients by finite differences.
     keys = ("t_dynamic_crush", "dynamic_crush", "restitution", "peak_accel")
@@ -282,10 +286,28 @@ def _scipy_best_rmse(name, t, measured, v0, mass, start) -> float:
         z0 = np.zeros_like(x0)
         z0[interval] = np.log(u) - np.log1p(-u)
         runs = [
-            least_squares(residual, x0, jac=jacobian, bounds=(lows, highs), method="trf", x_scale=x0 - lows,
-                          ftol=1e-12, xtol=1e-12, gtol=1e-12, max_nfev=2000),
-            least_squares(lambda z: residual(to_p(z, s)), z0, jac=lambda z: jacobian(to_p(z, s)) * dp_dz(z, s),
-                          method="lm", ftol=1e-12, xtol=1e-12, gtol=1e-12, max_nfev=2000),
+            least_squares(
+                residual,
+                x0,
+                jac=jacobian,
+                bounds=(lows, highs),
+                method="trf",
+                x_scale=x0 - lows,
+                ftol=1e-12,
+                xtol=1e-12,
+                gtol=1e-12,
+                max_nfev=2000,
+            ),
+            least_squares(
+                lambda z: residual(to_p(z, s)),
+                z0,
+                jac=lambda z: jacobian(to_p(z, s)) * dp_dz(z, s),
+                method="lm",
+                ftol=1e-12,
+                xtol=1e-12,
+                gtol=1e-12,
+                max_nfev=2000,
+            ),
         ]
         for run in runs:
             rmse = math.sqrt(np.mean(run.fun**2))
@@ -340,8 +362,9 @@ def test_batch_flags_a_trace_without_pulse(halfsine_batch):
 
 def test_batch_with_an_optax_solver_reaches_the_lm_optimum(halfsine_traces, halfsine_batch):
     rows = slice(1, 9)
-    lbfgs = jaxcrash.fit_batch(T_GRID, halfsine_traces[rows], v0=SPEED, model="halfsine",
-                               solver="lbfgs", max_steps=300)
+    lbfgs = jaxcrash.fit_batch(
+        T_GRID, halfsine_traces[rows], v0=SPEED, model="halfsine", solver="lbfgs", max_steps=300
+    )
     assert lbfgs.converged.all()
     np.testing.assert_allclose(lbfgs.cost, halfsine_batch.cost[rows], rtol=1e-8)
     np.testing.assert_allclose(lbfgs.params["T"], halfsine_batch.params["T"][rows], rtol=1e-5)
@@ -421,7 +444,7 @@ def test_fixed_parameter_is_held_and_the_rest_fitted(noisy_halfsine):
     t, a = T_GRID[mask], noisy_halfsine[mask]
     shape = np.where((t >= 0) & (t <= T), -np.sin(np.pi * t / T), 0.0)
     p_ols = np.sum(shape * a) / np.sum(shape**2)
-    assert result.params.P == pytest.approx(p_ols, rel=1e-7)
+    assert pytest.approx(p_ols, rel=1e-7) == result.params.P
     sigma_sq = np.sum((p_ols * shape - a) ** 2) / G**2 / (t.size - 1)
     assert result.stderr["P"] == pytest.approx(math.sqrt(sigma_sq / np.sum((shape / G) ** 2)), rel=1e-4)
 
@@ -429,10 +452,11 @@ def test_fixed_parameter_is_held_and_the_rest_fitted(noisy_halfsine):
 def test_bounds_pin_a_parameter(noisy_halfsine):
     """P limited to (0, 300) m/s² while the data say 350: P ends on the bound."""
     pinned = 300.0
-    result = fit_arrays(T_GRID, noisy_halfsine, "halfsine", v0=SPEED, bounds={"P": (0.0, pinned)},
-                        initial={"P": 240.0})
+    result = fit_arrays(
+        T_GRID, noisy_halfsine, "halfsine", v0=SPEED, bounds={"P": (0.0, pinned)}, initial={"P": 240.0}
+    )
     assert result.converged
-    assert result.params.P == pytest.approx(pinned, rel=1e-8)
+    assert pytest.approx(pinned, rel=1e-8) == result.params.P
     assert result.at_bound == ("P",)
     assert math.isnan(result.stderr["P"])
     # T stays identifiable; its error is that of T with P held at the bound.
@@ -462,10 +486,14 @@ def test_bounds_around_no_start_are_refused():
 def test_initial_overrides_the_physical_start():
     accel = accel_of("halfsine")
     physical = fit_arrays(T_GRID, accel, "halfsine", v0=SPEED, multistart=False).start
-    result = fit_arrays(T_GRID, accel, "halfsine", v0=SPEED, initial={"P": 200.0, "T": 0.05}, multistart=False)
+    result = fit_arrays(
+        T_GRID, accel, "halfsine", v0=SPEED, initial={"P": 200.0, "T": 0.05}, multistart=False
+    )
     assert tuple(result.start) == (200.0, 0.05) and result.starts_tried == 1
     assert result.converged
-    assert result.params.P == pytest.approx(350.0, rel=1e-5) and result.params.T == pytest.approx(0.08, rel=1e-5)
+    assert pytest.approx(350.0, rel=1e-5) == result.params.P and pytest.approx(
+        0.08, rel=1e-5
+    ) == result.params.T
     # A partial `initial` keeps the physical guess for the rest.
     partial = fit_arrays(T_GRID, accel, "halfsine", v0=SPEED, initial={"P": 200.0}, multistart=False)
     assert partial.start.P == 200.0 and partial.start.T == physical.T
@@ -599,13 +627,15 @@ def test_window_after_the_pulse_is_refused():
     refused before it can "converge" on nothing."""
     truth = TRUTH["halfsine"]
     window = (0.12, 0.29)
-    mask = (T_GRID >= window[0]) & (T_GRID <= window[1])
-    jacobian = fd_jacobian(lambda p: residual_g("halfsine", p, T_GRID[mask], 0.0 * T_GRID[mask]),
-                           list(truth.values()), rel=1e-3)
+    mask = (window[0] <= T_GRID) & (window[1] >= T_GRID)
+    jacobian = fd_jacobian(
+        lambda p: residual_g("halfsine", p, T_GRID[mask], 0.0 * T_GRID[mask]), list(truth.values()), rel=1e-3
+    )
     assert not jacobian.any()  # the oracle: no influence at all
     with pytest.raises(FitError) as error:
-        fit_arrays(T_GRID, accel_of("halfsine"), "halfsine", v0=SPEED, window=window, initial=truth,
-                   multistart=False)
+        fit_arrays(
+            T_GRID, accel_of("halfsine"), "halfsine", v0=SPEED, window=window, initial=truth, multistart=False
+        )
     assert "(0.12, 0.29)" in one_line(error) and "after the end of the pulse" in one_line(error)
 
 
@@ -616,11 +646,14 @@ def test_rising_edge_only_is_rank_one(seed):
     truth = get_model("triangular").Params(**TRUTH["triangular"])
     window = (0.0, 0.035)
     accel = accel_of("triangular") + G * np.random.default_rng(seed).standard_normal(T_GRID.size)
-    result = fit_arrays(T_GRID, accel, "triangular", v0=SPEED, window=window, initial=truth._asdict(),
-                        multistart=False)
+    result = fit_arrays(
+        T_GRID, accel, "triangular", v0=SPEED, window=window, initial=truth._asdict(), multistart=False
+    )
     assert result.params.k_peak * result.params.T > window[1]  # still only the rising edge
     mask = window_mask(result)
-    jacobian = fd_jacobian(lambda p: residual_g("triangular", p, T_GRID[mask], accel[mask]), list(result.params))
+    jacobian = fd_jacobian(
+        lambda p: residual_g("triangular", p, T_GRID[mask], accel[mask]), list(result.params)
+    )
     singular = np.linalg.svd(jacobian / np.linalg.norm(jacobian, axis=0), compute_uv=False)
     assert singular[1] < 1e-8 * singular[0]  # the oracle: rank 1
     assert not result.identifiable, (result.rank, result.stderr)

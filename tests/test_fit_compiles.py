@@ -54,15 +54,19 @@ def fit_once(accel, **options):
     return fit_arrays(T_GRID, accel, "halfsine", v0=SPEED, multistart=False, rating=False, **options)
 
 
-@pytest.mark.parametrize("vary", [
-    [{"bounds": {"T": (0.03, high)}} for high in (0.2, 0.25, 0.3)],
-    [{"fixed": {"T": value}} for value in (0.075, 0.08, 0.085)],
-    [{"window": (0.0, end)} for end in (0.1, 0.11, 0.12)],
-    [{"loss": "soft_l1", "loss_scale_g": knee} for knee in (0.5, 1.0, 2.0)],
-    [{"velocity_weight": w, "crush_weight": 2 * w} for w in (0.1, 0.2, 0.3)],
-    [{"tolerances": Tolerances(tol, tol, tol)} for tol in (1e-2, 1e-5, 1e-9)],
-    [{"max_steps": steps} for steps in (1, 2, 3)],
-], ids=["bounds", "fixed", "window", "loss_scale", "weights", "tolerances", "max_steps"])
+@pytest.mark.parametrize(
+    "vary",
+    [
+        [{"bounds": {"T": (0.03, high)}} for high in (0.2, 0.25, 0.3)],
+        [{"fixed": {"T": value}} for value in (0.075, 0.08, 0.085)],
+        [{"window": (0.0, end)} for end in (0.1, 0.11, 0.12)],
+        [{"loss": "soft_l1", "loss_scale_g": knee} for knee in (0.5, 1.0, 2.0)],
+        [{"velocity_weight": w, "crush_weight": 2 * w} for w in (0.1, 0.2, 0.3)],
+        [{"tolerances": Tolerances(tol, tol, tol)} for tol in (1e-2, 1e-5, 1e-9)],
+        [{"max_steps": steps} for steps in (1, 2, 3)],
+    ],
+    ids=["bounds", "fixed", "window", "loss_scale", "weights", "tolerances", "max_steps"],
+)
 def test_new_numbers_do_not_recompile_fit(halfsine, vary):
     fit_once(halfsine, **vary[0])  # compiles (or reuses) this structure's solve
     with compilations() as count:
@@ -82,11 +86,15 @@ def test_new_bounds_constrain_the_fit(halfsine):
     assert 0.0699 < result.params.T <= 0.07
 
 
-@pytest.mark.parametrize("vary", [
-    [{"fixed": {"T": value}} for value in (0.075, 0.08, 0.085)],
-    [{"bounds": {"T": (0.03, high)}} for high in (0.2, 0.25, 0.3)],
-    [{"window": (0.0, end)} for end in (0.1, 0.11, 0.12)],
-], ids=["fixed", "bounds", "window"])
+@pytest.mark.parametrize(
+    "vary",
+    [
+        [{"fixed": {"T": value}} for value in (0.075, 0.08, 0.085)],
+        [{"bounds": {"T": (0.03, high)}} for high in (0.2, 0.25, 0.3)],
+        [{"window": (0.0, end)} for end in (0.1, 0.11, 0.12)],
+    ],
+    ids=["fixed", "bounds", "window"],
+)
 def test_new_numbers_do_not_recompile_fit_batch(halfsine, vary):
     traces = np.stack([halfsine, 1.05 * halfsine, 0.95 * halfsine])
 
@@ -114,12 +122,29 @@ def test_solver_and_loss_objects_select_their_compiled_fit(halfsine):
 
 
 def test_compiled_function_caches_are_bounded():
-    for cached in (problem.compiled_solve, problem.compiled_batch_solve, problem.compiled_batch_rounds,
-                   problem.derived_keys, api._compiled_prepare, api._compiled_initial, api._compiled_response):
+    for cached in (
+        problem.compiled_solve,
+        problem.compiled_batch_solve,
+        problem.compiled_batch_rounds,
+        problem.derived_keys,
+        api._compiled_prepare,
+        api._compiled_initial,
+        api._compiled_response,
+    ):
         assert cached.cache_info().maxsize == problem.CACHE_SIZE
     # No float in the cache key: the structure is all names, kinds and flags.
-    structure, _ = api._settings("halfsine", ("P",), api._bounds("halfsine", {"T": (0.03, 0.2)}), "linear",
-                                 1.0, 0.0, 0.0, "lm", 200, Tolerances())
+    structure, _ = api._settings(
+        "halfsine",
+        ("P",),
+        api._bounds("halfsine", {"T": (0.03, 0.2)}),
+        "linear",
+        1.0,
+        0.0,
+        0.0,
+        "lm",
+        200,
+        Tolerances(),
+    )
     leaves = jax.tree_util.tree_leaves(tuple(structure))
     assert not any(isinstance(leaf, float) for leaf in leaves)
 

@@ -105,8 +105,10 @@ PAIRS = {
     "scaled-1.3": lambda: (pulse("triangle"), pulse("triangle", scale=1.3)),
     "noisy-model": lambda: (pulse("halfsine"), pulse("halfsine") + noise(10.0, seed=1)),
     "noisy-test": lambda: (pulse("haversine") + noise(15.0, seed=2), pulse("haversine")),
-    "noisy-both": lambda: (pulse("triangle") + noise(6.0, seed=4),
-                           pulse("halfsine", delay=0.002, scale=0.9) + noise(6.0, seed=5)),
+    "noisy-both": lambda: (
+        pulse("triangle") + noise(6.0, seed=4),
+        pulse("halfsine", delay=0.002, scale=0.9) + noise(6.0, seed=5),
+    ),
 }
 
 
@@ -177,7 +179,14 @@ def test_grade_bands_and_dict():
         return ISO18571Rating(corridor=1.0, phase=1.0, magnitude=1.0, slope=1.0, overall=overall)
 
     assert [rated(r).grade for r in (0.95, 0.94, 0.81, 0.80, 0.59, 0.58, 0.0)] == [
-        "excellent", "good", "good", "fair", "fair", "poor", "poor"]
+        "excellent",
+        "good",
+        "good",
+        "fair",
+        "fair",
+        "poor",
+        "poor",
+    ]
     d = iso18571_rating(T, pulse("halfsine"), pulse("haversine")).as_dict()
     assert set(COMPONENTS) <= set(d) and d["grade"] in ("excellent", "good", "fair", "poor")
     assert all(math.isfinite(d[key]) for key in COMPONENTS)

@@ -7,8 +7,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-
 from conftest import MASS, SPEED, kelvin_params
+
 from jaxcrash.models import kelvin
 
 OMEGA = 25.0
@@ -22,7 +22,12 @@ def textbook(zeta, omega, v0, t):
         wd = omega * np.sqrt(1 - zeta**2)
         x = v0 * decay * np.sin(wd * t) / wd
         v = v0 * decay * (np.cos(wd * t) - zeta / np.sqrt(1 - zeta**2) * np.sin(wd * t))
-        a = v0 * omega * decay * (-2 * zeta * np.cos(wd * t) + (2 * zeta**2 - 1) / np.sqrt(1 - zeta**2) * np.sin(wd * t))
+        a = (
+            v0
+            * omega
+            * decay
+            * (-2 * zeta * np.cos(wd * t) + (2 * zeta**2 - 1) / np.sqrt(1 - zeta**2) * np.sin(wd * t))
+        )
     elif zeta == 1:
         x = v0 * t * decay
         v = v0 * decay * (1 - omega * t)
@@ -31,14 +36,18 @@ def textbook(zeta, omega, v0, t):
         wh = omega * np.sqrt(zeta**2 - 1)
         x = v0 * decay * np.sinh(wh * t) / wh
         v = v0 * decay * (np.cosh(wh * t) - zeta * omega * np.sinh(wh * t) / wh)
-        a = v0 * decay * (-2 * zeta * omega * np.cosh(wh * t) + (2 * zeta**2 - 1) * omega**2 * np.sinh(wh * t) / wh)
+        a = (
+            v0
+            * decay
+            * (-2 * zeta * omega * np.cosh(wh * t) + (2 * zeta**2 - 1) * omega**2 * np.sinh(wh * t) / wh)
+        )
     return x, v, a
 
 
 @pytest.mark.parametrize("zeta", [0.05, 0.3, 0.999, 1.0, 1.001, 2.0, 6.0])
 def test_smooth_form_matches_the_textbook_branches(zeta):
     ch = kelvin.characteristics(kelvin_params(zeta, OMEGA), v0=SPEED, mass=MASS)
-    t = T[T < float(ch["t_end"])]
+    t = T[float(ch["t_end"]) > T]
     got = kelvin.response(kelvin_params(zeta, OMEGA), jnp.asarray(t), v0=SPEED, mass=MASS)
     for value, reference in zip(got, textbook(zeta, OMEGA, SPEED, t)):
         np.testing.assert_allclose(value, reference, rtol=1e-9, atol=1e-9 * np.abs(reference).max())
@@ -86,7 +95,9 @@ def test_continuity_across_critical_damping_for_values_and_gradients():
             assert np.all(np.abs(change) <= 30 * delta * (np.abs(slope_at_one) + 1e-6))
     # The derivative at ζ = 1 is the central difference across it.
     h = 1e-5
-    np.testing.assert_allclose(slope_at_one, (features(1 + h) - features(1 - h)) / (2 * h), rtol=1e-6, atol=1e-9)
+    np.testing.assert_allclose(
+        slope_at_one, (features(1 + h) - features(1 - h)) / (2 * h), rtol=1e-6, atol=1e-9
+    )
 
 
 def test_gradients_in_k_and_c_at_critical_damping():
@@ -97,8 +108,12 @@ def test_gradients_in_k_and_c_at_critical_damping():
 
     grads = jax.grad(final_speed, argnums=(0, 1))(params.k, params.c)
     h = 1e-6
-    fd_k = (final_speed(params.k * (1 + h), params.c) - final_speed(params.k * (1 - h), params.c)) / (2 * h * params.k)
-    fd_c = (final_speed(params.k, params.c * (1 + h)) - final_speed(params.k, params.c * (1 - h))) / (2 * h * params.c)
+    fd_k = (final_speed(params.k * (1 + h), params.c) - final_speed(params.k * (1 - h), params.c)) / (
+        2 * h * params.k
+    )
+    fd_c = (final_speed(params.k, params.c * (1 + h)) - final_speed(params.k, params.c * (1 - h))) / (
+        2 * h * params.c
+    )
     np.testing.assert_allclose(grads, (fd_k, fd_c), rtol=1e-6)
 
 
@@ -167,5 +182,7 @@ def test_effective_params_of_two_vehicles():
     params = kelvin_params(0.4, OMEGA)
     pair = kelvin.effective_params(params, params)
     m_c = kelvin.effective_mass(MASS, MASS)
-    np.testing.assert_allclose(kelvin.natural_frequency(pair, m_c), kelvin.natural_frequency(params, MASS), rtol=1e-14)
+    np.testing.assert_allclose(
+        kelvin.natural_frequency(pair, m_c), kelvin.natural_frequency(params, MASS), rtol=1e-14
+    )
     np.testing.assert_allclose(kelvin.damping_ratio(pair, m_c), 0.4, rtol=1e-14)

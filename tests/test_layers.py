@@ -52,8 +52,10 @@ def _imports(path: Path) -> list[tuple[int, str]]:
             else:
                 target = node.module or ""
             # ``from . import fit`` imports a module; ``from .. import __version__`` a name.
-            found += [(node.lineno, f"{target}.{alias.name}" if _is_module(f"{target}.{alias.name}") else target)
-                      for alias in node.names]
+            found += [
+                (node.lineno, f"{target}.{alias.name}" if _is_module(f"{target}.{alias.name}") else target)
+                for alias in node.names
+            ]
     return found
 
 
@@ -85,7 +87,15 @@ def test_imports_point_down_the_layers(path):
 
 def test_importing_the_library_loads_neither_the_app_nor_matplotlib():
     loaded = subprocess.run(
-        [sys.executable, "-c", "import sys, jaxcrash, jaxcrash.io, jaxcrash.signal, jaxcrash.fit, jaxcrash.contour; "
-         "print(sorted(m for m in sys.modules if m.startswith(('matplotlib', 'jaxcrash.app'))))"],
-        capture_output=True, text=True, timeout=300, check=True)
+        [
+            sys.executable,
+            "-c",
+            "import sys, jaxcrash, jaxcrash.io, jaxcrash.signal, jaxcrash.fit, jaxcrash.contour; "
+            "print(sorted(m for m in sys.modules if m.startswith(('matplotlib', 'jaxcrash.app'))))",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=True,
+    )
     assert loaded.stdout.strip() == "[]", loaded.stdout

@@ -5,8 +5,8 @@ import math
 import jax
 import numpy as np
 import pytest
-
 from conftest import MASS, SPEED
+
 from jaxcrash.models import macmillan
 
 PULSES = [(1.0, 0.1, 0.3), (1.5, 0.09, 0.15), (1.9, 0.12, 0.05), (1.2, 0.08, 0.6), (1.05, 0.11, 0.01)]
@@ -37,7 +37,9 @@ def test_constants_satisfy_their_definitions(beta, T, eps):
     c = (1 + eps) * (beta + 1) * (beta + 2)
     np.testing.assert_allclose(f_max, K * T * SPEED * shape, rtol=1e-12)
     np.testing.assert_allclose(f_max, SPEED * shape * math.sqrt(K * MASS * c), rtol=1e-12)
-    np.testing.assert_allclose(f_max, K_r * math.log(1 / eps) * (beta + 2) * (beta / (beta + 1)) ** beta, rtol=1e-12)  # (3.147)
+    np.testing.assert_allclose(
+        f_max, K_r * math.log(1 / eps) * (beta + 2) * (beta / (beta + 1)) ** beta, rtol=1e-12
+    )  # (3.147)
     # (3.146): C·K/K_r from the residual crush alone.
     residual = float(ch["residual_crush"])
     rhs = math.log(1 / eps) * (beta + 1) * (beta + 2) * (2 * (1 + eps) - (beta + 3) * eps) / (beta + 3)

@@ -1,18 +1,78 @@
 """McHenry bilinear model: the seed's worked example and its whole (C, X, ε) table (§3.1.2)."""
 
 import numpy as np
-
 from conftest import MASS
+
 from jaxcrash.models import campbell, mchenry
 
 A, B, GAMMA, BETA = 5653.0, 39320.0, 0.7, 1.0
 
 # The seed's table, p. 86–87: residual crush C (m), dynamic crush X (m), restitution ε, to 2 decimals.
 SEED_C = np.round(np.arange(0.0, 1.451, 0.05), 2)
-SEED_X = [0.14, 0.19, 0.24, 0.29, 0.34, 0.39, 0.44, 0.49, 0.54, 0.59, 0.64, 0.69, 0.74, 0.79, 0.84,
-          0.89, 0.94, 0.99, 1.04, 1.09, 1.14, 1.19, 1.24, 1.29, 1.34, 1.39, 1.44, 1.49, 1.54, 1.59]
-SEED_EPS = [0.70, 0.52, 0.41, 0.34, 0.29, 0.26, 0.23, 0.20, 0.19, 0.17, 0.16, 0.15, 0.14, 0.13, 0.12,
-            0.11, 0.11, 0.10, 0.10, 0.09, 0.09, 0.08, 0.08, 0.08, 0.07, 0.07, 0.07, 0.07, 0.07, 0.06]
+SEED_X = [
+    0.14,
+    0.19,
+    0.24,
+    0.29,
+    0.34,
+    0.39,
+    0.44,
+    0.49,
+    0.54,
+    0.59,
+    0.64,
+    0.69,
+    0.74,
+    0.79,
+    0.84,
+    0.89,
+    0.94,
+    0.99,
+    1.04,
+    1.09,
+    1.14,
+    1.19,
+    1.24,
+    1.29,
+    1.34,
+    1.39,
+    1.44,
+    1.49,
+    1.54,
+    1.59,
+]
+SEED_EPS = [
+    0.70,
+    0.52,
+    0.41,
+    0.34,
+    0.29,
+    0.26,
+    0.23,
+    0.20,
+    0.19,
+    0.17,
+    0.16,
+    0.15,
+    0.14,
+    0.13,
+    0.12,
+    0.11,
+    0.11,
+    0.10,
+    0.10,
+    0.09,
+    0.09,
+    0.08,
+    0.08,
+    0.08,
+    0.07,
+    0.07,
+    0.07,
+    0.07,
+    0.07,
+    0.06,
+]
 
 
 def test_worked_example_coefficients():
@@ -71,7 +131,9 @@ def test_barrier_model_uses_the_same_laws():
     np.testing.assert_allclose(x, 12.0 * np.sqrt(MASS / (coeffs.k1 * width)), rtol=1e-12)
     assert 0 < float(ch["residual_crush"]) < x
     np.testing.assert_allclose(ch["residual_crush"], mchenry.residual_crush(x, a, b, 1.1), rtol=1e-12)
-    np.testing.assert_allclose(ch["restitution"], mchenry.restitution(x, coeffs.Gamma, coeffs.rho), rtol=1e-12)
+    np.testing.assert_allclose(
+        ch["restitution"], mchenry.restitution(x, coeffs.Gamma, coeffs.rho), rtol=1e-12
+    )
     # Energy recovered over absorbed is ε² (3.36).
     absorbed = coeffs.k1 * width * x**2 / 2
     recovered = coeffs.k2 * width * (x - float(ch["residual_crush"])) ** 2 / 2

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from jaxcrash.models import halfsine, kelvin, triangular
-from jaxcrash.signal import METRIC_UNITS, detect_time_zero, olc, kinematics, pulse_metrics
+from jaxcrash.signal import METRIC_UNITS, detect_time_zero, kinematics, olc, pulse_metrics
 from jaxcrash.units import STANDARD_GRAVITY
 
 FS = 100_000.0
@@ -31,14 +31,22 @@ def test_metrics_of_sampled_model_match_its_closed_forms(name, model, params, ma
     dt = 1.0 / FS
     for key, tolerance in [("t_dynamic_crush", 2 * dt), ("t_peak", dt)]:
         assert float(got[key]) == pytest.approx(float(expected[key]), abs=tolerance), key
-    for key in ("dynamic_crush", "residual_crush", "delta_v", "centroid_time", "centroid_ratio",
-                "peak_accel", "restitution"):
+    for key in (
+        "dynamic_crush",
+        "residual_crush",
+        "delta_v",
+        "centroid_time",
+        "centroid_ratio",
+        "peak_accel",
+        "restitution",
+    ):
         assert float(got[key]) == pytest.approx(float(expected[key]), rel=2e-3, abs=1e-6), key
     # The velocity minimum is the end of contact (a = 0 after it; within a sample or two).
     assert float(got["t_end"]) == pytest.approx(float(expected["t_end"]), abs=3 * dt)
     assert bool(got["pulse_complete"])
     assert float(got["mean_accel"]) == pytest.approx(
-        float(expected["delta_v"]) / float(expected["t_end"]), rel=5e-3)
+        float(expected["delta_v"]) / float(expected["t_end"]), rel=5e-3
+    )
 
 
 def test_keys_and_units_agree():
@@ -69,7 +77,8 @@ def test_record_ending_mid_pulse_gives_nan_residual_crush():
     assert not bool(got["pulse_complete"])
     assert math.isnan(float(got["residual_crush"])) and math.isnan(float(got["restitution"]))
     assert float(got["dynamic_crush"]) == pytest.approx(
-        float(halfsine.characteristics(params, v0=V0)["dynamic_crush"]), rel=2e-3)
+        float(halfsine.characteristics(params, v0=V0)["dynamic_crush"]), rel=2e-3
+    )
 
 
 def test_vehicle_that_never_stops_has_no_dynamic_crush():

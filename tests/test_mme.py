@@ -12,18 +12,24 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from reader_errors import check_error
 
 from jaxcrash.io import DataError, read_mme, read_test
-
-from reader_errors import check_error
 
 G = 9.80665  # m/s² per g (independent of jaxcrash.units)
 KMH = 1.0 / 3.6
 
 #: unit as written → (factor to SI, SI unit, physical dimension of the code)
-UNITS = {"g": (G, "m/s^2", "AC"), "m/s**2": (1.0, "m/s^2", "AC"), "N": (1.0, "N", "FO"),
-         "kN": (1e3, "N", "FO"), "m": (1.0, "m", "DS"), "mm": (1e-3, "m", "DS"),
-         "m/s": (1.0, "m/s", "VE"), "km/h": (KMH, "m/s", "VE")}
+UNITS = {
+    "g": (G, "m/s^2", "AC"),
+    "m/s**2": (1.0, "m/s^2", "AC"),
+    "N": (1.0, "N", "FO"),
+    "kN": (1e3, "N", "FO"),
+    "m": (1.0, "m", "DS"),
+    "mm": (1e-3, "m", "DS"),
+    "m/s": (1.0, "m/s", "VE"),
+    "km/h": (KMH, "m/s", "VE"),
+}
 RATES = (10_000.0, 12_500.0, 20_000.0)
 LOCATIONS = ("VEHC", "SILL", "BPIL", "SEAT", "HEAD")
 
@@ -36,8 +42,14 @@ def make_spec(n_objects=1, n_channels=2, seed=0, velocity_style="bare"):
     rng = np.random.default_rng(seed)
     objects = []
     for k in range(1, n_objects + 1):
-        objects.append(dict(number=k, name=f"Vehicle {k}", mass=int(rng.integers(900, 2500)),
-                            speed_kmh=0.0 if k == 2 else round(float(rng.uniform(20, 65)), 1)))
+        objects.append(
+            dict(
+                number=k,
+                name=f"Vehicle {k}",
+                mass=int(rng.integers(900, 2500)),
+                speed_kmh=0.0 if k == 2 else round(float(rng.uniform(20, 65)), 1),
+            )
+        )
     channels = []
     for c in range(1, n_channels + 1):
         unit = list(UNITS)[int(rng.integers(len(UNITS)))]
@@ -48,10 +60,22 @@ def make_spec(n_objects=1, n_channels=2, seed=0, velocity_style="bare"):
         axis = "XYZ"[int(rng.integers(3))]
         n = int(rng.integers(2, 60))
         code = f"{obj}0{loc}LE0000{UNITS[unit][2]}{axis}P"
-        channels.append(dict(number=c, unit=unit, rate=rate, dt=dt, t0=int(rng.integers(-300, 10)) * dt,
-                             n=n, code=code, obj=obj, loc=loc, axis=axis,
-                             name=f"CHANNEL {c} {loc} {axis}",
-                             values=[float(x) for x in rng.normal(0, 30, n)]))
+        channels.append(
+            dict(
+                number=c,
+                unit=unit,
+                rate=rate,
+                dt=dt,
+                t0=int(rng.integers(-300, 10)) * dt,
+                n=n,
+                code=code,
+                obj=obj,
+                loc=loc,
+                axis=axis,
+                name=f"CHANNEL {c} {loc} {axis}",
+                values=[float(x) for x in rng.normal(0, 30, n)],
+            )
+        )
     return dict(name="T0815", objects=objects, channels=channels, velocity_style=velocity_style)
 
 
@@ -66,41 +90,63 @@ def _velocity_line(k, kmh, style):
 
 
 def mme_lines(spec):
-    lines = [field("Data format", "ISO-MME"), field("Version", "1.6"),
-             field("Laboratory name", "Generated Lab"), field("Laboratory test ref. number", "4711"),
-             field("Customer test ref. number", "C-12"), field("Date of the test", "2024-03-05"),
-             field("Type of the test", "Frontal"), field("Subtype of the test", "FRB"),
-             field("Regulation", "R94"), field("Title", "Generated frontal test"),
-             field("Comments", "first comment"), field("Comments", "NOVALUE"),
-             field("Number of test objects", len(spec["objects"]))]
+    lines = [
+        field("Data format", "ISO-MME"),
+        field("Version", "1.6"),
+        field("Laboratory name", "Generated Lab"),
+        field("Laboratory test ref. number", "4711"),
+        field("Customer test ref. number", "C-12"),
+        field("Date of the test", "2024-03-05"),
+        field("Type of the test", "Frontal"),
+        field("Subtype of the test", "FRB"),
+        field("Regulation", "R94"),
+        field("Title", "Generated frontal test"),
+        field("Comments", "first comment"),
+        field("Comments", "NOVALUE"),
+        field("Number of test objects", len(spec["objects"])),
+    ]
     for o in spec["objects"]:
         k = o["number"]
-        lines += [field(f"Name of test object {k}", o["name"]),
-                  _velocity_line(k, o["speed_kmh"], spec["velocity_style"]),
-                  field(f"Mass test object {k}", o["mass"]),
-                  field(f"Driver position object {k}", "NOVALUE"),
-                  field(f"Type of test object {k}", "M1")]
+        lines += [
+            field(f"Name of test object {k}", o["name"]),
+            _velocity_line(k, o["speed_kmh"], spec["velocity_style"]),
+            field(f"Mass test object {k}", o["mass"]),
+            field(f"Driver position object {k}", "NOVALUE"),
+            field(f"Type of test object {k}", "M1"),
+        ]
     return lines
 
 
 def chn_lines(spec):
-    lines = [field("Instrumentation standard", "SAE J211"),
-             field("Number of channels", len(spec["channels"]))]
+    lines = [
+        field("Instrumentation standard", "SAE J211"),
+        field("Number of channels", len(spec["channels"])),
+    ]
     for c in spec["channels"]:
         lines.append(field(f"Name of channel {c['number']:03d}", f"{c['code']} / {c['name']}"))
     return lines
 
 
 def channel_lines(c):
-    return [field("Channel code", c["code"]), field("Test object number", c["obj"]),
-            field("Name of the channel", c["name"]), field("Laboratory channel code", "NOVALUE"),
-            field("Dimension", c["code"][-4:-2]), field("Direction", c["axis"]),
-            field("Channel frequency class", "1000"), field("Reference system", "local"),
-            field("Data source", "transducer"), field("Pre-filter type", "NOVALUE"),
-            field("Cut off frequency", "3000"), field("Channel amplitude class", "200"),
-            field("Sampling interval", repr(c["dt"])), field("Unit", c["unit"]),
-            field("Time of first sample", repr(c["t0"])), field("Number of samples", c["n"]),
-            field("Data status", "ok")] + [repr(v) for v in c["values"]]
+    return [
+        field("Channel code", c["code"]),
+        field("Test object number", c["obj"]),
+        field("Name of the channel", c["name"]),
+        field("Laboratory channel code", "NOVALUE"),
+        field("Dimension", c["code"][-4:-2]),
+        field("Direction", c["axis"]),
+        field("Channel frequency class", "1000"),
+        field("Reference system", "local"),
+        field("Data source", "transducer"),
+        field("Pre-filter type", "NOVALUE"),
+        field("Cut off frequency", "3000"),
+        field("Channel amplitude class", "200"),
+        field("Sampling interval", repr(c["dt"])),
+        field("Unit", c["unit"]),
+        field("Time of first sample", repr(c["t0"])),
+        field("Number of samples", c["n"]),
+        field("Data status", "ok"),
+    ] + [repr(v) for v in c["values"]]
 
 
 def write_mme(root: Path, spec, *, crlf=False, channel_dir="Channel") -> Path:
@@ -135,9 +181,13 @@ def snapshot(root: Path) -> dict:
 # --------------------------------------------------------------------------- round trips
 
 
-specs = st.builds(make_spec, n_objects=st.integers(1, 2), n_channels=st.integers(1, 6),
-                  seed=st.integers(0, 2**31 - 1),
-                  velocity_style=st.sampled_from(["bare", "kmh", "mps", "name"]))
+specs = st.builds(
+    make_spec,
+    n_objects=st.integers(1, 2),
+    n_channels=st.integers(1, 6),
+    seed=st.integers(0, 2**31 - 1),
+    velocity_style=st.sampled_from(["bare", "kmh", "mps", "name"]),
+)
 FAST = settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
 
@@ -188,18 +238,37 @@ def test_generated_round_trip(spec, crlf):
 
 
 @settings(max_examples=25, deadline=None)
-@given(unit=st.sampled_from(sorted(UNITS)), rate=st.sampled_from(RATES),
-       k0=st.integers(-1000, 1000), n=st.integers(1, 40))
+@given(
+    unit=st.sampled_from(sorted(UNITS)),
+    rate=st.sampled_from(RATES),
+    k0=st.integers(-1000, 1000),
+    n=st.integers(1, 40),
+)
 def test_unit_conversion_and_time_grid(unit, rate, k0, n):
     spec = make_spec(n_channels=1)
     c = spec["channels"][0]
     dt = 1.0 / rate
-    c.update(unit=unit, rate=rate, dt=dt, t0=k0 * dt, n=n, values=[1.0 + k for k in range(n)],
-             code=f"10VEHCCG0000{UNITS[unit][2]}XP")
+    c.update(
+        unit=unit,
+        rate=rate,
+        dt=dt,
+        t0=k0 * dt,
+        n=n,
+        values=[1.0 + k for k in range(n)],
+        code=f"10VEHCCG0000{UNITS[unit][2]}XP",
+    )
     with tempfile.TemporaryDirectory() as tmp:
         tr = read_mme(write_mme(Path(tmp), spec)).trace(1)
-    factor = {"g": 9.80665, "m/s**2": 1, "N": 1, "kN": 1000, "m": 1, "mm": 0.001, "m/s": 1,
-              "km/h": 1000 / 3600}[unit]
+    factor = {
+        "g": 9.80665,
+        "m/s**2": 1,
+        "N": 1,
+        "kN": 1000,
+        "m": 1,
+        "mm": 0.001,
+        "m/s": 1,
+        "km/h": 1000 / 3600,
+    }[unit]
     assert tr.values == pytest.approx([factor * (1 + k) for k in range(n)], rel=1e-15)
     assert tr.time_s[0] == pytest.approx(k0 / rate, abs=1e-12)
     assert tr.time_s[-1] == pytest.approx((k0 + n - 1) / rate, abs=1e-12)
@@ -215,8 +284,12 @@ def test_velocity_units(tmp_path):
     # bare value: m/s by default, or the unit the caller names
     assert read_mme(folder).vehicles[0].speed_mps == pytest.approx(56.0)
     assert read_mme(folder, velocity_unit="km/h").vehicles[0].speed_mps == pytest.approx(56.0 / 3.6)
-    for written, expected in [("15.5 m/s", 15.5), ("56 km/h", 56 / 3.6), ("56km/h", 56 / 3.6),
-                              ("34.8 mph", 34.8 * 0.44704)]:
+    for written, expected in [
+        ("15.5 m/s", 15.5),
+        ("56 km/h", 56 / 3.6),
+        ("56km/h", 56 / 3.6),
+        ("34.8 mph", 34.8 * 0.44704),
+    ]:
         header.write_text(text.replace(":56.0\n", f":{written}\n"))
         assert read_mme(folder, velocity_unit="km/h").vehicles[0].speed_mps == pytest.approx(expected)
     header.write_text(text.replace(":56.0\n", ":NOVALUE\n"))
@@ -236,11 +309,15 @@ def test_two_objects_and_bare_fourteen_char_codes(tmp_path):
     # channel files without their own code / object / direction: the .chn code decides
     for c in spec["channels"]:
         p = folder / "Channel" / f"T0815.{c['number']:03d}"
-        keep = [ln for ln in p.read_text().splitlines()
-                if not ln.startswith(("Channel code", "Test object number", "Direction", "Dimension"))]
+        keep = [
+            ln
+            for ln in p.read_text().splitlines()
+            if not ln.startswith(("Channel code", "Test object number", "Direction", "Dimension"))
+        ]
         p.write_text("\n".join(keep) + "\n")
     test = read_mme(folder)
     a, b = test.trace(1), test.trace(2)
+
     def parts(tr):
         return tr.vehicle_number, tr.location, tr.attachment, tr.sensor_type, tr.axis
 
@@ -348,25 +425,52 @@ def _corrupt(kind: str, folder: Path, spec) -> tuple[str, object]:
     return chan.name, True
 
 
-KINDS = ["truncated_mme", "truncated_mme_line", "truncated_chn", "truncated_channel_header",
-         "missing_file", "short", "long", "unknown_unit", "nan", "non_numeric", "two_values",
-         "empty", "bad_interval", "novalue_interval", "bad_velocity", "extra_object"]
-MESSAGES = {"truncated_mme": "truncated header: no fields of test object 1",
-            "truncated_mme_line": "not a 'name :value' line",
-            "truncated_chn": "truncated channel list", "truncated_channel_header": "truncated header",
-            "missing_file": "listed but its channel file is absent",
-            "short": "samples, but Number of samples is", "long": "samples, but Number of samples is",
-            "unknown_unit": "unknown unit 'furlong'", "nan": "NaN sample",
-            "non_numeric": "non-numeric sample 'abc'", "two_values": "2 values on one line",
-            "empty": "empty channel file", "bad_interval": "Sampling interval must be positive",
-            "novalue_interval": "Sampling interval is NOVALUE",
-            "bad_velocity": "unknown velocity unit", "extra_object": "test object 9 listed"}
+KINDS = [
+    "truncated_mme",
+    "truncated_mme_line",
+    "truncated_chn",
+    "truncated_channel_header",
+    "missing_file",
+    "short",
+    "long",
+    "unknown_unit",
+    "nan",
+    "non_numeric",
+    "two_values",
+    "empty",
+    "bad_interval",
+    "novalue_interval",
+    "bad_velocity",
+    "extra_object",
+]
+MESSAGES = {
+    "truncated_mme": "truncated header: no fields of test object 1",
+    "truncated_mme_line": "not a 'name :value' line",
+    "truncated_chn": "truncated channel list",
+    "truncated_channel_header": "truncated header",
+    "missing_file": "listed but its channel file is absent",
+    "short": "samples, but Number of samples is",
+    "long": "samples, but Number of samples is",
+    "unknown_unit": "unknown unit 'furlong'",
+    "nan": "NaN sample",
+    "non_numeric": "non-numeric sample 'abc'",
+    "two_values": "2 values on one line",
+    "empty": "empty channel file",
+    "bad_interval": "Sampling interval must be positive",
+    "novalue_interval": "Sampling interval is NOVALUE",
+    "bad_velocity": "unknown velocity unit",
+    "extra_object": "test object 9 listed",
+}
 
 
 @pytest.mark.parametrize("kind", KINDS)
 @settings(max_examples=5, deadline=None)
-@given(spec=st.builds(make_spec, n_objects=st.integers(1, 2), n_channels=st.integers(1, 3),
-                      seed=st.integers(0, 99)), crlf=st.booleans())
+@given(
+    spec=st.builds(
+        make_spec, n_objects=st.integers(1, 2), n_channels=st.integers(1, 3), seed=st.integers(0, 99)
+    ),
+    crlf=st.booleans(),
+)
 def test_malformed_raises_data_error(kind, spec, crlf):
     with tempfile.TemporaryDirectory() as tmp:
         folder = write_mme(Path(tmp), spec, crlf=crlf)
@@ -388,8 +492,7 @@ def test_broken_channel_does_not_block_the_others(tmp_path):
     ch = test.channel(2)
     assert ch.status == "ER" and math.isnan(ch.delt_s)
     assert test.trace(1).channel == 1 and test.trace(3).channel == 3
-    with pytest.raises(DataError,
-                       match=r"^T0815\.002:4: truncated header: no 'Number of samples' line$"):
+    with pytest.raises(DataError, match=r"^T0815\.002:4: truncated header: no 'Number of samples' line$"):
         test.trace(2)
     with pytest.raises(DataError, match=r"^T0815\.mme: curve 9 is not listed"):
         test.trace(9)

@@ -14,12 +14,11 @@ from typing import NamedTuple
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from cli_contract import run
 
 from jaxcrash.models import MODELS
 from jaxcrash.models._protocol import extend_beyond_contact
 from jaxcrash.models._pulse import pulse_characteristics
-
-from cli_contract import run
 
 BARRIER_T_S = 0.08
 
@@ -31,7 +30,11 @@ class Params(NamedTuple):
 
 def _contact(params, v0):
     P, T = params.P, params.T
-    return lambda tc: (v0 * tc - P * (tc**2 / 2 - tc**3 / (6 * T)), v0 - P * (tc - tc**2 / (2 * T)), -P * (1 - tc / T))
+    return lambda tc: (
+        v0 * tc - P * (tc**2 / 2 - tc**3 / (6 * T)),
+        v0 - P * (tc - tc**2 / (2 * T)),
+        -P * (1 - tc / T),
+    )
 
 
 def _t_dynamic_crush(P, T, v0):
@@ -44,8 +47,15 @@ def _response(params, t, *, v0, mass=None):
 
 def _characteristics(params, *, v0, mass=None):
     P, T = params.P, params.T
-    return pulse_characteristics(_contact(params, v0), v0=v0, duration=T, speed_change=P * T / 2,
-                                 t_dynamic_crush=_t_dynamic_crush(P, T, v0), peak_accel=-P, t_peak=0.0 * T)
+    return pulse_characteristics(
+        _contact(params, v0),
+        v0=v0,
+        duration=T,
+        speed_change=P * T / 2,
+        t_dynamic_crush=_t_dynamic_crush(P, T, v0),
+        peak_accel=-P,
+        t_peak=0.0 * T,
+    )
 
 
 def _barrier_params(*, v0, mass, restitution):
@@ -57,9 +67,16 @@ def _initial_params(measured, *, v0, mass=None):
 
 
 DECAY = types.SimpleNamespace(
-    NAME="decay", NEEDS_MASS=False, Params=Params, PARAM_UNITS={"P": "m/s^2", "T": "s"},
-    response=_response, characteristics=_characteristics, barrier_params=_barrier_params,
-    BOUNDS={"P": (0.0, math.inf), "T": (0.0, math.inf)}, initial_params=_initial_params)
+    NAME="decay",
+    NEEDS_MASS=False,
+    Params=Params,
+    PARAM_UNITS={"P": "m/s^2", "T": "s"},
+    response=_response,
+    characteristics=_characteristics,
+    barrier_params=_barrier_params,
+    BOUNDS={"P": (0.0, math.inf), "T": (0.0, math.inf)},
+    initial_params=_initial_params,
+)
 
 
 @pytest.fixture
@@ -78,7 +95,9 @@ def test_compare_takes_up_a_new_model(capsys, tmp_path, registered):
     assert decay["params"]["P"]["value"] == pytest.approx(P)
     assert decay["characteristics"]["restitution"] == pytest.approx(0.15)
     assert decay["characteristics"]["t_dynamic_crush_s"] == pytest.approx(t_x)
-    assert decay["characteristics"]["dynamic_crush_m"] == pytest.approx(v0 * t_x - P * (t_x**2 / 2 - t_x**3 / (6 * T)))
+    assert decay["characteristics"]["dynamic_crush_m"] == pytest.approx(
+        v0 * t_x - P * (t_x**2 / 2 - t_x**3 / (6 * T))
+    )
 
 
 def test_fit_all_takes_up_a_new_model(capsys, tmp_path, registered):

@@ -35,12 +35,12 @@ from test_mme import make_spec as mme_spec
 
 import jaxcrash
 from jaxcrash.app.cli import main
+from jaxcrash.app.measured import pulse_document, pulse_text
 from jaxcrash.fit import REASONS, FitError, fit_arrays, fittable_models
 from jaxcrash.io import DataError, read_csv, read_ev5, read_mme, read_test
 from jaxcrash.limits import MASS_RANGE_KG, SPEED_RANGE_MPS
 from jaxcrash.models import get as get_model
 from jaxcrash.models import halfsine
-from jaxcrash.app.measured import pulse_document, pulse_text
 from jaxcrash.signal import condition, pulse_check, pulse_metrics
 from jaxcrash.signal.plausibility import RESTITUTION_TOLERANCE
 
@@ -137,9 +137,15 @@ def _header_line(header, startswith: str) -> int:
     return next(i for i, line in enumerate(header.read_text().splitlines(), 1) if line.startswith(startswith))
 
 
-@pytest.mark.parametrize("key, value, field_name", [
-    ("mass", 0, "VEHTWT"), ("mass", 1e300, "VEHTWT"), ("speed_kmh", 1e300, "VEHSPD"),
-    ("speed_kmh", -50.0, "VEHSPD")])
+@pytest.mark.parametrize(
+    "key, value, field_name",
+    [
+        ("mass", 0, "VEHTWT"),
+        ("mass", 1e300, "VEHTWT"),
+        ("speed_kmh", 1e300, "VEHSPD"),
+        ("speed_kmh", -50.0, "VEHSPD"),
+    ],
+)
 def test_ev5_absurd_vehicle_mass_or_speed(tmp_path, key, value, field_name):
     spec = ev5_spec()
     spec["vehicles"][0][key] = value
@@ -173,8 +179,10 @@ def test_ev5_struck_vehicle_at_rest_reads_but_is_no_impact_speed(tmp_path):
     assert "no positive impact speed" in check_error(info.value, "v12345.002", None)
 
 
-@pytest.mark.parametrize("line_name, value", [("Mass test object 1", 0), ("Mass test object 1", 1e300),
-                                              ("Velocity test object 1", 1e300)])
+@pytest.mark.parametrize(
+    "line_name, value",
+    [("Mass test object 1", 0), ("Mass test object 1", 1e300), ("Velocity test object 1", 1e300)],
+)
 def test_mme_absurd_mass_or_velocity(tmp_path, line_name, value):
     spec = mme_spec()
     folder = write_mme(tmp_path, spec)
@@ -188,8 +196,15 @@ def test_mme_absurd_mass_or_velocity(tmp_path, line_name, value):
     assert line_name in check_error(info.value, "T0815.mme", row + 1)
 
 
-@pytest.mark.parametrize("option, value", [("vehicle_mass_kg", 1e300), ("vehicle_mass_kg", 0.0),
-                                           ("impact_speed_mps", math.inf), ("impact_speed_mps", 1e300)])
+@pytest.mark.parametrize(
+    "option, value",
+    [
+        ("vehicle_mass_kg", 1e300),
+        ("vehicle_mass_kg", 0.0),
+        ("impact_speed_mps", math.inf),
+        ("impact_speed_mps", 1e300),
+    ],
+)
 def test_csv_absurd_mass_or_speed_option(tmp_path, option, value):
     path = tmp_path / "sled.csv"
     path.write_text("time (s),accel (g)\n0.0,1.0\n0.0001,1.0\n")
@@ -198,10 +213,18 @@ def test_csv_absurd_mass_or_speed_option(tmp_path, option, value):
     assert option in check_error(info.value, "sled.csv", None)
 
 
-@pytest.mark.parametrize("override", [
-    {"impact_speed_mps": math.inf}, {"impact_speed_mps": 1e-300 * KMH}, {"impact_speed_mps": math.nan},
-    {"impact_speed_mps": 2 * SPEED_RANGE_MPS[1]}, {"mass_kg": 1e300}, {"mass_kg": 0.0},
-    {"mass_kg": MASS_RANGE_KG[0] / 2}])
+@pytest.mark.parametrize(
+    "override",
+    [
+        {"impact_speed_mps": math.inf},
+        {"impact_speed_mps": 1e-300 * KMH},
+        {"impact_speed_mps": math.nan},
+        {"impact_speed_mps": 2 * SPEED_RANGE_MPS[1]},
+        {"mass_kg": 1e300},
+        {"mass_kg": 0.0},
+        {"mass_kg": MASS_RANGE_KG[0] / 2},
+    ],
+)
 def test_condition_refuses_overrides_out_of_range(camry, override):
     with pytest.raises(DataError) as info:
         condition(camry.trace(93), cfc=60, **override)
@@ -334,8 +357,9 @@ def test_restitution_finding_matches_the_closed_form(eps, duration, v0):
     if min(abs(eps), abs(eps - 1.0)) < margin:
         eps += 2 * margin
     peak = math.pi * v0 * (1.0 + eps) / (2.0 * duration)
-    check = pulse_check(_metrics_of(_halfsine(peak, duration, v0=v0), T_SHORT, v0), v0=v0,
-                        record_end_s=float(T_SHORT[-1]))
+    check = pulse_check(
+        _metrics_of(_halfsine(peak, duration, v0=v0), T_SHORT, v0), v0=v0, record_end_s=float(T_SHORT[-1])
+    )
     assert ("restitution" in check.rules) == (eps > 1.0 + RESTITUTION_TOLERANCE)
     assert ("never_stops" in check.rules) == (eps < 0.0)
     if 0.0 < eps < 1.0:
@@ -366,7 +390,9 @@ def test_fit_refuses_a_pulse_that_never_decelerates(camry, model):
     flipped = condition(dataclasses.replace(trace, values=-trace.values), cfc=None)
     with pytest.raises(FitError) as error:
         jaxcrash.fit(flipped, model)
-    assert one_line(error).startswith("v10146.093 (test 10146) curve(s) 93:") and "never decelerates" in one_line(error)
+    assert one_line(error).startswith(
+        "v10146.093 (test 10146) curve(s) 93:"
+    ) and "never decelerates" in one_line(error)
 
 
 def test_fit_refuses_step_inputs(camry):
@@ -383,8 +409,9 @@ def test_fit_refuses_step_inputs(camry):
             assert words in one_line(error), one_line(error)
 
 
-@pytest.mark.parametrize("window, words", [((-0.02, -0.01), "before first contact"),
-                                           ((0.2, 0.29), "after the end of the pulse")])
+@pytest.mark.parametrize(
+    "window, words", [((-0.02, -0.01), "before first contact"), ((0.2, 0.29), "after the end of the pulse")]
+)
 def test_fit_refuses_a_window_without_pulse(crossmember, window, words):
     assert crossmember.metrics["t_end"] < 0.2  # the oracle: 10146's pulse is over by 200 ms
     for model in fittable_models():
@@ -425,8 +452,9 @@ def test_a_damper_whose_pulse_never_ends_is_not_converged():
     """Kelvin with k held at 1 N/m fits a damper: ζ ≫ 1, and t_X (3.70, t_X = artanh(√−q/σ)/√−q
     with σ = c/2m, q = k/m − σ²) lies far beyond the 250 ms record."""
     mass = 1500.0
-    result = fit_arrays(T_SHORT, _halfsine(350.0, 0.08), "kelvin", v0=V0, mass=mass, fixed={"k": 1.0},
-                        multistart=False)
+    result = fit_arrays(
+        T_SHORT, _halfsine(350.0, 0.08), "kelvin", v0=V0, mass=mass, fixed={"k": 1.0}, multistart=False
+    )
     sigma = result.params.c / (2 * mass)
     root = math.sqrt(sigma**2 - result.params.k / mass)
     t_x = math.atanh(root / sigma) / root
@@ -445,8 +473,9 @@ def test_a_fit_without_identifiable_parameters_is_not_converged():
     other = model.Params(P=2 * truth["P"], T=truth["T"], k_peak=2 * truth["k_peak"])  # same P/(kT)
     assert np.allclose(np.asarray(model.response(other, T_SHORT, v0=V0)[2])[edge], accel[edge])
     noisy = accel + G * np.random.default_rng(1).standard_normal(T_SHORT.size)
-    result = fit_arrays(T_SHORT, noisy, "triangular", v0=V0, window=(0.0, 0.035), initial=truth,
-                        multistart=False)
+    result = fit_arrays(
+        T_SHORT, noisy, "triangular", v0=V0, window=(0.0, 0.035), initial=truth, multistart=False
+    )
     assert not result.converged and "not identifiable" in result.reason
 
 
@@ -502,8 +531,9 @@ def _initial(name):
             return model.initial_params(measured, v0=measured["v0"], mass=mass)
 
         compiled = jax.jit(start)
-        _INITIAL[name] = lambda measured: model.Params(*(float(v) for v in compiled(
-            {key: np.float64(value) for key, value in measured.items()})))
+        _INITIAL[name] = lambda measured: model.Params(
+            *(float(v) for v in compiled({key: np.float64(value) for key, value in measured.items()}))
+        )
     return _INITIAL[name]
 
 

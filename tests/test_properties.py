@@ -23,7 +23,11 @@ def evaluate(model, params, v0, mass):
     ch = model.characteristics(params, v0=v0, mass=mass)
     key_times = jnp.stack([ch["t_dynamic_crush"], ch["t_end"], ch["t_peak"]])
     grid = jnp.linspace(0.0, ch["t_end"], 4001)
-    return ch, model.response(params, key_times, v0=v0, mass=mass), model.response(params, grid, v0=v0, mass=mass)
+    return (
+        ch,
+        model.response(params, key_times, v0=v0, mass=mass),
+        model.response(params, grid, v0=v0, mass=mass),
+    )
 
 
 def check_identities(model, params, v0, mass):

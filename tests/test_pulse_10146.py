@@ -9,12 +9,11 @@ import math
 
 import numpy as np
 import pytest
+from data_root import nhtsa_test_dir
 
 from jaxcrash.io import read_ev5
 from jaxcrash.signal import barrier_force, condition, force_crush
 from jaxcrash.units import to_kmh
-
-from data_root import nhtsa_test_dir
 
 MASS = 1719.0
 
@@ -44,7 +43,8 @@ def test_delta_v_of_each_crossmember(camry, curve):
         assert -67.0 < to_kmh(pulse.metrics[key]) < -63.0, key
     # Rebound: ΔV exceeds the impact speed by the rebound speed.
     assert pulse.metrics["delta_v"] == pytest.approx(
-        pulse.metrics["rebound_velocity"] - pulse.impact_speed_mps)
+        pulse.metrics["rebound_velocity"] - pulse.impact_speed_mps
+    )
 
 
 def test_barrier_impulse_over_mass_matches_delta_v(crossmembers, barrier):
@@ -109,4 +109,5 @@ def test_redundant_sensors_agree(camry, crossmembers):
     redundant = condition([camry.trace(99), camry.trace(100)], cfc=60)
     assert redundant.metrics["delta_v"] == pytest.approx(crossmembers.metrics["delta_v"], rel=0.02)
     assert redundant.metrics["dynamic_crush"] == pytest.approx(
-        crossmembers.metrics["dynamic_crush"], rel=0.03)
+        crossmembers.metrics["dynamic_crush"], rel=0.03
+    )

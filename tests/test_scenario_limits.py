@@ -20,6 +20,7 @@ from hypothesis import strategies as st
 from test_cli_simulate import _vehicle_b, small
 
 from jaxcrash.app.cli import main
+from jaxcrash.app.scenarios import ScenarioError, load_scenario, run_scenario, run_sweep
 from jaxcrash.contour import (
     ContourError,
     body,
@@ -41,7 +42,6 @@ from jaxcrash.contour.geometry import _touches, is_simple_polygon, polygon_edges
 from jaxcrash.contour.vehicle import MIN_NODES, _rounded_rectangle, validate
 from jaxcrash.io import read_ev5
 from jaxcrash.limits import MASS_RANGE_KG, SPEED_RANGE_MPS
-from jaxcrash.app.scenarios import ScenarioError, load_scenario, run_scenario, run_sweep
 
 MASS = 1500.0
 #: The lines of small()'s vehicle B that make it a rounded rectangle (to swap for a polygon).
@@ -96,12 +96,15 @@ def test_triangles_are_tested_not_crashed_on():
 
 
 def test_polygons_and_hand_made_vehicles_need_four_nodes():
-    with pytest.raises(ContourError, match=f"at least {MIN_NODES} points .*front, a rear and two sides.*got 3"):
+    with pytest.raises(
+        ContourError, match=f"at least {MIN_NODES} points .*front, a rear and two sides.*got 3"
+    ):
         vehicle_from_polygon([[2.0, 0.0], [-2.0, 0.9], [-2.0, -0.9]], mass=MASS)
     square = vehicle_from_polygon([[2.0, 0.9], [-2.0, 0.9], [-2.0, -0.9], [2.0, -0.9]], mass=MASS)
     assert square.n_nodes == 4
-    three = square._replace(**{key: getattr(square, key)[:3] for key in
-                               ("nodes", "node_class", "k_long", "k_trans", "unloading")})
+    three = square._replace(
+        **{key: getattr(square, key)[:3] for key in ("nodes", "node_class", "k_long", "k_trans", "unloading")}
+    )
     with pytest.raises(ContourError, match=f"at least {MIN_NODES} nodes"):
         validate(three)
 
@@ -112,26 +115,41 @@ def _sides(nodes, length, width, radius, front_x):
     x = nodes[:, 0] - (front_x - 0.5 * length)
     y = nodes[:, 1]
     hx, hy, tol = 0.5 * length - radius, 0.5 * width - radius, 1e-9
-    return [int(np.sum(c)) for c in (x - hx >= np.abs(y) - hy - tol, -x - hx >= np.abs(y) - hy - tol,
-                                      y - hy >= np.abs(x) - hx - tol, -y - hy >= np.abs(x) - hx - tol)]
+    return [
+        int(np.sum(c))
+        for c in (
+            x - hx >= np.abs(y) - hy - tol,
+            -x - hx >= np.abs(y) - hy - tol,
+            y - hy >= np.abs(x) - hx - tol,
+            -y - hy >= np.abs(x) - hx - tol,
+        )
+    ]
 
 
 @settings(max_examples=40, deadline=None)
-@given(length=st.floats(0.5, 12.0), width=st.floats(0.3, 4.0), rounding=st.floats(0.0, 1.0),
-       cg=st.floats(0.2, 0.8))
+@given(
+    length=st.floats(0.5, 12.0),
+    width=st.floats(0.3, 4.0),
+    rounding=st.floats(0.0, 1.0),
+    cg=st.floats(0.2, 0.8),
+)
 def test_the_rounded_rectangle_minimum_puts_two_nodes_on_every_side(length, width, rounding, cg):
     radius = rounding * 0.5 * min(length, width)
     front_x = cg * length
     with pytest.raises(ContourError) as error:
-        vehicle_from_dimensions(length, width, mass=MASS, corner_radius=radius, cg_from_front=front_x, n_nodes=3)
+        vehicle_from_dimensions(
+            length, width, mass=MASS, corner_radius=radius, cg_from_front=front_x, n_nodes=3
+        )
     assert "n_nodes = 3 is too few" in str(error.value)
     needed = int(re.search(r"give n_nodes >= (\d+)", str(error.value)).group(1))
-    vehicle = vehicle_from_dimensions(length, width, mass=MASS, corner_radius=radius, cg_from_front=front_x,
-                                      n_nodes=needed)
+    vehicle = vehicle_from_dimensions(
+        length, width, mass=MASS, corner_radius=radius, cg_from_front=front_x, n_nodes=needed
+    )
     assert min(_sides(np.asarray(vehicle.nodes), length, width, radius, front_x)) >= 2
     with pytest.raises(ContourError, match=f"n_nodes = {needed - 1} is too few"):
-        vehicle_from_dimensions(length, width, mass=MASS, corner_radius=radius, cg_from_front=front_x,
-                                n_nodes=needed - 1)
+        vehicle_from_dimensions(
+            length, width, mass=MASS, corner_radius=radius, cg_from_front=front_x, n_nodes=needed - 1
+        )
     if width < length:  # the front, centred on a node, is the shortest side: one fewer leaves it one
         nodes, _ = _rounded_rectangle(length, width, radius=radius, front_x=front_x, n_nodes=needed - 1)
         assert _sides(nodes, length, width, radius, front_x)[0] == 1
@@ -139,15 +157,23 @@ def test_the_rounded_rectangle_minimum_puts_two_nodes_on_every_side(length, widt
 
 def test_test_vehicles_take_the_same_minimum():
     camry = read_ev5(nhtsa_test_dir(10146))
-    with pytest.raises(ContourError, match=r"v10146\.EV5: vehicle 1: n_nodes = 3 is too few .*give n_nodes >= "):
+    with pytest.raises(
+        ContourError, match=r"v10146\.EV5: vehicle 1: n_nodes = 3 is too few .*give n_nodes >= "
+    ):
         vehicle_from_test(camry, n_nodes=3)
 
 
 def test_cli_refuses_three_node_contours(tmp_path, capsys):
-    cli_refuses(capsys, write(tmp_path, small().replace("n_nodes = 16", "n_nodes = 3")),
-                "vehicle A: n_nodes = 3 is too few", "give n_nodes >= 14")
+    cli_refuses(
+        capsys,
+        write(tmp_path, small().replace("n_nodes = 16", "n_nodes = 3")),
+        "vehicle A: n_nodes = 3 is too few",
+        "give n_nodes >= 14",
+    )
     triangle = _vehicle_b(small(), B_OUTLINE, "polygon_m = [[2.0, 0.0], [-2.0, 0.85], [-2.0, -0.85]]\n")
-    cli_refuses(capsys, write(tmp_path, triangle, "triangle.toml"), "vehicle B: polygon_m:", "at least 4 points")
+    cli_refuses(
+        capsys, write(tmp_path, triangle, "triangle.toml"), "vehicle B: polygon_m:", "at least 4 points"
+    )
 
 
 # --------------------------------------------------------------------------- 2. too many nodes
@@ -155,7 +181,9 @@ def test_cli_refuses_three_node_contours(tmp_path, capsys):
 
 def test_node_count_upper_bound_gives_the_n_squared_reason():
     check_node_count(MAX_NODES)
-    with pytest.raises(ContourError, match=rf"{MAX_NODES + 1} contour nodes: at most {MAX_NODES} per vehicle.*n²"):
+    with pytest.raises(
+        ContourError, match=rf"{MAX_NODES + 1} contour nodes: at most {MAX_NODES} per vehicle.*n²"
+    ):
         check_node_count(MAX_NODES + 1)
     # A vehicle built by the library (a wall against a barrier may have more) is refused by the run.
     fine = vehicle_from_dimensions(4.5, 1.8, mass=MASS, n_nodes=MAX_NODES + 1)
@@ -165,12 +193,18 @@ def test_node_count_upper_bound_gives_the_n_squared_reason():
 
 
 def test_cli_refuses_too_many_nodes_before_building(tmp_path, capsys):
-    cli_refuses(capsys, write(tmp_path, small().replace("n_nodes = 16", "n_nodes = 100000")),
-                "vehicle A: n_nodes: 100000 contour nodes: at most")
+    cli_refuses(
+        capsys,
+        write(tmp_path, small().replace("n_nodes = 16", "n_nodes = 100000")),
+        "vehicle A: n_nodes: 100000 contour nodes: at most",
+    )
     t = np.linspace(0.0, 2 * np.pi, MAX_NODES + 1, endpoint=False)
     outline = [[round(2 * math.cos(a), 6), round(0.85 * math.sin(a), 6)] for a in t]
-    cli_refuses(capsys, write(tmp_path, _vehicle_b(small(), B_OUTLINE, f"polygon_m = {outline}\n"), "fine.toml"),
-                f"vehicle B: polygon_m: {MAX_NODES + 1} contour nodes: at most {MAX_NODES}")
+    cli_refuses(
+        capsys,
+        write(tmp_path, _vehicle_b(small(), B_OUTLINE, f"polygon_m = {outline}\n"), "fine.toml"),
+        f"vehicle B: polygon_m: {MAX_NODES + 1} contour nodes: at most {MAX_NODES}",
+    )
 
 
 def _brute_force(points) -> bool:
@@ -206,8 +240,11 @@ def _exact_simple(points) -> bool:
         return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
 
     def on(p, q, r):  # r on the closed segment p–q
-        return cross(p, q, r) == 0 and min(p[0], q[0]) <= r[0] <= max(p[0], q[0]) and \
-            min(p[1], q[1]) <= r[1] <= max(p[1], q[1])
+        return (
+            cross(p, q, r) == 0
+            and min(p[0], q[0]) <= r[0] <= max(p[0], q[0])
+            and min(p[1], q[1]) <= r[1] <= max(p[1], q[1])
+        )
 
     def sign(value):
         return (value > 0) - (value < 0)
@@ -221,7 +258,12 @@ def _exact_simple(points) -> bool:
                 if cross(v, u, w) == 0 and (u[0] - v[0]) * (w[0] - v[0]) + (u[1] - v[1]) * (w[1] - v[1]) > 0:
                     return False
                 continue
-            d1, d2, d3, d4 = (sign(cross(p, q, r)), sign(cross(p, q, s)), sign(cross(r, s, p)), sign(cross(r, s, q)))
+            d1, d2, d3, d4 = (
+                sign(cross(p, q, r)),
+                sign(cross(p, q, s)),
+                sign(cross(r, s, p)),
+                sign(cross(r, s, q)),
+            )
             if (d1 * d2 < 0 and d3 * d4 < 0) or on(p, q, r) or on(p, q, s) or on(r, s, p) or on(r, s, q):
                 return False
     return True
@@ -239,8 +281,11 @@ def test_simple_polygon_matches_the_exact_definition_on_a_grid(points, block):
 
 
 @settings(max_examples=300, deadline=None)
-@given(points=st.lists(st.tuples(st.floats(-3, 3), st.floats(-3, 3)), min_size=3, max_size=14),
-       step=st.sampled_from([0.0, 0.1, 0.25]), block=st.integers(1, 9))
+@given(
+    points=st.lists(st.tuples(st.floats(-3, 3), st.floats(-3, 3)), min_size=3, max_size=14),
+    step=st.sampled_from([0.0, 0.1, 0.25]),
+    block=st.integers(1, 9),
+)
 def test_simple_polygon_matches_the_brute_force_on_random_polygons(points, step, block):
     """Random floats, and points rounded to a coarse grid (near-collinear up to rounding)."""
     pts = np.array(points)
@@ -283,18 +328,31 @@ def test_simple_polygon_memory_stays_bounded():
 
 def test_step_count_is_bounded_before_it_is_computed(tmp_path):
     tiny = small().replace("dt_s = 2e-4\nsteps = 500", "dt_s = 1e-300\nduration_s = 0.1")
-    refused(write(tmp_path, tiny), "[simulation] duration_s:", "1e+299 steps", "max_steps = 1000000",
-            "set [simulation] max_steps")
+    refused(
+        write(tmp_path, tiny),
+        "[simulation] duration_s:",
+        "1e+299 steps",
+        "max_steps = 1000000",
+        "set [simulation] max_steps",
+    )
     # duration/dt overflows to inf: refused the same way, never made an integer.
     overflow = small().replace("dt_s = 2e-4\nsteps = 500", "dt_s = 5e-324\nduration_s = 1.0")
     refused(write(tmp_path, overflow, "overflow.toml"), "inf steps", "max_steps")
     many = write(tmp_path, small().replace("steps = 500", "steps = 1000000000"), "many.toml")
-    refused(many, "[simulation] steps: 1000000000 is more than max_steps = 1000000", "set [simulation] max_steps")
+    refused(
+        many, "[simulation] steps: 1000000000 is more than max_steps = 1000000", "set [simulation] max_steps"
+    )
     # The key raises the bound: 600 steps are refused below it and accepted at it.
-    refused(write(tmp_path, small().replace("steps = 500", "steps = 600\nmax_steps = 599"), "few.toml"),
-            "steps: 600 is more than max_steps = 599")
-    assert load_scenario(write(tmp_path, small().replace("steps = 500", "steps = 600\nmax_steps = 600"),
-                               "enough.toml")).steps == 600
+    refused(
+        write(tmp_path, small().replace("steps = 500", "steps = 600\nmax_steps = 599"), "few.toml"),
+        "steps: 600 is more than max_steps = 599",
+    )
+    assert (
+        load_scenario(
+            write(tmp_path, small().replace("steps = 500", "steps = 600\nmax_steps = 600"), "enough.toml")
+        ).steps
+        == 600
+    )
 
 
 def _history_per_sample(run) -> tuple[int, int]:
@@ -336,8 +394,11 @@ def test_runs_too_big_for_memory_are_refused_before_running(tmp_path):
     assert f"more than half this machine's memory ({_half_memory_gib():.1f} GiB)" in message
     assert "duration_s" in message and "dt_s" in message and "\n" not in message
     # A sweep keeps every row, and one chunk runs beside them.
-    sweep = write(tmp_path, HUGE + '\n[sweep]\nvehicle = "B"\nparameter = "speed_kmh"\nvalues = [10, 20, 30]\n',
-                  "sweep.toml")
+    sweep = write(
+        tmp_path,
+        HUGE + '\n[sweep]\nvehicle = "B"\nparameter = "speed_kmh"\nvalues = [10, 20, 30]\n',
+        "sweep.toml",
+    )
     sweep_file = load_scenario(sweep)
     with pytest.raises(ScenarioError, match=r"5 runs' histories .* would need (\d+\.\d) GiB") as error:
         run_sweep(sweep_file, chunk_size=2)
@@ -348,8 +409,12 @@ def test_runs_too_big_for_memory_are_refused_before_running(tmp_path):
 
 def test_cli_refuses_long_runs(tmp_path, capsys):
     cli_refuses(capsys, write(tmp_path, small().replace("steps = 500", "steps = 1000000000")), "max_steps")
-    cli_refuses(capsys, write(tmp_path, HUGE, "huge.toml"), "[simulation]: the run's history would need",
-                "more than half this machine's memory")
+    cli_refuses(
+        capsys,
+        write(tmp_path, HUGE, "huge.toml"),
+        "[simulation]: the run's history would need",
+        "more than half this machine's memory",
+    )
 
 
 # --------------------------------------------------------------------------- 4. geometry
@@ -362,12 +427,16 @@ def test_axles_and_wheels_lie_on_the_vehicle():
         vehicle_from_dimensions(4.5, 1.8, mass=MASS, axles=(0.4, 3.6), wheel_radius=0.5)
     with pytest.raises(ContourError, match="wheelbase >= 2 wheel_radius"):
         vehicle_from_dimensions(4.5, 1.8, mass=MASS, axles=(1.0, 1.5), wheel_radius=0.3)
-    vehicle_from_dimensions(4.5, 1.8, mass=MASS, axles=(0.5, 4.0), wheel_radius=0.5)  # wheels at the very ends
+    vehicle_from_dimensions(
+        4.5, 1.8, mass=MASS, axles=(0.5, 4.0), wheel_radius=0.5
+    )  # wheels at the very ends
     camry = read_ev5(nhtsa_test_dir(10146))
     # A header's axles too: no front overhang leaves the front wheel sticking out.
     with pytest.raises(ContourError, match=r"v10146\.EV5: vehicle 1: wheel_radius 0.33 m"):
         vehicle_from_test(camry, front_overhang_m=0.0)
-    with pytest.raises(ContourError, match="wheel_radius_m sizes the wheels at the axles, and there are none"):
+    with pytest.raises(
+        ContourError, match="wheel_radius_m sizes the wheels at the axles, and there are none"
+    ):
         vehicle_from_test(camry, wheelbase_m=None, wheel_radius_m=0.3)
 
 
@@ -377,15 +446,20 @@ def test_scenario_geometry_keys_are_checked_against_the_vehicle(tmp_path):
     refused(b("axles_m = [0.8, 3.2]\nwheel_radius_m = 1.0"), "vehicle B: wheel_radius 1 m")
     refused(b("wheel_radius_m = 0.3"), "vehicle B: wheel_radius_m", "give axles_m")
     refused(b("cg_from_front_m = 10.0"), "vehicle B: cg_from_front must lie inside the vehicle (0, 4.0)")
-    refused(b("axles_m = [0.8, 3.2]\ntyres = { mu = 0.8, track_m = 3.0 }"),
-            "vehicle B: tyres.track_m 3 m must be at most the vehicle's width 1.7 m")
+    refused(
+        b("axles_m = [0.8, 3.2]\ntyres = { mu = 0.8, track_m = 3.0 }"),
+        "vehicle B: tyres.track_m 3 m must be at most the vehicle's width 1.7 m",
+    )
     polygon = "polygon_m = [[2.0, 0.85], [-2.0, 0.85], [-2.0, -0.85], [2.0, -0.85], [2.0, 0.0]]\n"
     poly = lambda text: write(tmp_path, _vehicle_b(small(), B_OUTLINE, polygon + text + "\n"))
     refused(poly("axles_m = [0.8, 4.5]"), "vehicle B: axles_m:", "<= 4 m")
     refused(poly("axles_m = [0.8, 3.2]\ntyres = { mu = 0.8, track_m = 1.8 }"), "track_m 1.8 m", "width 1.7 m")
     refused(poly("cg_m = [3.0, 0.0]"), "vehicle B: polygon_m: the CG", "outside the contour")
-    refused(write(tmp_path, camry_b("tyres = { mu = 0.8, track_m = 2.0 }\n"), "camry.toml"),
-            "vehicle B: tyres.track_m 2 m", "width 1.837 m")
+    refused(
+        write(tmp_path, camry_b("tyres = { mu = 0.8, track_m = 2.0 }\n"), "camry.toml"),
+        "vehicle B: tyres.track_m 2 m",
+        "width 1.837 m",
+    )
 
 
 # --------------------------------------------------------------------------- 5. masses, speeds, steps
@@ -394,14 +468,23 @@ def test_scenario_geometry_keys_are_checked_against_the_vehicle(tmp_path):
 def test_masses_and_speeds_out_of_range(tmp_path):
     low, high = MASS_RANGE_KG
     for mass in (0.5 * low, 2 * high):
-        refused(write(tmp_path, _vehicle_b(small(), "mass_kg = 1000", f"mass_kg = {mass}")),
-                f"vehicle B: mass_kg must lie in [{low:g}, {high:g}] kg")
-    refused(write(tmp_path, camry_b(mass="mass_kg = 1e6\n"), "camry.toml"), "vehicle B: mass_kg (override) must lie in")
+        refused(
+            write(tmp_path, _vehicle_b(small(), "mass_kg = 1000", f"mass_kg = {mass}")),
+            f"vehicle B: mass_kg must lie in [{low:g}, {high:g}] kg",
+        )
+    refused(
+        write(tmp_path, camry_b(mass="mass_kg = 1e6\n"), "camry.toml"),
+        "vehicle B: mass_kg (override) must lie in",
+    )
     top_kmh = SPEED_RANGE_MPS[1] * 3.6
-    refused(write(tmp_path, _vehicle_b(small(), "speed_kmh = 30.0", "speed_kmh = 1e6")),
-            f"vehicle B: speed_kmh must be at most {top_kmh:g} km/h in magnitude")
-    refused(write(tmp_path, _vehicle_b(small(), "speed_kmh = 30.0", "velocity_mps = [-1000.0, 0.0]")),
-            "vehicle B: velocity_mps must be at most")
+    refused(
+        write(tmp_path, _vehicle_b(small(), "speed_kmh = 30.0", "speed_kmh = 1e6")),
+        f"vehicle B: speed_kmh must be at most {top_kmh:g} km/h in magnitude",
+    )
+    refused(
+        write(tmp_path, _vehicle_b(small(), "speed_kmh = 30.0", "velocity_mps = [-1000.0, 0.0]")),
+        "vehicle B: velocity_mps must be at most",
+    )
     # At rest, reversing and at the top speed (500 km/h, as limits.py defines it) are scenarios.
     for speed in (0.0, -20.0, 500.0):
         assert load_scenario(write(tmp_path, small(speed), "fine.toml")).steps == 500
@@ -409,7 +492,9 @@ def test_masses_and_speeds_out_of_range(tmp_path):
 
 def _car_pair(speed, yaw_rate=0.0):
     car = vehicle_from_dimensions(4.0, 1.7, mass=MASS, n_nodes=16)
-    return scenario(car, car, body((-2.1, 0.0), 0.0, (speed, 0.0), yaw_rate), body((2.1, 0.0), np.pi, (-speed, 0.0)))
+    return scenario(
+        car, car, body((-2.1, 0.0), 0.0, (speed, 0.0), yaw_rate), body((2.1, 0.0), np.pi, (-speed, 0.0))
+    )
 
 
 def test_a_step_may_not_carry_a_node_past_the_contact():
@@ -434,6 +519,10 @@ def test_vehicles_passing_through_each_other_are_refused(tmp_path, capsys):
     coarse = small().replace("dt_s = 2e-4", "dt_s = 2.5e-3")
     assert load_scenario(write(tmp_path, coarse, "coarse.toml")).dt_s == 2.5e-3
     sweep = write(tmp_path, coarse + '[sweep]\nvehicle = "B"\nparameter = "speed_kmh"\nvalues = [30, 450]\n')
-    cli_refuses(capsys, sweep, "[sweep] B speed_kmh = 450: [simulation] dt_s: time step 0.0025 s",
-                "smallest node spacing", "use a time step <=")
-
+    cli_refuses(
+        capsys,
+        sweep,
+        "[sweep] B speed_kmh = 450: [simulation] dt_s: time step 0.0025 s",
+        "smallest node spacing",
+        "use a time step <=",
+    )

@@ -8,9 +8,9 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from conftest import CASES, MASS, SPEED, case_id, kelvin_params
 from jax.test_util import check_grads
 
-from conftest import CASES, MASS, SPEED, case_id, kelvin_params
 from jaxcrash.models import MODELS, kelvin, macmillan, triangular
 
 
@@ -29,7 +29,9 @@ def smooth_times(case, count=5):
     ch = characteristics(model, params, v0, mass)
     kinks = np.array([float(ch[k]) for k in ("t_dynamic_crush", "t_peak", "t_end")])
     candidates = np.linspace(0.03, 0.97, 60) * float(ch["t_end"])
-    keep = candidates[np.min(np.abs(candidates[:, None] - kinks[None, :]), axis=1) > 0.02 * float(ch["t_end"])]
+    keep = candidates[
+        np.min(np.abs(candidates[:, None] - kinks[None, :]), axis=1) > 0.02 * float(ch["t_end"])
+    ]
     return jnp.asarray(keep[np.linspace(0, len(keep) - 1, count).round().astype(int)])
 
 
@@ -57,8 +59,16 @@ def test_autodiff_matches_finite_differences(case):
     def scaled(multipliers):  # relative perturbations: parameters span 1e-3 … 1e6
         return features(model, model.Params(*(reference * multipliers)), v0, mass, t)
 
-    check_grads(scaled, (jnp.ones(len(params)),), order=1, modes=("fwd", "rev"), eps=1e-6, rtol=1e-5, atol=1e-6)
-    check_grads(lambda speed: features(model, params, speed, mass, t), (jnp.asarray(v0),), order=1, eps=1e-6, rtol=1e-5)
+    check_grads(
+        scaled, (jnp.ones(len(params)),), order=1, modes=("fwd", "rev"), eps=1e-6, rtol=1e-5, atol=1e-6
+    )
+    check_grads(
+        lambda speed: features(model, params, speed, mass, t),
+        (jnp.asarray(v0),),
+        order=1,
+        eps=1e-6,
+        rtol=1e-5,
+    )
 
 
 @pytest.mark.parametrize("case", CASES, ids=[case_id(c) for c in CASES])
@@ -114,7 +124,9 @@ def test_edge_points_of_the_domain(model, params):
 
 def test_macmillan_small_restitution_limit():
     """As ε → 0, t_X → T and C → 2VT/(β + 3) (3.135), with finite gradients on the way."""
-    tx = jax.jit(lambda eps: macmillan.characteristics(macmillan.Params(1.5, 0.1, eps), v0=SPEED)["t_dynamic_crush"])
+    tx = jax.jit(
+        lambda eps: macmillan.characteristics(macmillan.Params(1.5, 0.1, eps), v0=SPEED)["t_dynamic_crush"]
+    )
     values = np.array([float(tx(e)) for e in (1e-2, 1e-4, 1e-6, 1e-8)])
     assert np.all(np.diff(values) > 0) and values[-1] > 0.0999
     slopes = [float(jax.grad(tx)(e)) for e in (1e-2, 1e-4, 1e-6)]

@@ -24,7 +24,7 @@ from jaxcrash.contour.vehicle import ContourError
 MASS = 1500.0
 MU = 0.8
 G = 9.80665
-CG = 1.8          # m behind the front
+CG = 1.8  # m behind the front
 AXLES = (0.9, 3.6)  # front and rear axle behind the front: a = 0.9 m, b = 1.8 m
 TRACK = 1.5
 WEIGHT = MASS * G
@@ -165,8 +165,11 @@ def test_at_rest_no_force():
 
 @settings(max_examples=60, deadline=None)
 @given(
-    ux=st.floats(-40, 40), uy=st.floats(-40, 40),
-    capacity=st.one_of(st.just(0.0), st.floats(1.0, 1e4)), braking=st.one_of(st.just(1.0), st.floats(0, 1)), slip_speed=st.floats(1e-4, 1.0),
+    ux=st.floats(-40, 40),
+    uy=st.floats(-40, 40),
+    capacity=st.one_of(st.just(0.0), st.floats(1.0, 1e4)),
+    braking=st.one_of(st.just(1.0), st.floats(0, 1)),
+    slip_speed=st.floats(1e-4, 1.0),
 )
 def test_friction_circle(ux, uy, capacity, braking, slip_speed):
     u = np.array([ux, uy])
@@ -209,11 +212,15 @@ def test_wheel_forces_on_the_circle_and_power_balance():
         force, moment, power = tyre_forces(tyres, velocity[i], yaw_rate[i], heading[i])
         f_global = f @ rot.T
         np.testing.assert_allclose(force, f_global.sum(0), rtol=1e-12, atol=1e-9)
-        np.testing.assert_allclose(moment, np.sum(arms[:, 0] * f_global[:, 1] - arms[:, 1] * f_global[:, 0]), rtol=1e-10, atol=1e-8)
+        np.testing.assert_allclose(
+            moment, np.sum(arms[:, 0] * f_global[:, 1] - arms[:, 1] * f_global[:, 0]), rtol=1e-10, atol=1e-8
+        )
         np.testing.assert_allclose(power, -np.sum(f * u), rtol=1e-12)
         assert power >= 0
         # Rigid-body kinematics: the power of the road's loads on the body is F·v + M·ω.
-        np.testing.assert_allclose(power, -(np.asarray(force) @ velocity[i] + moment * yaw_rate[i]), rtol=1e-10)
+        np.testing.assert_allclose(
+            power, -(np.asarray(force) @ velocity[i] + moment * yaw_rate[i]), rtol=1e-10
+        )
 
 
 def test_vmap_256_states_against_locked_wheel_coulomb_reference():
@@ -229,7 +236,9 @@ def test_vmap_256_states_against_locked_wheel_coulomb_reference():
         f = -capacity[:, None] * u / np.linalg.norm(u, axis=1, keepdims=True)
         f_global = f @ rot.T
         np.testing.assert_allclose(force[i], f_global.sum(0), rtol=1e-6, atol=1e-6 * WEIGHT)
-        np.testing.assert_allclose(moment[i], np.sum(arms[:, 0] * f_global[:, 1] - arms[:, 1] * f_global[:, 0]), atol=1e-6 * WEIGHT)
+        np.testing.assert_allclose(
+            moment[i], np.sum(arms[:, 0] * f_global[:, 1] - arms[:, 1] * f_global[:, 0]), atol=1e-6 * WEIGHT
+        )
         np.testing.assert_allclose(power[i], -np.sum(f * u), rtol=1e-6)
     assert np.all(power >= 0)
     # vmapped = one at a time
@@ -248,7 +257,9 @@ def test_gradients_finite_at_rest():
             force, moment, power = tyre_forces(car(braking=braking), v, w, 0.3)
             return jnp.concatenate([force, jnp.stack([moment, power])])
 
-        return jax.jacfwd(loads, argnums=(0, 1))(jnp.zeros(2), 0.0), jax.jacrev(loads, argnums=(0, 1))(jnp.zeros(2), 0.0)
+        return jax.jacfwd(loads, argnums=(0, 1))(jnp.zeros(2), 0.0), jax.jacrev(loads, argnums=(0, 1))(
+            jnp.zeros(2), 0.0
+        )
 
     for braking in (0.0, 0.5, 1.0):
         (fwd_v, fwd_w), (rev_v, rev_w) = jacobians(braking)
@@ -293,12 +304,20 @@ def test_float32_follows_inputs():
     tyres = jax.tree_util.tree_map(lambda a: a.astype(jnp.float32), car(braking=0.5))
     out = tyre_forces(tyres, jnp.array([5.0, 1.0], jnp.float32), 0.2, 0.1)
     assert all(a.dtype == jnp.float32 for a in out)
-    np.testing.assert_allclose(out[0], tyre_forces(car(braking=0.5), jnp.array([5.0, 1.0]), 0.2, 0.1)[0], rtol=1e-5)
-    assert tyres_at_axles(mass=np.float32(MASS), cg_from_front=CG, axles=np.array(AXLES, np.float32), track=TRACK).mu.dtype == jnp.float32
+    np.testing.assert_allclose(
+        out[0], tyre_forces(car(braking=0.5), jnp.array([5.0, 1.0]), 0.2, 0.1)[0], rtol=1e-5
+    )
+    assert (
+        tyres_at_axles(
+            mass=np.float32(MASS), cg_from_front=CG, axles=np.array(AXLES, np.float32), track=TRACK
+        ).mu.dtype
+        == jnp.float32
+    )
 
 
 def test_differentiable_construction_under_jit():
     """Stopping force of a locked car as a function of μ: d|F|/dμ = m g (traced μ skips checks)."""
+
     def stopping(mu):
         tyres = tyres_at_axles(mass=MASS, cg_from_front=CG, axles=AXLES, track=TRACK, mu=mu, braking=1.0)
         return -tyre_forces(tyres, jnp.array([30.0, 0.0]), 0.0, 0.0, slip_speed=1e-4)[0][0]
@@ -307,7 +326,12 @@ def test_differentiable_construction_under_jit():
 
 
 def test_hand_made_single_wheel():
-    wheel = Tyres(wheels=jnp.array([[1.0, 0.5]]), normal_load=jnp.array([3000.0]), mu=jnp.array([0.5]), braking=jnp.array([1.0]))
+    wheel = Tyres(
+        wheels=jnp.array([[1.0, 0.5]]),
+        normal_load=jnp.array([3000.0]),
+        mu=jnp.array([0.5]),
+        braking=jnp.array([1.0]),
+    )
     validate_tyres(wheel)
     # A spinning car at rest: the wheel at r slides at ω ẑ × r, friction opposes it.
     force, moment, power = tyre_forces(wheel, jnp.zeros(2), 2.0, 0.0, slip_speed=1e-6)

@@ -41,8 +41,10 @@ class DemoCase:
         Each model's ``barrier_params`` (the model protocol) builds a representative pulse;
         every model except Campbell (plastic, ΔV = −V) reproduces the target restitution.
         """
-        return {name: model.barrier_params(v0=self.speed_mps, mass=self.mass_kg, restitution=self.restitution)
-                for name, model in MODELS.items()}
+        return {
+            name: model.barrier_params(v0=self.speed_mps, mass=self.mass_kg, restitution=self.restitution)
+            for name, model in MODELS.items()
+        }
 
 
 @dataclass(frozen=True)
@@ -75,9 +77,7 @@ def run_demo(case: DemoCase = DemoCase()) -> DemoResult:
     runs = {}
     for name, params in case.model_params().items():
         model = MODELS[name]
-        crush, velocity, accel = jax.jit(model.response)(
-            params, time_s, v0=case.speed_mps, mass=case.mass_kg
-        )
+        crush, velocity, accel = jax.jit(model.response)(params, time_s, v0=case.speed_mps, mass=case.mass_kg)
         characteristics = jax.jit(model.characteristics)(params, v0=case.speed_mps, mass=case.mass_kg)
         runs[name] = ModelRun(
             params=_as_floats(params),

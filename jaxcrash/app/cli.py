@@ -54,7 +54,9 @@ class _Parser(argparse.ArgumentParser):
     """Usage errors as one line (the usage itself is on ``--help``), exit status 2."""
 
     def error(self, message: str):  # type: ignore[override]
-        self.exit(USAGE_ERROR, f"jaxcrash: error: {self.prog}: {_one_line(message)} (see '{self.prog} --help')\n")
+        self.exit(
+            USAGE_ERROR, f"jaxcrash: error: {self.prog}: {_one_line(message)} (see '{self.prog} --help')\n"
+        )
 
 
 def _number_in(low: float, high: float, unit: str, to_unit: Callable[[float], float] = float):
@@ -100,8 +102,10 @@ def _build_parser() -> argparse.ArgumentParser:
     parser = _Parser(
         prog="jaxcrash",
         description="Vehicle crash-pulse models in JAX.",
-        epilog=("jaxcrash computes in float64: it enables jax_enable_x64 at start-up, and keeps "
-                "compiled code in JAXCRASH_CACHE (default ~/.cache/jaxcrash/jax)."),
+        epilog=(
+            "jaxcrash computes in float64: it enables jax_enable_x64 at start-up, and keeps "
+            "compiled code in JAXCRASH_CACHE (default ~/.cache/jaxcrash/jax)."
+        ),
     )
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
@@ -115,98 +119,188 @@ def _build_parser() -> argparse.ArgumentParser:
         epilog="Computed in float64 (jax_enable_x64 is enabled at start-up).",
     )
     demo.add_argument(
-        "--plot", default="jaxcrash_compare.png", metavar="FILE.png",
+        "--plot",
+        default="jaxcrash_compare.png",
+        metavar="FILE.png",
         help="comparison plot of acceleration, velocity and crush (default: %(default)s)",
     )
     demo.add_argument(
-        "--json", metavar="FILE.json",
+        "--json",
+        metavar="FILE.json",
         help="also write each model's parameters and characteristics, with units in the keys",
     )
     demo.set_defaults(run="compare:run_compare")
 
     fit = commands.add_parser(
-        "fit", help="fit crash-pulse models to a measured channel, or run a stored fit case",
-        description=("Fits one model, or every fittable one (--model all), to the bias-removed, "
-                     "CFC-filtered mean of the given channel(s) of PATH, or runs the fit case "
-                     "CASE.toml (see fits/README.md). Prints a comparison table; exit status 3 "
-                     "when a fit does not converge."))
+        "fit",
+        help="fit crash-pulse models to a measured channel, or run a stored fit case",
+        description=(
+            "Fits one model, or every fittable one (--model all), to the bias-removed, "
+            "CFC-filtered mean of the given channel(s) of PATH, or runs the fit case "
+            "CASE.toml (see fits/README.md). Prints a comparison table; exit status 3 "
+            "when a fit does not converge."
+        ),
+    )
     fit.add_argument("path", metavar="PATH|CASE.toml")
-    fit.add_argument("--channel", type=_curve, action="append", metavar="N",
-                     help="curve number; repeat to average channels (needed unless PATH is a case)")
-    fit.add_argument("--model", default=None, metavar="NAME",
-                     help=f"one of {', '.join(fittable_models())}, or all (default: all)")
-    fit.add_argument("--cfc", choices=("60", "180", "600", "1000", "none"), default=None,
-                     help="filter class of the measurement (default: 60, or the case's)")
-    fit.add_argument("--window", type=_finite, nargs=2, metavar=("T0", "T1"),
-                     help="fit window in s (default: 0 to 1.3 x the measured end of the pulse)")
+    fit.add_argument(
+        "--channel",
+        type=_curve,
+        action="append",
+        metavar="N",
+        help="curve number; repeat to average channels (needed unless PATH is a case)",
+    )
+    fit.add_argument(
+        "--model",
+        default=None,
+        metavar="NAME",
+        help=f"one of {', '.join(fittable_models())}, or all (default: all)",
+    )
+    fit.add_argument(
+        "--cfc",
+        choices=("60", "180", "600", "1000", "none"),
+        default=None,
+        help="filter class of the measurement (default: 60, or the case's)",
+    )
+    fit.add_argument(
+        "--window",
+        type=_finite,
+        nargs=2,
+        metavar=("T0", "T1"),
+        help="fit window in s (default: 0 to 1.3 x the measured end of the pulse)",
+    )
     fit.add_argument("--loss", choices=LOSSES, default=None, help="least squares (linear) or robust")
     fit.add_argument("--solver", choices=SOLVERS, default="lm", help="solver (default: %(default)s)")
-    fit.add_argument("--max-steps", type=_count(1, MAX_SOLVER_STEPS), default=200, metavar="N",
-                     help="solver step limit (default: %(default)s)")
-    fit.add_argument("--fix", action="append", default=[], metavar="NAME=VALUE",
-                     help="hold a parameter at a value (SI units); repeatable")
-    fit.add_argument("--speed-kmh", type=_speed_kmh, metavar="V", help="impact speed, km/h (default: the header's)")
+    fit.add_argument(
+        "--max-steps",
+        type=_count(1, MAX_SOLVER_STEPS),
+        default=200,
+        metavar="N",
+        help="solver step limit (default: %(default)s)",
+    )
+    fit.add_argument(
+        "--fix",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="hold a parameter at a value (SI units); repeatable",
+    )
+    fit.add_argument(
+        "--speed-kmh", type=_speed_kmh, metavar="V", help="impact speed, km/h (default: the header's)"
+    )
     fit.add_argument("--mass-kg", type=_mass_kg, metavar="M", help="vehicle mass, kg (default: the header's)")
-    fit.add_argument("--json", action="store_true", help="print JSON (SI, units in the keys) instead of the table")
-    fit.add_argument("--plot", metavar="FILE.png", help="overlay of measured and fitted pulses with residuals")
+    fit.add_argument(
+        "--json", action="store_true", help="print JSON (SI, units in the keys) instead of the table"
+    )
+    fit.add_argument(
+        "--plot", metavar="FILE.png", help="overlay of measured and fitted pulses with residuals"
+    )
     fit.set_defaults(run="fitting:run_fit")
 
     demo = commands.add_parser(
-        "demo", help="fit every model to NHTSA test 10146 (or a labelled synthetic pulse)",
-        description=("The fitting demo: fits every fittable model to NHTSA test 10146 (rear-seat "
-                     "crossmembers, CFC 60) when the data root holds it (JAXCRASH_DATA, default "
-                     "../shared/data), otherwise to a synthetic McHenry pulse that jaxcrash "
-                     "generates and labels as such; prints the comparison, writes the plot."))
-    demo.add_argument("--plot", default="jaxcrash_demo.png", metavar="FILE.png",
-                      help="fit overlay plot (default: %(default)s)")
+        "demo",
+        help="fit every model to NHTSA test 10146 (or a labelled synthetic pulse)",
+        description=(
+            "The fitting demo: fits every fittable model to NHTSA test 10146 (rear-seat "
+            "crossmembers, CFC 60) when the data root holds it (JAXCRASH_DATA, default "
+            "../shared/data), otherwise to a synthetic McHenry pulse that jaxcrash "
+            "generates and labels as such; prints the comparison, writes the plot."
+        ),
+    )
+    demo.add_argument(
+        "--plot",
+        default="jaxcrash_demo.png",
+        metavar="FILE.png",
+        help="fit overlay plot (default: %(default)s)",
+    )
     demo.add_argument("--json", metavar="FILE.json", help="also write every fit's results")
     demo.set_defaults(run="fitting:run_demo_command")
 
-    formats = ("an NHTSA EV5 download (folder, .zip or .EV5), an ISO-MME test (folder, .zip or "
-               ".mme) or a CSV/text time series")
+    formats = (
+        "an NHTSA EV5 download (folder, .zip or .EV5), an ISO-MME test (folder, .zip or "
+        ".mme) or a CSV/text time series"
+    )
     info = commands.add_parser(
-        "info", help="summarise a measured crash test: header, vehicles, channel table",
-        description=f"Reads PATH, {formats}, and prints its header and channel table.")
+        "info",
+        help="summarise a measured crash test: header, vehicles, channel table",
+        description=f"Reads PATH, {formats}, and prints its header and channel table.",
+    )
     info.add_argument("path", metavar="PATH")
     info.add_argument("--json", action="store_true", help="print JSON (SI, units in the keys) instead")
     info.set_defaults(run="measured:run_info")
 
     pulse = commands.add_parser(
-        "pulse", help="pulse metrics of a measured acceleration channel (dV, crush, OLC, ...)",
-        description=(f"Reads PATH, {formats}; removes the pre-impact bias of the channel(s), "
-                     "filters them (SAE J211-1 CFC, phaseless), averages several, integrates, "
-                     "and prints peak, dV, dynamic and residual crush, restitution, centroid "
-                     "time and OLC; for a load-cell barrier test also the barrier force."))
+        "pulse",
+        help="pulse metrics of a measured acceleration channel (dV, crush, OLC, ...)",
+        description=(
+            f"Reads PATH, {formats}; removes the pre-impact bias of the channel(s), "
+            "filters them (SAE J211-1 CFC, phaseless), averages several, integrates, "
+            "and prints peak, dV, dynamic and residual crush, restitution, centroid "
+            "time and OLC; for a load-cell barrier test also the barrier force."
+        ),
+    )
     pulse.add_argument("path", metavar="PATH")
-    pulse.add_argument("--channel", type=_curve, action="append", required=True, metavar="N",
-                       help="curve number; repeat to average channels (e.g. left and right crossmember)")
-    pulse.add_argument("--cfc", choices=("60", "180", "600", "1000", "none"), default="60",
-                       help="channel frequency class of the filter (default: %(default)s)")
-    pulse.add_argument("--standard", choices=("j211", "iso6487"), default="j211",
-                       help="filter design: SAE J211-1 or ISO 6487 (default: %(default)s)")
-    pulse.add_argument("--time-zero", choices=("record", "detect"), default="record",
-                       help="t = 0 as recorded (first contact) or detected at 1 g (default: %(default)s)")
+    pulse.add_argument(
+        "--channel",
+        type=_curve,
+        action="append",
+        required=True,
+        metavar="N",
+        help="curve number; repeat to average channels (e.g. left and right crossmember)",
+    )
+    pulse.add_argument(
+        "--cfc",
+        choices=("60", "180", "600", "1000", "none"),
+        default="60",
+        help="channel frequency class of the filter (default: %(default)s)",
+    )
+    pulse.add_argument(
+        "--standard",
+        choices=("j211", "iso6487"),
+        default="j211",
+        help="filter design: SAE J211-1 or ISO 6487 (default: %(default)s)",
+    )
+    pulse.add_argument(
+        "--time-zero",
+        choices=("record", "detect"),
+        default="record",
+        help="t = 0 as recorded (first contact) or detected at 1 g (default: %(default)s)",
+    )
     pulse.add_argument("--no-bias", action="store_true", help="keep the pre-impact offset")
-    pulse.add_argument("--speed-kmh", type=_speed_kmh, metavar="V",
-                       help="impact speed, km/h (default: the vehicle's, from the header)")
-    pulse.add_argument("--mass-kg", type=_mass_kg, metavar="M",
-                       help="vehicle mass, kg (default: the vehicle's test mass)")
+    pulse.add_argument(
+        "--speed-kmh",
+        type=_speed_kmh,
+        metavar="V",
+        help="impact speed, km/h (default: the vehicle's, from the header)",
+    )
+    pulse.add_argument(
+        "--mass-kg", type=_mass_kg, metavar="M", help="vehicle mass, kg (default: the vehicle's test mass)"
+    )
     pulse.add_argument("--json", action="store_true", help="print JSON (SI, units in the keys) instead")
-    pulse.add_argument("--plot", metavar="FILE.png",
-                       help="write acceleration, velocity, crush (and barrier force-crush) plot")
+    pulse.add_argument(
+        "--plot",
+        metavar="FILE.png",
+        help="write acceleration, velocity, crush (and barrier force-crush) plot",
+    )
     pulse.set_defaults(run="measured:run_pulse")
 
     simulate = commands.add_parser(
-        "simulate", help="two contour vehicles colliding in the plane, from a scenario file",
-        description=("Runs the two-vehicle contour crash model (MODELS.md §3.4) on SCENARIO.toml "
-                     "(see examples/head-on.toml and jaxcrash.app.scenarios): prints each vehicle's ΔV, "
-                     "Δω, peak CG acceleration and crush, the peak contact force and PDOF, and the "
-                     "energy balance; with a [sweep] table, one row per swept value (a batch "
-                     "vmapped in chunks). Bad input ends with one line on stderr and exit status 2."))
+        "simulate",
+        help="two contour vehicles colliding in the plane, from a scenario file",
+        description=(
+            "Runs the two-vehicle contour crash model (MODELS.md §3.4) on SCENARIO.toml "
+            "(see examples/head-on.toml and jaxcrash.app.scenarios): prints each vehicle's ΔV, "
+            "Δω, peak CG acceleration and crush, the peak contact force and PDOF, and the "
+            "energy balance; with a [sweep] table, one row per swept value (a batch "
+            "vmapped in chunks). Bad input ends with one line on stderr and exit status 2."
+        ),
+    )
     simulate.add_argument("scenario", metavar="SCENARIO.toml")
-    simulate.add_argument("--plot", metavar="FILE.png",
-                          help="top view with deformed contours, pulses, contact force and PDOF "
-                               "(a sweep: ΔV against the swept value)")
+    simulate.add_argument(
+        "--plot",
+        metavar="FILE.png",
+        help="top view with deformed contours, pulses, contact force and PDOF "
+        "(a sweep: ΔV against the swept value)",
+    )
     simulate.add_argument("--json", action="store_true", help="print JSON (SI, units in the keys) instead")
     simulate.set_defaults(run="simulate:run_simulate")
     return parser
@@ -250,8 +344,11 @@ def _run(argv: Sequence[str] | None) -> int:
     except Exception as error:  # a bug in jaxcrash: one line, the traceback on request
         if os.environ.get("JAXCRASH_DEBUG"):
             raise
-        print(f"jaxcrash: internal error: {type(error).__name__}: {_one_line(error)[:300]} "
-              "(please report it; JAXCRASH_DEBUG=1 shows the traceback)", file=sys.stderr)
+        print(
+            f"jaxcrash: internal error: {type(error).__name__}: {_one_line(error)[:300]} "
+            "(please report it; JAXCRASH_DEBUG=1 shows the traceback)",
+            file=sys.stderr,
+        )
         return INTERNAL_ERROR
     print(f"jaxcrash: error: {problem}", file=sys.stderr)
     return USAGE_ERROR

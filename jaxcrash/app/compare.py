@@ -77,7 +77,9 @@ def characteristics_table(rows: Mapping[str, Mapping[str, Any]]) -> str:
     ]
 
     def line(name: str, values: list[str]) -> str:
-        return "  ".join([name.ljust(name_width), *(value.rjust(width) for value, width in zip(values, widths))])
+        return "  ".join(
+            [name.ljust(name_width), *(value.rjust(width) for value, width in zip(values, widths))]
+        )
 
     header = line(name_header, [header for header, *_ in _TABLE_COLUMNS])
     body = [line(name, row) for name, row in zip(rows, cells)]
@@ -107,7 +109,9 @@ def json_document(result: DemoResult) -> dict[str, Any]:
             suffix, convert = _JSON_UNITS[CHARACTERISTIC_UNITS[key]]
             characteristics[key + suffix] = convert(value)
         units = MODELS[name].PARAM_UNITS
-        params = {field: {"value": value, "unit": units[field]} for field, value in run.params._asdict().items()}
+        params = {
+            field: {"value": value, "unit": units[field]} for field, value in run.params._asdict().items()
+        }
         models[name] = {"params": params, "characteristics": characteristics}
     case = result.case
     return {
@@ -134,8 +138,11 @@ def plot_comparison(result: DemoResult) -> Figure:
         velocity_axes.plot(time_ms, to_kmh(run.velocity_mps), **style)
         crush_axes.plot(time_ms, _to_mm(run.crush_m), **style)
         crush_axes.plot(
-            _to_ms(run.characteristics["t_dynamic_crush"]), _to_mm(run.characteristics["dynamic_crush"]),
-            marker="o", markersize=4, color=color,
+            _to_ms(run.characteristics["t_dynamic_crush"]),
+            _to_mm(run.characteristics["dynamic_crush"]),
+            marker="o",
+            markersize=4,
+            color=color,
         )
 
     accel_axes.set_ylabel("Acceleration [g]")
@@ -156,11 +163,19 @@ def plot_comparison(result: DemoResult) -> Figure:
         fontsize=13,
     )
     accel_axes.legend(
-        loc="lower right", ncols=2, fontsize=10, title="solid: lumped mass, dashed: prescribed pulse",
+        loc="lower right",
+        ncols=2,
+        fontsize=10,
+        title="solid: lumped mass, dashed: prescribed pulse",
         title_fontsize=9,
     )
     crush_axes.text(
-        0.99, 0.06, "● dynamic crush X at t_X", transform=crush_axes.transAxes, ha="right", fontsize=9,
+        0.99,
+        0.06,
+        "● dynamic crush X at t_X",
+        transform=crush_axes.transAxes,
+        ha="right",
+        fontsize=9,
         bbox={"facecolor": "white", "edgecolor": "none"},
     )
 

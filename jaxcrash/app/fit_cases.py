@@ -109,7 +109,9 @@ def _load(path: Path, document: dict) -> FitCase:
         raise Problem(f'[fit] models must be "all" or a non-empty list of model names, got {models!r}')
     unknown = [m for m in models if m not in fittable_models()]
     if unknown:
-        raise Problem(f"[fit] models: unknown or not fittable {unknown[0]!r}; choose from {', '.join(fittable_models())}")
+        raise Problem(
+            f"[fit] models: unknown or not fittable {unknown[0]!r}; choose from {', '.join(fittable_models())}"
+        )
     window = None
     if "window_s" in fit:
         t0, t1 = vector(fit["window_s"], "[fit] window_s")
@@ -122,9 +124,21 @@ def _load(path: Path, document: dict) -> FitCase:
 
     output = table_of(document.get("output", {}), "[output]")
     check_keys(output, OUTPUT_KEYS, "[output]")
-    outputs = {key: path.parent / string(output[key], f"[output] {key}") for key in OUTPUT_KEYS if key in output}
-    return FitCase(path=path, title=title, data=data, channels=channels, cfc=cfc, models=tuple(models),
-                   window_s=window, loss=loss, json_path=outputs.get("json"), plot_path=outputs.get("plot"))
+    outputs = {
+        key: path.parent / string(output[key], f"[output] {key}") for key in OUTPUT_KEYS if key in output
+    }
+    return FitCase(
+        path=path,
+        title=title,
+        data=data,
+        channels=channels,
+        cfc=cfc,
+        models=tuple(models),
+        window_s=window,
+        loss=loss,
+        json_path=outputs.get("json"),
+        plot_path=outputs.get("plot"),
+    )
 
 
 # --- the demo's stand-in for a measured pulse -------------------------------------------
@@ -146,14 +160,30 @@ def synthetic_pulse(seed: int = 2026) -> Pulse:
     raw = np.asarray(a) + noise
     filtered = np.asarray(cfc_filter(raw, 1e4, 60))
     velocity, crush = (np.asarray(q) for q in kinematics(t, filtered, v0=case.speed_mps))
-    metrics = {k: (bool(v) if k == "pulse_complete" else float(v))
-               for k, v in pulse_metrics(t, filtered, v0=case.speed_mps).items()}
-    return Pulse(test_id="SYNTHETIC (McHenry bilinear front + 1 g noise, not a real test)", channels=(1,),
-                 names=("synthetic McHenry pulse",), sources=("jaxcrash.app.fit_cases.synthetic_pulse",),
-                 vehicle_number=1, mass_kg=case.mass_kg, impact_speed_mps=case.speed_mps,
-                 sample_rate_hz=1e4, cfc=60, standard="j211", time_zero_s=0.0, bias_mps2=0.0,
-                 time_s=t, raw_accel_mps2=raw, accel_mps2=filtered, velocity_mps=velocity,
-                 displacement_m=crush, metrics=metrics)
+    metrics = {
+        k: (bool(v) if k == "pulse_complete" else float(v))
+        for k, v in pulse_metrics(t, filtered, v0=case.speed_mps).items()
+    }
+    return Pulse(
+        test_id="SYNTHETIC (McHenry bilinear front + 1 g noise, not a real test)",
+        channels=(1,),
+        names=("synthetic McHenry pulse",),
+        sources=("jaxcrash.app.fit_cases.synthetic_pulse",),
+        vehicle_number=1,
+        mass_kg=case.mass_kg,
+        impact_speed_mps=case.speed_mps,
+        sample_rate_hz=1e4,
+        cfc=60,
+        standard="j211",
+        time_zero_s=0.0,
+        bias_mps2=0.0,
+        time_s=t,
+        raw_accel_mps2=raw,
+        accel_mps2=filtered,
+        velocity_mps=velocity,
+        displacement_m=crush,
+        metrics=metrics,
+    )
 
 
 #: The demo's real test, as in ``fits/v10146-crossmembers.toml``: NHTSA 10146 under the data
@@ -161,5 +191,12 @@ def synthetic_pulse(seed: int = 2026) -> Pulse:
 DEMO_TEST = ("nhtsa/v10146", (93, 94), 60)
 
 
-__all__ = ["CaseError", "DEMO_TEST", "FitCase", "load_case", "synthetic_pulse",
-           "SYNTHETIC_CASE", "SYNTHETIC_NOISE_G"]
+__all__ = [
+    "CaseError",
+    "DEMO_TEST",
+    "FitCase",
+    "load_case",
+    "synthetic_pulse",
+    "SYNTHETIC_CASE",
+    "SYNTHETIC_NOISE_G",
+]

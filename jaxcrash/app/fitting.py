@@ -43,8 +43,18 @@ from .outputs import (
 NOT_CONVERGED = 3
 
 _COLUMNS = (
-    ("model", 11), ("conv", 5), ("iter", 5), ("RMSE [g]", 9), ("R2 [-]", 7), ("ISO18571", 9),
-    ("t_X [ms]", 9), ("X [mm]", 7), ("C [mm]", 7), ("eps [-]", 8), ("peak [g]", 9), ("dV [km/h]", 10),
+    ("model", 11),
+    ("conv", 5),
+    ("iter", 5),
+    ("RMSE [g]", 9),
+    ("R2 [-]", 7),
+    ("ISO18571", 9),
+    ("t_X [ms]", 9),
+    ("X [mm]", 7),
+    ("C [mm]", 7),
+    ("eps [-]", 8),
+    ("peak [g]", 9),
+    ("dV [km/h]", 10),
 )
 
 
@@ -72,22 +82,43 @@ def _plausible(derived: dict[str, float], v0: float) -> dict[str, float]:
 def fit_table(results: dict[str, FitResult], pulse: Pulse | None = None) -> str:
     """One row per model (and a ``measured`` row from the pulse's own metrics), "—" where a
     plausibility rule leaves a quantity undefined (a fitted ε outside [0, 1] is not a result)."""
-    header = "  ".join(name.rjust(width) if i else name.ljust(width) for i, (name, width) in enumerate(_COLUMNS))
+    header = "  ".join(
+        name.rjust(width) if i else name.ljust(width) for i, (name, width) in enumerate(_COLUMNS)
+    )
     lines = [header, "-" * len(header)]
 
     def row(name, conv, iterations, rmse, r2, iso, d):
-        cells = [name, conv, iterations, _cell(rmse, "{:.3f}"), _cell(r2, "{:.4f}"), _cell(iso, "{:.3f}"),
-                 _cell(d["t_dynamic_crush"] * 1e3, "{:.1f}"), _cell(d["dynamic_crush"] * 1e3, "{:.0f}"),
-                 _cell(d["residual_crush"] * 1e3, "{:.0f}"), _cell(d["restitution"], "{:.3f}"),
-                 _cell(to_g(d["peak_accel"]), "{:.1f}"), _cell(to_kmh(d["delta_v"]), "{:.1f}")]
-        lines.append("  ".join(c.rjust(w) if i else c.ljust(w) for i, (c, (_, w)) in enumerate(zip(cells, _COLUMNS))))
+        cells = [
+            name,
+            conv,
+            iterations,
+            _cell(rmse, "{:.3f}"),
+            _cell(r2, "{:.4f}"),
+            _cell(iso, "{:.3f}"),
+            _cell(d["t_dynamic_crush"] * 1e3, "{:.1f}"),
+            _cell(d["dynamic_crush"] * 1e3, "{:.0f}"),
+            _cell(d["residual_crush"] * 1e3, "{:.0f}"),
+            _cell(d["restitution"], "{:.3f}"),
+            _cell(to_g(d["peak_accel"]), "{:.1f}"),
+            _cell(to_kmh(d["delta_v"]), "{:.1f}"),
+        ]
+        lines.append(
+            "  ".join(c.rjust(w) if i else c.ljust(w) for i, (c, (_, w)) in enumerate(zip(cells, _COLUMNS)))
+        )
 
     if pulse is not None:
         row("measured", "", "", math.nan, math.nan, math.nan, pulse.check.shown(pulse.metrics))
     for name, result in results.items():
         derived = _plausible({key: value for key, (value, _) in result.derived.items()}, result.v0_mps)
-        row(name, "yes" if result.converged else "NO", str(result.iterations), result.rmse_g, result.r_squared,
-            result.iso18571.overall if result.iso18571 is not None else math.nan, derived)
+        row(
+            name,
+            "yes" if result.converged else "NO",
+            str(result.iterations),
+            result.rmse_g,
+            result.r_squared,
+            result.iso18571.overall if result.iso18571 is not None else math.nan,
+            derived,
+        )
     return "\n".join(lines)
 
 
@@ -105,14 +136,17 @@ def fits_document(results: dict[str, FitResult], pulse: Pulse, *, title: str = "
         "cfc": pulse.cfc,
         "impact_speed_mps": pulse.impact_speed_mps,
         "mass_kg": pulse.mass_kg,
-        "measured": {"peak_accel_g": to_g(measured["peak_accel"]), "delta_v_mps": measured["delta_v"],
-                     "t_dynamic_crush_s": measured["t_dynamic_crush"],
-                     "dynamic_crush_m": measured["dynamic_crush"],
-                     "t_end_s": measured["t_end"],
-                     "residual_crush_m": measured["residual_crush"],
-                     "restitution": measured["restitution"],
-                     "centroid_time_s": measured["centroid_time"],
-                     "warnings": list(check.findings)},
+        "measured": {
+            "peak_accel_g": to_g(measured["peak_accel"]),
+            "delta_v_mps": measured["delta_v"],
+            "t_dynamic_crush_s": measured["t_dynamic_crush"],
+            "dynamic_crush_m": measured["dynamic_crush"],
+            "t_end_s": measured["t_end"],
+            "residual_crush_m": measured["residual_crush"],
+            "restitution": measured["restitution"],
+            "centroid_time_s": measured["centroid_time"],
+            "warnings": list(check.findings),
+        },
         "fits": {name: result.as_dict() for name, result in results.items()},
     }
 
@@ -121,21 +155,29 @@ def plot_fits(results: dict[str, FitResult], pulse: Pulse, *, title: str = "") -
     """A figure: measured (black) and fitted (colours) acceleration (g) with the residuals below it,
     velocity (km/h) and crush (mm) against time (ms); the fit window shaded."""
     figure = Figure(figsize=(9.0, 12.0), dpi=120, layout="constrained")
-    accel, residual, velocity, crush = figure.subplots(4, 1, sharex=True,
-                                                       gridspec_kw={"height_ratios": [3, 1.4, 2, 2]})
+    accel, residual, velocity, crush = figure.subplots(
+        4, 1, sharex=True, gridspec_kw={"height_ratios": [3, 1.4, 2, 2]}
+    )
     t_ms = pulse.time_s * 1e3
     accel.plot(t_ms, to_g(pulse.raw_accel_mps2), color="0.8", linewidth=0.5, label="measured, raw")
-    accel.plot(t_ms, to_g(pulse.accel_mps2), color="black", linewidth=1.6,
-               label="measured" + ("" if pulse.cfc is None else f", CFC {pulse.cfc}"))
+    accel.plot(
+        t_ms,
+        to_g(pulse.accel_mps2),
+        color="black",
+        linewidth=1.6,
+        label="measured" + ("" if pulse.cfc is None else f", CFC {pulse.cfc}"),
+    )
     velocity.plot(t_ms, to_kmh(pulse.velocity_mps), color="black", linewidth=1.6)
     crush.plot(t_ms, pulse.displacement_m * 1e3, color="black", linewidth=1.6)
     window = None
     for index, (name, result) in enumerate(results.items()):
         color = f"C{index}"
         x, v, a = result.fitted
-        label = f"{name}: RMSE {result.rmse_g:.2f} g" + (
-            f", ISO {result.iso18571.overall:.2f}" if result.iso18571 is not None else "") + (
-            "" if result.converged else " (NOT converged)")
+        label = (
+            f"{name}: RMSE {result.rmse_g:.2f} g"
+            + (f", ISO {result.iso18571.overall:.2f}" if result.iso18571 is not None else "")
+            + ("" if result.converged else " (NOT converged)")
+        )
         accel.plot(t_ms, to_g(a), color=color, linewidth=1.3, label=label)
         inside = (result.time_s >= result.window_s[0]) & (result.time_s <= result.window_s[1])
         residual.plot(t_ms[inside], to_g(a - pulse.accel_mps2)[inside], color=color, linewidth=0.9)
@@ -182,8 +224,10 @@ def _parse_fixed(items: Sequence[str], models: Sequence[str]) -> dict[str, float
         if not math.isfinite(number):
             raise UsageError(f"--fix {item!r}: the value must be finite")
         if name not in known:
-            raise UsageError(f"--fix {item!r}: no parameter {name!r} in {', '.join(models)} "
-                             f"(parameters: {', '.join(known)})")
+            raise UsageError(
+                f"--fix {item!r}: no parameter {name!r} in {', '.join(models)} "
+                f"(parameters: {', '.join(known)})"
+            )
         fixed[name] = number
     return fixed
 
@@ -195,17 +239,22 @@ def _fit_all(pulse, models, *, fixed, **options) -> tuple[dict[str, Any], dict[s
     for name in models:
         fields = get_model(name).Params._fields
         try:
-            results[name] = fit_pulse(pulse, name, fixed={k: v for k, v in fixed.items() if k in fields}, **options)
+            results[name] = fit_pulse(
+                pulse, name, fixed={k: v for k, v in fixed.items() if k in fields}, **options
+            )
         except FitError as error:
             refused[name] = str(error)
     if not results:
         reasons = list(dict.fromkeys(refused.values()))
-        raise FitError(reasons[0] if len(reasons) == 1 else "; ".join(f"{m}: {r}" for m, r in refused.items()))
+        raise FitError(
+            reasons[0] if len(reasons) == 1 else "; ".join(f"{m}: {r}" for m, r in refused.items())
+        )
     return results, refused
 
 
-def _report_fits(results, refused, pulse, *, as_json: bool, json_output, plot_output, title: str,
-                 demo: bool = False) -> int:
+def _report_fits(
+    results, refused, pulse, *, as_json: bool, json_output, plot_output, title: str, demo: bool = False
+) -> int:
     """Prints and writes the fits; exit status 3 when one did not converge (the demo, whose
     table shows it, exits 0 and says it in a warning)."""
     from .fitting import fit_table, fits_document, plot_fits
@@ -232,7 +281,10 @@ def _report_fits(results, refused, pulse, *, as_json: bool, json_output, plot_ou
     failed = [f"{name}: {result.reason}" for name, result in results.items() if not result.converged]
     failed += [f"{name}: not fitted ({reason})" for name, reason in refused.items()]
     if failed:
-        print(f"jaxcrash: {'warning: ' if demo else ''}fit did not converge: " + "; ".join(failed), file=sys.stderr)
+        print(
+            f"jaxcrash: {'warning: ' if demo else ''}fit did not converge: " + "; ".join(failed),
+            file=sys.stderr,
+        )
         return 0 if demo else NOT_CONVERGED
     return 0
 
@@ -265,18 +317,32 @@ def run_fit(args: argparse.Namespace) -> int:
         cfc = None if args.cfc == "none" else int(args.cfc)
     if args.model is not None and args.model != "all":
         if args.model not in fittable_models():
-            raise UsageError(f"unknown model {args.model!r}; choose one of {', '.join(fittable_models())} or all")
+            raise UsageError(
+                f"unknown model {args.model!r}; choose one of {', '.join(fittable_models())} or all"
+            )
         models = [args.model]
     fixed = _parse_fixed(args.fix, models)
     window = tuple(args.window) if args.window else window
     loss = args.loss or loss
     test = read_test(source)
-    pulse = condition([test.trace(curve) for curve in channels], cfc=cfc, impact_speed_mps=speed_mps(args),
-                      mass_kg=args.mass_kg)
-    results, refused = _fit_all(pulse, models, fixed=fixed, window=window, loss=loss, solver=args.solver,
-                                max_steps=args.max_steps)
-    return _report_fits(results, refused, pulse, as_json=args.json, json_output=json_output,
-                        plot_output=plot_output, title=title)
+    pulse = condition(
+        [test.trace(curve) for curve in channels],
+        cfc=cfc,
+        impact_speed_mps=speed_mps(args),
+        mass_kg=args.mass_kg,
+    )
+    results, refused = _fit_all(
+        pulse, models, fixed=fixed, window=window, loss=loss, solver=args.solver, max_steps=args.max_steps
+    )
+    return _report_fits(
+        results,
+        refused,
+        pulse,
+        as_json=args.json,
+        json_output=json_output,
+        plot_output=plot_output,
+        title=title,
+    )
 
 
 def run_demo_command(args: argparse.Namespace) -> int:
@@ -292,8 +358,18 @@ def run_demo_command(args: argparse.Namespace) -> int:
         title = f"NHTSA test {test.test_id}: {test.title} — curves {', '.join(map(str, channels))}, CFC {cfc}"
     else:
         pulse = synthetic_pulse()
-        title = (f"SYNTHETIC pulse (no NHTSA 10146 under the data root {data_root()}): "
-                 "McHenry bilinear front, 1500 kg, 56 km/h, 1 g noise, CFC 60")
+        title = (
+            f"SYNTHETIC pulse (no NHTSA 10146 under the data root {data_root()}): "
+            "McHenry bilinear front, 1500 kg, 56 km/h, 1 g noise, CFC 60"
+        )
     results, refused = _fit_all(pulse, fittable_models(), fixed={}, window=None, loss="linear", solver="lm")
-    return _report_fits(results, refused, pulse, as_json=False, json_output=json_output, plot_output=plot,
-                        title=title, demo=True)
+    return _report_fits(
+        results,
+        refused,
+        pulse,
+        as_json=False,
+        json_output=json_output,
+        plot_output=plot,
+        title=title,
+        demo=True,
+    )

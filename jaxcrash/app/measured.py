@@ -38,10 +38,13 @@ from .outputs import (
 
 
 def _text(value: Any, fmt: str = "{:.1f}") -> str:
-    return "—" if value is None or (isinstance(value, float) and not math.isfinite(value)) else fmt.format(value)
+    return (
+        "—" if value is None or (isinstance(value, float) and not math.isfinite(value)) else fmt.format(value)
+    )
 
 
 # ----------------------------------------------------------------------------------- info
+
 
 def info_document(test: Test) -> dict[str, Any]:
     """The header of ``test`` and its channel table, SI with units in the keys."""
@@ -54,59 +57,105 @@ def info_document(test: Test) -> dict[str, Any]:
         "test_type": test.test_type,
         "configuration": test.configuration,
         "closing_speed_mps": json_number(test.closing_speed_mps),
-        "closing_speed_kmh": json_number(None if test.closing_speed_mps is None else to_kmh(test.closing_speed_mps)),
+        "closing_speed_kmh": json_number(
+            None if test.closing_speed_mps is None else to_kmh(test.closing_speed_mps)
+        ),
         "impact_angle_deg": json_number(test.impact_angle_deg),
         "offset_m": json_number(test.offset_m),
         "total_curves": test.total_curves,
-        "barrier": None if test.barrier is None else {
-            "rigidity": test.barrier.rigidity, "shape": test.barrier.shape,
-            "angle_deg": json_number(test.barrier.angle_deg), "comment": test.barrier.comment},
+        "barrier": None
+        if test.barrier is None
+        else {
+            "rigidity": test.barrier.rigidity,
+            "shape": test.barrier.shape,
+            "angle_deg": json_number(test.barrier.angle_deg),
+            "comment": test.barrier.comment,
+        },
         "vehicles": [
-            {"number": v.number, "year": v.year, "make_code": v.make, "model_code": v.model,
-             "body": v.body, "vin": v.vin, "test_mass_kg": json_number(v.test_mass_kg),
-             "curb_mass_kg": json_number(v.curb_mass_kg), "speed_mps": json_number(v.speed_mps),
-             "speed_kmh": json_number(None if v.speed_mps is None else to_kmh(v.speed_mps)),
-             "wheelbase_m": json_number(v.wheelbase_m), "length_m": json_number(v.length_m),
-             "width_m": json_number(v.width_m), "crush_distance_m": json_number(v.crush_distance_m)}
-            for v in test.vehicles],
+            {
+                "number": v.number,
+                "year": v.year,
+                "make_code": v.make,
+                "model_code": v.model,
+                "body": v.body,
+                "vin": v.vin,
+                "test_mass_kg": json_number(v.test_mass_kg),
+                "curb_mass_kg": json_number(v.curb_mass_kg),
+                "speed_mps": json_number(v.speed_mps),
+                "speed_kmh": json_number(None if v.speed_mps is None else to_kmh(v.speed_mps)),
+                "wheelbase_m": json_number(v.wheelbase_m),
+                "length_m": json_number(v.length_m),
+                "width_m": json_number(v.width_m),
+                "crush_distance_m": json_number(v.crush_distance_m),
+            }
+            for v in test.vehicles
+        ],
         "channels": [
-            {"curve": ch.curve, "vehicle": ch.vehicle_number, "sensor_type": ch.sensor_type,
-             "location": ch.location, "attachment": ch.attachment, "axis": ch.axis,
-             "unit": ch.y_unit, "sample_rate_hz": ch.sample_rate_hz, "samples": ch.n_samples,
-             "t_start_s": ch.t_start_s, "status": ch.status, "primary": ch.primary,
-             "valid_until_s": json_number(ch.valid_until_s), "has_file": ch.file is not None,
-             "name": ch.name}
-            for ch in test.channels],
+            {
+                "curve": ch.curve,
+                "vehicle": ch.vehicle_number,
+                "sensor_type": ch.sensor_type,
+                "location": ch.location,
+                "attachment": ch.attachment,
+                "axis": ch.axis,
+                "unit": ch.y_unit,
+                "sample_rate_hz": ch.sample_rate_hz,
+                "samples": ch.n_samples,
+                "t_start_s": ch.t_start_s,
+                "status": ch.status,
+                "primary": ch.primary,
+                "valid_until_s": json_number(ch.valid_until_s),
+                "has_file": ch.file is not None,
+                "name": ch.name,
+            }
+            for ch in test.channels
+        ],
     }
 
 
 def info_text(test: Test) -> str:
     """A readable summary of ``test``: test, vehicles (mass, speed), channel table."""
     lines = [f"Test {test.test_id}: {test.title}"]
-    details = [test.date.isoformat() if test.date else None, test.performer,
-               f"type {test.test_type}" if test.test_type else None,
-               f"configuration {test.configuration}" if test.configuration else None]
+    details = [
+        test.date.isoformat() if test.date else None,
+        test.performer,
+        f"type {test.test_type}" if test.test_type else None,
+        f"configuration {test.configuration}" if test.configuration else None,
+    ]
     lines.append("  " + ", ".join(d for d in details if d))
     if test.closing_speed_mps is not None:
-        lines.append(f"  closing speed {to_kmh(test.closing_speed_mps):.2f} km/h, "
-                     f"impact angle {_text(test.impact_angle_deg, '{:g}')} deg")
+        lines.append(
+            f"  closing speed {to_kmh(test.closing_speed_mps):.2f} km/h, "
+            f"impact angle {_text(test.impact_angle_deg, '{:g}')} deg"
+        )
     if test.barrier is not None:
-        lines.append(f"  barrier: {test.barrier.rigidity} {test.barrier.shape} {test.barrier.comment}".rstrip())
+        lines.append(
+            f"  barrier: {test.barrier.rigidity} {test.barrier.shape} {test.barrier.comment}".rstrip()
+        )
     for v in test.vehicles:
         speed = "—" if v.speed_mps is None else f"{to_kmh(v.speed_mps):.2f} km/h"
-        lines.append(f"Vehicle {v.number}: {v.year or ''} make {v.make} model {v.model} {v.body}, "
-                     f"test mass {_text(v.test_mass_kg, '{:.0f}')} kg, speed {speed}")
+        lines.append(
+            f"Vehicle {v.number}: {v.year or ''} make {v.make} model {v.model} {v.body}, "
+            f"test mass {_text(v.test_mass_kg, '{:.0f}')} kg, speed {speed}"
+        )
     with_files = sum(ch.file is not None for ch in test.channels)
     lines.append(f"Channels: {len(test.channels)} listed, {with_files} with data files")
-    header = (f"{'curve':>5}  {'veh':>3}  {'sensor':<6}  {'location':<8}  {'axis':<4}  "
-              f"{'unit':<5}  {'rate_hz':>7}  {'samples':>7}  {'status':<6}  {'file':<4}  name")
+    header = (
+        f"{'curve':>5}  {'veh':>3}  {'sensor':<6}  {'location':<8}  {'axis':<4}  "
+        f"{'unit':<5}  {'rate_hz':>7}  {'samples':>7}  {'status':<6}  {'file':<4}  name"
+    )
     lines += [header, "-" * len(header)]
     for ch in test.channels:
-        status = ch.status + (f" <{ch.valid_until_s * 1e3:g}ms" if ch.valid_until_s is not None
-                              and math.isfinite(ch.valid_until_s) else "")
-        lines.append(f"{ch.curve:>5}  {ch.vehicle_number:>3}  {ch.sensor_type:<6}  {ch.location:<8}  "
-                     f"{ch.axis:<4}  {ch.y_unit:<5}  {ch.sample_rate_hz:>7.0f}  {ch.n_samples:>7}  "
-                     f"{status:<6}  {'yes' if ch.file else 'no':<4}  {ch.name}")
+        status = ch.status + (
+            f" <{ch.valid_until_s * 1e3:g}ms"
+            if ch.valid_until_s is not None and math.isfinite(ch.valid_until_s)
+            else ""
+        )
+        lines.append(
+            f"{ch.curve:>5}  {ch.vehicle_number:>3}  {ch.sensor_type:<6}  {ch.location:<8}  "
+            f"{ch.axis:<4}  {ch.y_unit:<5}  {ch.sample_rate_hz:>7.0f}  {ch.n_samples:>7}  "
+            f"{status:<6}  {'yes' if ch.file else 'no':<4}  {ch.name}"
+        )
     return "\n".join(lines)
 
 
@@ -133,10 +182,23 @@ _METRIC_FIELDS = (
     ("t_olc_end_s", "t_olc_end", None),
 )
 #: How the text names each metric that can be undefined.
-_LABELS = {"peak_accel": "peak", "t_peak": "t_peak", "delta_v": "ΔV", "t_dynamic_crush": "t_X",
-           "dynamic_crush": "X", "t_end": "t_end", "rebound_velocity": "rebound", "restitution": "ε",
-           "residual_crush": "C", "centroid_time": "t_C", "centroid_ratio": "t_C/t_X",
-           "mean_accel": "mean acceleration", "olc": "OLC", "t_olc_free_flight": "t1", "t_olc_end": "t2"}
+_LABELS = {
+    "peak_accel": "peak",
+    "t_peak": "t_peak",
+    "delta_v": "ΔV",
+    "t_dynamic_crush": "t_X",
+    "dynamic_crush": "X",
+    "t_end": "t_end",
+    "rebound_velocity": "rebound",
+    "restitution": "ε",
+    "residual_crush": "C",
+    "centroid_time": "t_C",
+    "centroid_ratio": "t_C/t_X",
+    "mean_accel": "mean acceleration",
+    "olc": "OLC",
+    "t_olc_free_flight": "t1",
+    "t_olc_end": "t2",
+}
 
 
 def pulse_document(pulse: Pulse, barrier: BarrierForce | None = None) -> dict[str, Any]:
@@ -159,16 +221,21 @@ def pulse_document(pulse: Pulse, barrier: BarrierForce | None = None) -> dict[st
         "impact_speed_mps": pulse.impact_speed_mps,
         "impact_speed_kmh": to_kmh(pulse.impact_speed_mps),
         "mass_kg": json_number(pulse.mass_kg),
-        **{key: json_number(m[metric] if convert is None else convert(m[metric]))
-           for key, metric, convert in _METRIC_FIELDS},
+        **{
+            key: json_number(m[metric] if convert is None else convert(m[metric]))
+            for key, metric, convert in _METRIC_FIELDS
+        },
         "pulse_complete": m["pulse_complete"],
         "warnings": list(check.findings),
         "undefined": [key for key, metric, _ in _METRIC_FIELDS if metric in check.undefined],
     }
     if barrier is not None:
         # The impulse to t_end means nothing where t_end does not.
-        impulse = (math.nan if "t_end" in check.undefined
-                   else barrier.impulse_ns(m["t_end"] + pulse.time_zero_s, pulse.time_zero_s))
+        impulse = (
+            math.nan
+            if "t_end" in check.undefined
+            else barrier.impulse_ns(m["t_end"] + pulse.time_zero_s, pulse.time_zero_s)
+        )
         mass = math.nan if pulse.mass_kg is None else pulse.mass_kg
         document["barrier"] = {
             "load_cells": len(barrier.channels),
@@ -200,9 +267,12 @@ def pulse_text(pulse: Pulse, barrier: BarrierForce | None = None) -> str:
 
     lines = [
         f"Test {pulse.test_id}, vehicle {pulse.vehicle_number}, curve(s) "
-        + ", ".join(str(c) for c in pulse.channels) + f": {' + '.join(pulse.names)}",
-        (f"  {pulse.sample_rate_hz:g} Hz, {cfc}, bias {to_g(pulse.bias_mps2):+.3f} g removed, "
-        f"t0 shift {pulse.time_zero_s * 1e3:.1f} ms"),
+        + ", ".join(str(c) for c in pulse.channels)
+        + f": {' + '.join(pulse.names)}",
+        (
+            f"  {pulse.sample_rate_hz:g} Hz, {cfc}, bias {to_g(pulse.bias_mps2):+.3f} g removed, "
+            f"t0 shift {pulse.time_zero_s * 1e3:.1f} ms"
+        ),
         f"  impact speed {to_kmh(pulse.impact_speed_mps):.2f} km/h, mass {_text(pulse.mass_kg, '{:.0f}')} kg",
         f"  peak acceleration   {g('peak_accel'):>8} g    at {cell('t_peak')} ms",
         f"  delta-V             {kmh('delta_v'):>8} km/h (to t_end; {kmh('delta_v_record_end')} km/h to the record end)",
@@ -215,18 +285,28 @@ def pulse_text(pulse: Pulse, barrier: BarrierForce | None = None) -> str:
     ]
     lines += [f"  warning: {finding}" for finding in check.findings]
     if check.undefined:
-        lines.append("  undefined (shown as —): "
-                     + ", ".join(label for key, label in _LABELS.items() if key in check.undefined))
+        lines.append(
+            "  undefined (shown as —): "
+            + ", ".join(label for key, label in _LABELS.items() if key in check.undefined)
+        )
     if barrier is not None:
         doc = pulse_document(pulse, barrier)["barrier"]
-        lines.append(f"  barrier: {doc['load_cells']} load cells, peak force {doc['peak_force_n'] / 1e3:.1f} kN "
-                     f"at {doc['time_of_peak_force_s'] * 1e3:.1f} ms")
+        lines.append(
+            f"  barrier: {doc['load_cells']} load cells, peak force {doc['peak_force_n'] / 1e3:.1f} kN "
+            f"at {doc['time_of_peak_force_s'] * 1e3:.1f} ms"
+        )
         if pulse.mass_kg is not None:
-            over_mass = _text(None if doc["impulse_over_mass_mps"] is None else to_kmh(doc["impulse_over_mass_mps"]),
-                              "{:.2f}")
-            force = _text(None if doc["mass_times_peak_accel_n"] is None else doc["mass_times_peak_accel_n"] / 1e3)
-            lines.append(f"           impulse/mass {over_mass} km/h (vs |ΔV| {_text(-to_kmh(m['delta_v']), '{:.2f}')}), "
-                         f"m·|peak a| {force} kN")
+            over_mass = _text(
+                None if doc["impulse_over_mass_mps"] is None else to_kmh(doc["impulse_over_mass_mps"]),
+                "{:.2f}",
+            )
+            force = _text(
+                None if doc["mass_times_peak_accel_n"] is None else doc["mass_times_peak_accel_n"] / 1e3
+            )
+            lines.append(
+                f"           impulse/mass {over_mass} km/h (vs |ΔV| {_text(-to_kmh(m['delta_v']), '{:.2f}')}), "
+                f"m·|peak a| {force} kN"
+            )
     return "\n".join(lines)
 
 
@@ -247,45 +327,81 @@ def plot_pulse(pulse: Pulse, barrier: BarrierForce | None = None) -> Figure:
     accel.plot(t_ms, to_g(pulse.raw_accel_mps2), color="0.75", linewidth=0.6, label="raw (bias removed)")
     accel.plot(t_ms, to_g(pulse.accel_mps2), color="C0", linewidth=1.5, label=cfc)
     if math.isfinite(m["peak_accel"]):
-        accel.plot(m["t_peak"] * 1e3, to_g(m["peak_accel"]), "v", color="C3",
-                   label=f"peak {to_g(m['peak_accel']):.1f} g at {m['t_peak'] * 1e3:.1f} ms")
+        accel.plot(
+            m["t_peak"] * 1e3,
+            to_g(m["peak_accel"]),
+            "v",
+            color="C3",
+            label=f"peak {to_g(m['peak_accel']):.1f} g at {m['t_peak'] * 1e3:.1f} ms",
+        )
     if math.isfinite(m["mean_accel"]):
-        accel.axhline(to_g(m["mean_accel"]), color="C2", linestyle=":", linewidth=1.0,
-                      label=f"mean to t_end {to_g(m['mean_accel']):.1f} g")
+        accel.axhline(
+            to_g(m["mean_accel"]),
+            color="C2",
+            linestyle=":",
+            linewidth=1.0,
+            label=f"mean to t_end {to_g(m['mean_accel']):.1f} g",
+        )
     if barrier is not None and pulse.mass_kg is not None:
-        accel.plot((barrier.time_s - pulse.time_zero_s) * 1e3,
-                   -barrier.force_n / (pulse.mass_kg * STANDARD_GRAVITY), color="C1",
-                   linewidth=1.0, label="−F_barrier / m")
+        accel.plot(
+            (barrier.time_s - pulse.time_zero_s) * 1e3,
+            -barrier.force_n / (pulse.mass_kg * STANDARD_GRAVITY),
+            color="C1",
+            linewidth=1.0,
+            label="−F_barrier / m",
+        )
     accel.set_ylabel("Acceleration [g]")
 
     velocity.plot(t_ms, to_kmh(pulse.velocity_mps), color="C0", linewidth=1.5)
     velocity.axhline(to_kmh(pulse.impact_speed_mps), color="0.5", linestyle="--", linewidth=0.8)
     if math.isfinite(m["t_end"]) and math.isfinite(m["delta_v"]):  # at the velocity minimum
-        velocity.plot(m["t_end"] * 1e3, to_kmh(pulse.metrics["rebound_velocity"]), "o", color="C3",
-                      label=f"t_end {m['t_end'] * 1e3:.1f} ms, ΔV {to_kmh(m['delta_v']):.1f} km/h")
+        velocity.plot(
+            m["t_end"] * 1e3,
+            to_kmh(pulse.metrics["rebound_velocity"]),
+            "o",
+            color="C3",
+            label=f"t_end {m['t_end'] * 1e3:.1f} ms, ΔV {to_kmh(m['delta_v']):.1f} km/h",
+        )
     if math.isfinite(m["olc"]):
         for key in ("t_olc_free_flight", "t_olc_end"):
             velocity.axvline(m[key] * 1e3, color="C4", linestyle=":", linewidth=1.0)
         t1, t2 = m["t_olc_free_flight"], m["t_olc_end"]
-        velocity.plot([t1 * 1e3, t2 * 1e3], [to_kmh(pulse.impact_speed_mps),
-                      to_kmh(pulse.impact_speed_mps - m["olc"] * (t2 - t1))], color="C4",
-                      linewidth=1.2, label=f"OLC occupant, {to_g(m['olc']):.1f} g")
+        velocity.plot(
+            [t1 * 1e3, t2 * 1e3],
+            [to_kmh(pulse.impact_speed_mps), to_kmh(pulse.impact_speed_mps - m["olc"] * (t2 - t1))],
+            color="C4",
+            linewidth=1.2,
+            label=f"OLC occupant, {to_g(m['olc']):.1f} g",
+        )
     velocity.set_ylabel("Velocity [km/h]")
 
     crush.plot(t_ms, pulse.displacement_m * 1e3, color="C0", linewidth=1.5)
     if math.isfinite(m["dynamic_crush"]):
-        crush.plot(m["t_dynamic_crush"] * 1e3, m["dynamic_crush"] * 1e3, "o", color="C3",
-                   label=f"X = {m['dynamic_crush'] * 1e3:.0f} mm at t_X = {m['t_dynamic_crush'] * 1e3:.1f} ms")
+        crush.plot(
+            m["t_dynamic_crush"] * 1e3,
+            m["dynamic_crush"] * 1e3,
+            "o",
+            color="C3",
+            label=f"X = {m['dynamic_crush'] * 1e3:.0f} mm at t_X = {m['t_dynamic_crush'] * 1e3:.1f} ms",
+        )
     if math.isfinite(m["residual_crush"]):
-        crush.plot(m["t_end"] * 1e3, m["residual_crush"] * 1e3, "s", color="C2",
-                   label=f"C = {m['residual_crush'] * 1e3:.0f} mm at t_end, ε = {m['restitution']:.3f}")
+        crush.plot(
+            m["t_end"] * 1e3,
+            m["residual_crush"] * 1e3,
+            "s",
+            color="C2",
+            label=f"C = {m['residual_crush'] * 1e3:.0f} mm at t_end, ε = {m['restitution']:.3f}",
+        )
     crush.set_ylabel("Displacement (crush) [mm]")
     crush.set_xlabel("Time after first contact [ms]")
 
     span = max(pulse.metrics["t_end"] * 1.6, 0.05) * 1e3
     shown = (t_ms >= max(t_ms[0], -10.0)) & (t_ms <= min(t_ms[-1], span))
-    for ax, series in ((accel, to_g(pulse.raw_accel_mps2)), (velocity, to_kmh(pulse.velocity_mps)),
-                       (crush, pulse.displacement_m * 1e3)):
+    for ax, series in (
+        (accel, to_g(pulse.raw_accel_mps2)),
+        (velocity, to_kmh(pulse.velocity_mps)),
+        (crush, pulse.displacement_m * 1e3),
+    ):
         low, high = float(np.min(series[shown])), float(np.max(series[shown]))
         margin = 0.06 * (high - low) or 1.0
         ax.set_ylim(low - margin, high + margin)
@@ -301,15 +417,19 @@ def plot_pulse(pulse: Pulse, barrier: BarrierForce | None = None) -> Figure:
         axes[3].plot(x * 1e3, f / 1e3, color="C1", linewidth=1.2)
         axes[3].set_xlabel("Crush x [mm]")
         axes[3].set_ylabel("Barrier force F [kN]")
-        axes[3].set_title(f"Force–crush F(x), {len(barrier.channels)} load cells summed, "
-                          + ("unfiltered" if barrier.cfc is None else f"CFC {barrier.cfc}"), fontsize=10)
+        axes[3].set_title(
+            f"Force–crush F(x), {len(barrier.channels)} load cells summed, "
+            + ("unfiltered" if barrier.cfc is None else f"CFC {barrier.cfc}"),
+            fontsize=10,
+        )
         axes[3].grid(True, color="0.88")
 
     warnings = "".join("\n" + textwrap.fill(f"warning: {finding}", 110) for finding in check.findings)
     figure.suptitle(
         f"Test {pulse.test_id}, curves {', '.join(map(str, pulse.channels))} ({cfc}): "
         f"{to_kmh(pulse.impact_speed_mps):.1f} km/h, {_text(pulse.mass_kg, '{:.0f}')} kg{warnings}",
-        fontsize=12 if not warnings else 9)
+        fontsize=12 if not warnings else 9,
+    )
     return figure
 
 
@@ -338,8 +458,13 @@ def run_pulse(args: argparse.Namespace) -> int:
     traces = [test.trace(curve) for curve in args.channel]
     cfc = None if args.cfc == "none" else int(args.cfc)
     pulse = condition(
-        traces, cfc=cfc, standard=args.standard, time_zero=args.time_zero,
-        remove_pre_impact_bias=not args.no_bias, impact_speed_mps=speed_mps(args), mass_kg=args.mass_kg,
+        traces,
+        cfc=cfc,
+        standard=args.standard,
+        time_zero=args.time_zero,
+        remove_pre_impact_bias=not args.no_bias,
+        impact_speed_mps=speed_mps(args),
+        mass_kg=args.mass_kg,
     )
     # The barrier's load cells belong to a barrier test's vehicle; skip them for a struck car.
     barrier = barrier_force(test, cfc=cfc, standard=args.standard) if test.barrier is not None else None

@@ -91,18 +91,27 @@ def _check_one(output: Output, inputs: Sequence[tuple[Path, Input]]) -> Path:
     directory = target.parent
     name_max = _limit(directory if directory.is_dir() else Path("."), "PC_NAME_MAX", _NAME_MAX)
     if len(os.fsencode(target.name)) > name_max:
-        raise OutputPathError(raw[:60] + "…", f"{output.option}: file name is {len(os.fsencode(target.name))} "
-                                             f"bytes; the file system allows at most {name_max}")
+        raise OutputPathError(
+            raw[:60] + "…",
+            f"{output.option}: file name is {len(os.fsencode(target.name))} "
+            f"bytes; the file system allows at most {name_max}",
+        )
     try:
         resolved = _resolved(target)
         if len(os.fsencode(str(resolved))) > _limit(Path("."), "PC_PATH_MAX", _PATH_MAX):
-            raise OutputPathError(raw[:60] + "…", f"{output.option}: path is longer than the file system allows")
+            raise OutputPathError(
+                raw[:60] + "…", f"{output.option}: path is longer than the file system allows"
+            )
         for resolved_input, source in inputs:
-            if _within(resolved, resolved_input) or (resolved.exists() and resolved_input.exists()
-                                                     and os.path.samefile(resolved, resolved_input)):
+            if _within(resolved, resolved_input) or (
+                resolved.exists() and resolved_input.exists() and os.path.samefile(resolved, resolved_input)
+            ):
                 where = "is" if resolved == resolved_input else "lies inside"
-                raise OutputPathError(raw, f"{output.option}: {where} {source.what} ({source.path}), which "
-                                           "jaxcrash only reads; choose another output path")
+                raise OutputPathError(
+                    raw,
+                    f"{output.option}: {where} {source.what} ({source.path}), which "
+                    "jaxcrash only reads; choose another output path",
+                )
         if resolved.is_dir():
             raise OutputPathError(raw, f"{output.option}: is a directory")
         if not resolved.parent.is_dir():
@@ -155,7 +164,9 @@ def write_outputs(files: Sequence[tuple[Output, Callable[[IO[bytes]], None]]]) -
         for target in placed:
             _remove(target)
         if isinstance(error, OSError) and current is not None:
-            raise OutputPathError(current.path, f"{current.option}: cannot write: {error.strerror or error}") from None
+            raise OutputPathError(
+                current.path, f"{current.option}: cannot write: {error.strerror or error}"
+            ) from None
         raise
 
 
@@ -216,7 +227,9 @@ def json_content(document: dict) -> Callable[[IO[bytes]], None]:
     return lambda stream: stream.write(text.encode("utf-8"))
 
 
-def write_all(files: Sequence[tuple[Output, Callable[[], Callable[[IO[bytes]], None]]]], notice: IO[str]) -> None:
+def write_all(
+    files: Sequence[tuple[Output, Callable[[], Callable[[IO[bytes]], None]]]], notice: IO[str]
+) -> None:
     """Renders and writes every output at once (none on failure), then says what was written."""
     write_outputs([(output, make()) for output, make in files])
     for output, _ in files:
@@ -238,6 +251,20 @@ def given(*outputs: Output | None) -> list[Output]:
     return [output for output in outputs if output is not None]
 
 
-__all__ = ["Input", "Output", "OutputPathError", "check_outputs", "given", "json_content", "json_number", "json_text",
-           "optional",
-           "png", "protected", "show", "test_inputs", "write_all", "write_outputs"]
+__all__ = [
+    "Input",
+    "Output",
+    "OutputPathError",
+    "check_outputs",
+    "given",
+    "json_content",
+    "json_number",
+    "json_text",
+    "optional",
+    "png",
+    "protected",
+    "show",
+    "test_inputs",
+    "write_all",
+    "write_outputs",
+]

@@ -124,22 +124,59 @@ from .inputs import (
 TOP_KEYS = ("title", "simulation", "vehicle", "sweep")
 SIMULATION_KEYS = ("dt_s", "duration_s", "steps", "max_steps", "contact_friction", "rod_tolerance")
 STATE_KEYS = ("position_m", "heading_deg", "speed_kmh", "velocity_mps", "yaw_rate_degps")
-COMMON_KEYS = ("name", "mass_kg", "yaw_inertia_kgm2", "stiffness_N_per_m", "front_stiffness_N_per_m",
-               "unloading", "tyres") + STATE_KEYS
-DIMENSION_KEYS = ("length_m", "width_m", "corner_radius_m", "n_nodes", "cg_from_front_m", "axles_m",
-                  "wheel_radius_m")
+COMMON_KEYS = (
+    "name",
+    "mass_kg",
+    "yaw_inertia_kgm2",
+    "stiffness_N_per_m",
+    "front_stiffness_N_per_m",
+    "unloading",
+    "tyres",
+) + STATE_KEYS
+DIMENSION_KEYS = (
+    "length_m",
+    "width_m",
+    "corner_radius_m",
+    "n_nodes",
+    "cg_from_front_m",
+    "axles_m",
+    "wheel_radius_m",
+)
 POLYGON_KEYS = ("polygon_m", "cg_m", "node_class", "axles_m")
-TEST_KEYS = ("test", "vehicle_number", "n_nodes", "corner_radius_m", "length_m", "width_m", "wheelbase_m",
-             "front_overhang_m", "cg_behind_front_axle_m", "cg_from_front_m", "wheel_radius_m")
+TEST_KEYS = (
+    "test",
+    "vehicle_number",
+    "n_nodes",
+    "corner_radius_m",
+    "length_m",
+    "width_m",
+    "wheelbase_m",
+    "front_overhang_m",
+    "cg_behind_front_axle_m",
+    "cg_from_front_m",
+    "wheel_radius_m",
+)
 TYRE_KEYS = ("mu", "braking", "track_m")
 SWEEP_KEYS = ("vehicle", "parameter", "values", "from", "to", "count")
 
 #: Vehicle keys a [sweep] may vary (scalars, in the key's unit); ``contact_friction`` is the one
 #: [simulation] key it may vary (with no ``vehicle``). Keys that change array shapes (n_nodes,
 #: polygon_m) cannot be swept: a batch is one stacked pytree.
-SWEEPABLE = ("speed_kmh", "heading_deg", "yaw_rate_degps", "mass_kg", "yaw_inertia_kgm2",
-             "front_stiffness_N_per_m", "unloading", "length_m", "width_m", "corner_radius_m",
-             "cg_from_front_m", "tyres.mu", "tyres.braking")
+SWEEPABLE = (
+    "speed_kmh",
+    "heading_deg",
+    "yaw_rate_degps",
+    "mass_kg",
+    "yaw_inertia_kgm2",
+    "front_stiffness_N_per_m",
+    "unloading",
+    "length_m",
+    "width_m",
+    "corner_radius_m",
+    "cg_from_front_m",
+    "tyres.mu",
+    "tyres.braking",
+)
 SWEEPABLE_SIMULATION = ("contact_friction",)
 #: The most runs one [sweep] may ask for.
 MAX_SWEEP = 100_000
@@ -221,8 +258,9 @@ def _law(table: dict, where: str) -> dict:
     if "stiffness_N_per_m" in table:
         law["stiffness"] = _stiffness(table["stiffness_N_per_m"], f"{where}: stiffness_N_per_m")
     if "front_stiffness_N_per_m" in table:
-        law["front_stiffness"] = number(table["front_stiffness_N_per_m"], f"{where}: front_stiffness_N_per_m",
-                                         positive=True)
+        law["front_stiffness"] = number(
+            table["front_stiffness_N_per_m"], f"{where}: front_stiffness_N_per_m", positive=True
+        )
     if "unloading" in table:
         law["unloading"] = _unloading(table["unloading"], f"{where}: unloading")
     return law
@@ -242,8 +280,10 @@ class _Built(NamedTuple):
 
 def _mass(value: float, where: str, source: str = "") -> float:
     if out_of_range(value, MASS_RANGE_KG):
-        raise Problem(f"{where}: mass_kg{source} must lie in [{MASS_RANGE_KG[0]:g}, {MASS_RANGE_KG[1]:g}] kg, "
-                      f"got {value:g}")
+        raise Problem(
+            f"{where}: mass_kg{source} must lie in [{MASS_RANGE_KG[0]:g}, {MASS_RANGE_KG[1]:g}] kg, "
+            f"got {value:g}"
+        )
     return value
 
 
@@ -285,16 +325,23 @@ def _build_vehicle(table: dict, where: str, base: Path, tests: dict) -> _Built:
             check_node_count(len(points))
         except ContourError as error:
             raise Problem(f"{where}: polygon_m: {error}") from None
-        points = np.array([vector(p, f"{where}: polygon_m[{i}]") for i, p in enumerate(points)]).reshape(-1, 2)
+        points = np.array([vector(p, f"{where}: polygon_m[{i}]") for i, p in enumerate(points)]).reshape(
+            -1, 2
+        )
         options: dict[str, Any] = {}
         if "cg_m" in table:
             options["cg"] = vector(table["cg_m"], f"{where}: cg_m")
         if "node_class" in table:
             classes = table["node_class"]
-            if not (isinstance(classes, list) and len(classes) == len(points)
-                    and all(isinstance(c, str) and c in CLASS_NAMES for c in classes)):
-                raise Problem(f"{where}: node_class must list one class per polygon_m point ({len(points)}), "
-                               f"each one of {', '.join(CLASS_NAMES)}")
+            if not (
+                isinstance(classes, list)
+                and len(classes) == len(points)
+                and all(isinstance(c, str) and c in CLASS_NAMES for c in classes)
+            ):
+                raise Problem(
+                    f"{where}: node_class must list one class per polygon_m point ({len(points)}), "
+                    f"each one of {', '.join(CLASS_NAMES)}"
+                )
             options["node_class"] = [CLASS_NAMES.index(c) for c in classes]
         try:
             vehicle = vehicle_from_polygon(points, mass=mass, yaw_inertia=inertia, **options, **law)
@@ -305,16 +352,20 @@ def _build_vehicle(table: dict, where: str, base: Path, tests: dict) -> _Built:
         cg_from_front = float(points[:, 0].max() - cg[0])
         length, width = np.ptp(points, axis=0)
         axles = _axles(table, where, float(length))
-        return _Built(vehicle, {"source": "polygon_m", "n_nodes": len(points)}, cg_from_front, axles, None, float(width))
+        return _Built(
+            vehicle, {"source": "polygon_m", "n_nodes": len(points)}, cg_from_front, axles, None, float(width)
+        )
 
     for key in ("length_m", "width_m"):
         if key not in table:
-            raise Problem(f"{where}: {key} is required (or give polygon_m = [[x, y], ...] or test = \"...\")")
+            raise Problem(f'{where}: {key} is required (or give polygon_m = [[x, y], ...] or test = "...")')
     length = number(table["length_m"], f"{where}: length_m", positive=True)
     width = number(table["width_m"], f"{where}: width_m", positive=True)
     options = {}
     if "corner_radius_m" in table:
-        options["corner_radius"] = number(table["corner_radius_m"], f"{where}: corner_radius_m", nonnegative=True)
+        options["corner_radius"] = number(
+            table["corner_radius_m"], f"{where}: corner_radius_m", nonnegative=True
+        )
     n_nodes = _n_nodes(table.get("n_nodes", 50), where)
     cg_from_front = 0.5 * length
     if "cg_from_front_m" in table:
@@ -322,14 +373,27 @@ def _build_vehicle(table: dict, where: str, base: Path, tests: dict) -> _Built:
     axles = _axles(table, where, length)
     if "wheel_radius_m" in table:
         if axles is None:
-            raise Problem(f"{where}: wheel_radius_m sizes the wheels at axles_m; give axles_m = [front, rear] too")
+            raise Problem(
+                f"{where}: wheel_radius_m sizes the wheels at axles_m; give axles_m = [front, rear] too"
+            )
         options["wheel_radius"] = number(table["wheel_radius_m"], f"{where}: wheel_radius_m", positive=True)
     try:
-        vehicle = vehicle_from_dimensions(length, width, mass=mass, yaw_inertia=inertia, cg_from_front=cg_from_front,
-                                          n_nodes=n_nodes, axles=axles, **options, **law)
+        vehicle = vehicle_from_dimensions(
+            length,
+            width,
+            mass=mass,
+            yaw_inertia=inertia,
+            cg_from_front=cg_from_front,
+            n_nodes=n_nodes,
+            axles=axles,
+            **options,
+            **law,
+        )
     except ContourError as error:
         raise Problem(f"{where}: {error}") from None
-    return _Built(vehicle, {"source": "length_m/width_m", "n_nodes": n_nodes}, cg_from_front, axles, None, width)
+    return _Built(
+        vehicle, {"source": "length_m/width_m", "n_nodes": n_nodes}, cg_from_front, axles, None, width
+    )
 
 
 def _axles(table: dict, where: str, length: float):
@@ -347,22 +411,38 @@ def _test_vehicle(table, where, base, tests, law, inertia) -> _Built:
     vehicle_number = integer(table.get("vehicle_number", 1), f"{where}: vehicle_number")
     path = resolve_data_path(reference, base, beside_as_fallback=True)
     overrides = {}
-    for key in ("length_m", "width_m", "mass_kg", "wheelbase_m", "front_overhang_m", "cg_behind_front_axle_m",
-                "cg_from_front_m", "wheel_radius_m"):
+    for key in (
+        "length_m",
+        "width_m",
+        "mass_kg",
+        "wheelbase_m",
+        "front_overhang_m",
+        "cg_behind_front_axle_m",
+        "cg_from_front_m",
+        "wheel_radius_m",
+    ):
         if key in table:
-            overrides[key] = number(table[key], f"{where}: {key}", positive=key != "front_overhang_m",
-                                     nonnegative=key == "front_overhang_m")
+            overrides[key] = number(
+                table[key],
+                f"{where}: {key}",
+                positive=key != "front_overhang_m",
+                nonnegative=key == "front_overhang_m",
+            )
     if inertia is not None:
         overrides["yaw_inertia_kgm2"] = inertia
     options = {}
     if "n_nodes" in table:
         options["n_nodes"] = _n_nodes(table["n_nodes"], where)
     if "corner_radius_m" in table:
-        options["corner_radius"] = number(table["corner_radius_m"], f"{where}: corner_radius_m", nonnegative=True)
+        options["corner_radius"] = number(
+            table["corner_radius_m"], f"{where}: corner_radius_m", nonnegative=True
+        )
     if path not in tests:
         if not path.exists():
-            raise Problem(f"{where}: test {reference!r}: {path} does not exist (the data root is "
-                           f"{data_root()}; set JAXCRASH_DATA, or give a path relative to this file)")
+            raise Problem(
+                f"{where}: test {reference!r}: {path} does not exist (the data root is "
+                f"{data_root()}; set JAXCRASH_DATA, or give a path relative to this file)"
+            )
         from ..io import read_test
 
         try:
@@ -391,25 +471,39 @@ def _tyres(value, where, mass, built: _Built):
     else:
         raise Problem(f"{where}: tyres.track_m is required")
     if not track <= built.width:
-        raise Problem(f"{where}: tyres.track_m {track:g} m must be at most the vehicle's width {built.width:g} m "
-                      "(the wheels lie within it)")
+        raise Problem(
+            f"{where}: tyres.track_m {track:g} m must be at most the vehicle's width {built.width:g} m "
+            "(the wheels lie within it)"
+        )
     values = {}
     for key, default in (("mu", 0.8), ("braking", 0.0)):
         raw = table.get(key, default)
         if isinstance(raw, list):
             if len(raw) != 4:
-                raise Problem(f"{where}: tyres.{key} must be a number or 4 numbers (FL, FR, RL, RR), got {raw!r}")
-            values[key] = [number(v, f"{where}: tyres.{key}[{i}]", nonnegative=True) for i, v in enumerate(raw)]
+                raise Problem(
+                    f"{where}: tyres.{key} must be a number or 4 numbers (FL, FR, RL, RR), got {raw!r}"
+                )
+            values[key] = [
+                number(v, f"{where}: tyres.{key}[{i}]", nonnegative=True) for i, v in enumerate(raw)
+            ]
         else:
             values[key] = number(raw, f"{where}: tyres.{key}", nonnegative=True)
         if key == "braking" and not np.all(np.asarray(values[key]) <= 1.0):
             raise Problem(f"{where}: tyres.braking must lie in [0, 1], got {raw!r}")
     if not axles[0] < cg_from_front < axles[1]:
-        raise Problem(f"{where}: tyres: the CG ({cg_from_front:g} m behind the front) must lie between the axles "
-                       f"axles_m = [{axles[0]:g}, {axles[1]:g}]")
+        raise Problem(
+            f"{where}: tyres: the CG ({cg_from_front:g} m behind the front) must lie between the axles "
+            f"axles_m = [{axles[0]:g}, {axles[1]:g}]"
+        )
     try:
-        return tyres_at_axles(mass=mass, cg_from_front=cg_from_front, axles=jnp.asarray(axles), track=track,
-                              mu=jnp.asarray(values["mu"]), braking=jnp.asarray(values["braking"]))
+        return tyres_at_axles(
+            mass=mass,
+            cg_from_front=cg_from_front,
+            axles=jnp.asarray(axles),
+            track=track,
+            mu=jnp.asarray(values["mu"]),
+            braking=jnp.asarray(values["braking"]),
+        )
     except ContourError as error:
         raise Problem(f"{where}: tyres: {error}") from None
 
@@ -425,14 +519,18 @@ def _initial_state(table: dict, where: str):
     if "speed_kmh" in table:
         speed = from_kmh(number(table["speed_kmh"], f"{where}: speed_kmh"))
         if abs(speed) > top:
-            raise Problem(f"{where}: speed_kmh must be at most {to_kmh(top):g} km/h in magnitude, "
-                          f"got {table['speed_kmh']!r}")
+            raise Problem(
+                f"{where}: speed_kmh must be at most {to_kmh(top):g} km/h in magnitude, "
+                f"got {table['speed_kmh']!r}"
+            )
         velocity = [speed * math.cos(heading), speed * math.sin(heading)]
     else:
         velocity = vector(table["velocity_mps"], f"{where}: velocity_mps")
         if math.hypot(*velocity) > top:
-            raise Problem(f"{where}: velocity_mps must be at most {top:.4g} m/s ({to_kmh(top):g} km/h) in magnitude, "
-                          f"got {math.hypot(*velocity):.4g} m/s")
+            raise Problem(
+                f"{where}: velocity_mps must be at most {top:.4g} m/s ({to_kmh(top):g} km/h) in magnitude, "
+                f"got {math.hypot(*velocity):.4g} m/s"
+            )
     yaw_rate = math.radians(number(table.get("yaw_rate_degps", 0.0), f"{where}: yaw_rate_degps"))
     return body(position, heading, velocity, yaw_rate)
 
@@ -476,8 +574,10 @@ def _simulation(table, where: str = "[simulation]"):
         duration = number(table["duration_s"], f"{where} duration_s", positive=True)
         count = duration / dt  # inf when it overflows: refused below, never made an int
         if not count <= max_steps:
-            raise Problem(f"{where} duration_s: {duration:g} s in steps of dt_s = {dt:g} s is {count:.3g} steps, "
-                          f"more than max_steps = {max_steps}; raise dt_s, or {raise_it}")
+            raise Problem(
+                f"{where} duration_s: {duration:g} s in steps of dt_s = {dt:g} s is {count:.3g} steps, "
+                f"more than max_steps = {max_steps}; raise dt_s, or {raise_it}"
+            )
         steps = max(1, math.ceil(count - 1e-9))
     friction = number(table.get("contact_friction", 0.0), f"{where} contact_friction", nonnegative=True)
     tolerance = number(table.get("rod_tolerance", ROD_TOLERANCE), f"{where} rod_tolerance", nonnegative=True)
@@ -500,8 +600,9 @@ def _check(sc: Scenario, dt: float, steps: int, context: str = "") -> None:
 
 def _build(tables, names, friction, base: Path, tests: dict, cache: dict | None = None):
     """The Scenario of two vehicle tables, and each vehicle's info (``cache``: see :func:`_one`)."""
-    (va, sa, ta, ia), (vb, sb, tb, ib) = (_one(table, f"vehicle {name}", base, tests, cache)
-                                          for table, name in zip(tables, names))
+    (va, sa, ta, ia), (vb, sb, tb, ib) = (
+        _one(table, f"vehicle {name}", base, tests, cache) for table, name in zip(tables, names)
+    )
     return scenario(va, vb, sa, sb, tyres_a=ta, tyres_b=tb, contact_friction=friction), (ia, ib)
 
 
@@ -570,14 +671,16 @@ def _sweep(table, tables, names, friction, base: Path, tests: dict, dt, steps):
         target = None
     elif parameter in SWEEPABLE:
         if "vehicle" not in table:
-            raise Problem(f"[sweep]: vehicle = \"{names[0]}\" or \"{names[1]}\" is required to sweep {parameter}")
+            raise Problem(f'[sweep]: vehicle = "{names[0]}" or "{names[1]}" is required to sweep {parameter}')
         target = string(table["vehicle"], "[sweep] vehicle")
         if target not in names:
             raise Problem(f"[sweep] vehicle: no vehicle named {target!r} (vehicles: {names[0]}, {names[1]})")
         index = names.index(target)
         vehicle_table = tables[index]
         if parameter == "speed_kmh" and "velocity_mps" in vehicle_table:
-            raise Problem(f"[sweep]: vehicle {target} gives velocity_mps; give speed_kmh instead to sweep speed_kmh")
+            raise Problem(
+                f"[sweep]: vehicle {target} gives velocity_mps; give speed_kmh instead to sweep speed_kmh"
+            )
         if parameter.startswith("tyres.") and not isinstance(vehicle_table.get("tyres"), dict):
             raise Problem(f"[sweep]: vehicle {target} has no tyres table to sweep {parameter}")
     else:
@@ -635,8 +738,18 @@ def _load(path: Path, document: dict) -> ScenarioFile:
         sc, infos = _build(tables, names, friction, base, tests)
         _check(sc, dt, steps)
     infos = tuple({"name": name, **info} for name, info in zip(names, infos))
-    return ScenarioFile(path=path, title=title, scenario=sc, dt_s=dt, steps=steps, rod_tolerance=tolerance,
-                        names=names, vehicles=infos, sweep=sweep, tests=tuple(tests))
+    return ScenarioFile(
+        path=path,
+        title=title,
+        scenario=sc,
+        dt_s=dt,
+        steps=steps,
+        rod_tolerance=tolerance,
+        names=names,
+        vehicles=infos,
+        sweep=sweep,
+        tests=tuple(tests),
+    )
 
 
 # --------------------------------------------------------------------------- running
@@ -655,19 +768,36 @@ def _check_memory(scenario_file: ScenarioFile, run_bytes: int, runs: int) -> Non
     more than :func:`_memory_limit`."""
     need, limit = run_bytes * runs, _memory_limit()
     if limit is not None and need > limit:
-        what = "the run's history" if runs == 1 else f"{runs} runs' histories (the sweep's rows and a chunk running)"
-        raise ScenarioError(scenario_file.path, (
-            f"[simulation]: {what} would need {need / 2**30:.1f} GiB ({scenario_file.steps} steps of dt_s = "
-            f"{scenario_file.dt_s:g} s), more than half this machine's memory ({limit / 2**30:.1f} GiB); "
-            "shorten duration_s (or steps), raise dt_s" + (", or sweep fewer values" if runs > 1 else "")))
+        what = (
+            "the run's history"
+            if runs == 1
+            else f"{runs} runs' histories (the sweep's rows and a chunk running)"
+        )
+        raise ScenarioError(
+            scenario_file.path,
+            (
+                f"[simulation]: {what} would need {need / 2**30:.1f} GiB ({scenario_file.steps} steps of dt_s = "
+                f"{scenario_file.dt_s:g} s), more than half this machine's memory ({limit / 2**30:.1f} GiB); "
+                "shorten duration_s (or steps), raise dt_s" + (", or sweep fewer values" if runs > 1 else "")
+            ),
+        )
 
 
 def run_scenario(scenario_file: ScenarioFile, *, record_nodes: bool = False) -> CollisionRun:
     """The single run of a scenario file (for a sweep: its first value). Refused first
     (:class:`ScenarioError`) when its history would not fit in half the machine's memory."""
-    _check_memory(scenario_file, history_bytes(scenario_file.scenario, scenario_file.steps, record_nodes=record_nodes), 1)
-    return simulate(scenario_file.scenario, dt=scenario_file.dt_s, steps=scenario_file.steps,
-                    rod_tolerance=scenario_file.rod_tolerance, record_nodes=record_nodes)
+    _check_memory(
+        scenario_file,
+        history_bytes(scenario_file.scenario, scenario_file.steps, record_nodes=record_nodes),
+        1,
+    )
+    return simulate(
+        scenario_file.scenario,
+        dt=scenario_file.dt_s,
+        steps=scenario_file.steps,
+        rod_tolerance=scenario_file.rod_tolerance,
+        record_nodes=record_nodes,
+    )
 
 
 @partial(jax.jit, static_argnames=("steps",))
@@ -675,7 +805,9 @@ def _batch(scenarios: Scenario, dt, rod_tolerance, *, steps: int) -> CollisionRu
     return jax.vmap(lambda sc: simulate(sc, dt=dt, steps=steps, rod_tolerance=rod_tolerance))(scenarios)
 
 
-def run_sweep(scenario_file: ScenarioFile, *, chunk_size: int = 32, progress: bool | None = None) -> CollisionRun:
+def run_sweep(
+    scenario_file: ScenarioFile, *, chunk_size: int = 32, progress: bool | None = None
+) -> CollisionRun:
     """Every run of the file's [sweep], ``jax.vmap`` over the stacked scenarios in chunks of
     ``chunk_size`` (one compiled shape: the last chunk is padded); a :class:`CollisionRun` of
     NumPy arrays with a leading axis of one row per value. ``progress`` (default: when stderr is
@@ -693,12 +825,14 @@ def run_sweep(scenario_file: ScenarioFile, *, chunk_size: int = 32, progress: bo
     for begin in range(0, n, chunk):
         index = np.minimum(np.arange(begin, begin + chunk), n - 1)  # pad with the last row
         chunk_scenarios = jax.tree_util.tree_map(operator.itemgetter(index), sweep.scenarios)
-        run = _batch(chunk_scenarios, scenario_file.dt_s, scenario_file.rod_tolerance, steps=scenario_file.steps)
+        run = _batch(
+            chunk_scenarios, scenario_file.dt_s, scenario_file.rod_tolerance, steps=scenario_file.steps
+        )
         if batch is None:  # the rows are filled in place: memory for them and one chunk, as checked
             batch = jax.tree_util.tree_map(lambda leaf: np.empty((n, *leaf.shape[1:]), leaf.dtype), run)
         keep = min(chunk, n - begin)
         for rows, leaf in zip(jax.tree_util.tree_leaves(batch), jax.tree_util.tree_leaves(run)):
-            rows[begin:begin + keep] = np.asarray(leaf)[:keep]
+            rows[begin : begin + keep] = np.asarray(leaf)[:keep]
         if show:
             progress_bar("simulate", begin + keep, n, sys.stderr)
     return batch
@@ -709,5 +843,15 @@ def sweep_row(batch: CollisionRun, index: int) -> CollisionRun:
     return jax.tree_util.tree_map(lambda leaf: leaf[index], batch)
 
 
-__all__ = ["MAX_SWEEP", "SWEEPABLE", "SWEEPABLE_SIMULATION", "ScenarioError", "ScenarioFile", "Sweep",
-           "load_scenario", "run_scenario", "run_sweep", "sweep_row"]
+__all__ = [
+    "MAX_SWEEP",
+    "SWEEPABLE",
+    "SWEEPABLE_SIMULATION",
+    "ScenarioError",
+    "ScenarioFile",
+    "Sweep",
+    "load_scenario",
+    "run_scenario",
+    "run_sweep",
+    "sweep_row",
+]

@@ -80,28 +80,33 @@ def run_summary(scenario_file: ScenarioFile, run: CollisionRun, scenario=None) -
     touched = bool(magnitude[peak] > 0.0)
     separated = bool(np.isfinite(arrays["end_time"]))
     vehicles = []
-    for index, (name, vehicle, initial) in enumerate(zip(scenario_file.names, (sc.vehicle_a, sc.vehicle_b),
-                                                        (sc.initial_a, sc.initial_b))):
+    for index, (name, vehicle, initial) in enumerate(
+        zip(scenario_file.names, (sc.vehicle_a, sc.vehicle_b), (sc.initial_a, sc.initial_b))
+    ):
         delta_v = arrays["delta_v"][index]
         accel = np.linalg.norm(arrays["acceleration"][:, index], axis=-1)  # |a_CG| in any frame
         filtered = _cfc60_peak(arrays["acceleration"][:, index], arrays["time"])
         on_this = (-1.0 if index == 0 else 1.0) * force[peak]
         heading = arrays["heading"][peak, index]
-        vehicles.append({
-            "name": name,
-            "mass_kg": float(vehicle.mass),
-            "yaw_inertia_kgm2": float(vehicle.yaw_inertia),
-            "initial_speed_kmh": float(to_kmh(np.linalg.norm(np.asarray(initial.velocity)))),
-            "delta_v_mps": [float(delta_v[0]), float(delta_v[1])],
-            "delta_v_kmh": float(to_kmh(np.linalg.norm(delta_v))),
-            "delta_omega_radps": float(arrays["delta_omega"][index]),
-            "peak_acceleration_g": float(np.max(accel) / STANDARD_GRAVITY),
-            "time_of_peak_acceleration_s": float(arrays["time"][int(np.argmax(accel))]),
-            "peak_acceleration_cfc60_g": json_number(filtered),
-            "max_crush_m": float(np.max(arrays["max_deflection"][index])),
-            "residual_crush_m": float(np.max(arrays["residual_crush"][index])),
-            "force_direction_deg": json_number(_wrap_deg(_angle_deg(on_this) - math.degrees(heading)) if touched else None),
-        })
+        vehicles.append(
+            {
+                "name": name,
+                "mass_kg": float(vehicle.mass),
+                "yaw_inertia_kgm2": float(vehicle.yaw_inertia),
+                "initial_speed_kmh": float(to_kmh(np.linalg.norm(np.asarray(initial.velocity)))),
+                "delta_v_mps": [float(delta_v[0]), float(delta_v[1])],
+                "delta_v_kmh": float(to_kmh(np.linalg.norm(delta_v))),
+                "delta_omega_radps": float(arrays["delta_omega"][index]),
+                "peak_acceleration_g": float(np.max(accel) / STANDARD_GRAVITY),
+                "time_of_peak_acceleration_s": float(arrays["time"][int(np.argmax(accel))]),
+                "peak_acceleration_cfc60_g": json_number(filtered),
+                "max_crush_m": float(np.max(arrays["max_deflection"][index])),
+                "residual_crush_m": float(np.max(arrays["residual_crush"][index])),
+                "force_direction_deg": json_number(
+                    _wrap_deg(_angle_deg(on_this) - math.degrees(heading)) if touched else None
+                ),
+            }
+        )
     kinetic = arrays["kinetic_energy"]
     energy = {
         "initial_kinetic_J": float(np.sum(kinetic[0])),
@@ -152,12 +157,17 @@ def sweep_document(scenario_file: ScenarioFile, batch: CollisionRun) -> dict[str
     document.pop("contact_friction")
     if sweep.parameter != "contact_friction":
         document["contact_friction"] = float(scenario_file.scenario.contact_friction)
-    document["sweep"] = {"vehicle": sweep.vehicle, "parameter": sweep.parameter,
-                         "values": [float(v) for v in sweep.values]}
+    document["sweep"] = {
+        "vehicle": sweep.vehicle,
+        "parameter": sweep.parameter,
+        "values": [float(v) for v in sweep.values],
+    }
     rows = []
     for index, value in enumerate(sweep.values):
         sc = sweep_row(sweep.scenarios, index)
-        rows.append({sweep.parameter: float(value), **run_summary(scenario_file, sweep_row(batch, index), sc)})
+        rows.append(
+            {sweep.parameter: float(value), **run_summary(scenario_file, sweep_row(batch, index), sc)}
+        )
     document["rows"] = rows
     return document
 
@@ -171,29 +181,41 @@ def _fmt(value, fmt: str) -> str:
 
 def simulate_text(document: dict[str, Any]) -> str:
     """A short table of one run."""
-    lines = [document["title"],
-             f"dt {document['dt_s'] * 1e6:.0f} µs × {document['steps']} steps ({document['duration_s'] * 1e3:.1f} ms), "
-             f"contact friction {document['contact_friction']:g}: " + _ending(document)]
-    lines.append(f"{'vehicle':<10}{'mass':>8}{'v0':>8}{'ΔV':>8}{'ΔVx':>8}{'ΔVy':>8}{'Δω':>9}{'peak':>7}"
-                 f"{'CFC60':>7}{'crush':>8}{'resid.':>8}")
-    lines.append(f"{'':<10}{'[kg]':>8}{'[km/h]':>8}{'[km/h]':>8}{'[km/h]':>8}{'[km/h]':>8}{'[deg/s]':>9}{'[g]':>7}"
-                 f"{'[g]':>7}{'[mm]':>8}{'[mm]':>8}")
+    lines = [
+        document["title"],
+        f"dt {document['dt_s'] * 1e6:.0f} µs × {document['steps']} steps ({document['duration_s'] * 1e3:.1f} ms), "
+        f"contact friction {document['contact_friction']:g}: " + _ending(document),
+    ]
+    lines.append(
+        f"{'vehicle':<10}{'mass':>8}{'v0':>8}{'ΔV':>8}{'ΔVx':>8}{'ΔVy':>8}{'Δω':>9}{'peak':>7}"
+        f"{'CFC60':>7}{'crush':>8}{'resid.':>8}"
+    )
+    lines.append(
+        f"{'':<10}{'[kg]':>8}{'[km/h]':>8}{'[km/h]':>8}{'[km/h]':>8}{'[km/h]':>8}{'[deg/s]':>9}{'[g]':>7}"
+        f"{'[g]':>7}{'[mm]':>8}{'[mm]':>8}"
+    )
     for v in document["vehicles"]:
-        lines.append(f"{v['name']:<10}{v['mass_kg']:>8.0f}{v['initial_speed_kmh']:>8.1f}{v['delta_v_kmh']:>8.1f}"
-                     f"{to_kmh(v['delta_v_mps'][0]):>8.1f}{to_kmh(v['delta_v_mps'][1]):>8.1f}"
-                     f"{math.degrees(v['delta_omega_radps']):>9.1f}{v['peak_acceleration_g']:>7.1f}"
-                     f"{_fmt(v['peak_acceleration_cfc60_g'], '{:.1f}'):>7}{v['max_crush_m'] * 1e3:>8.0f}{v['residual_crush_m'] * 1e3:>8.0f}")
+        lines.append(
+            f"{v['name']:<10}{v['mass_kg']:>8.0f}{v['initial_speed_kmh']:>8.1f}{v['delta_v_kmh']:>8.1f}"
+            f"{to_kmh(v['delta_v_mps'][0]):>8.1f}{to_kmh(v['delta_v_mps'][1]):>8.1f}"
+            f"{math.degrees(v['delta_omega_radps']):>9.1f}{v['peak_acceleration_g']:>7.1f}"
+            f"{_fmt(v['peak_acceleration_cfc60_g'], '{:.1f}'):>7}{v['max_crush_m'] * 1e3:>8.0f}{v['residual_crush_m'] * 1e3:>8.0f}"
+        )
     if document["time_of_peak_contact_force_s"] is None:
         lines.append("no contact")
     else:
-        lines.append(f"peak contact force {document['peak_contact_force_N'] / 1e3:.1f} kN at "
-                     f"{document['time_of_peak_contact_force_s'] * 1e3:.1f} ms, PDOF {document['pdof_deg']:.1f}° "
-                     "(force on B, global frame)")
+        lines.append(
+            f"peak contact force {document['peak_contact_force_N'] / 1e3:.1f} kN at "
+            f"{document['time_of_peak_contact_force_s'] * 1e3:.1f} ms, PDOF {document['pdof_deg']:.1f}° "
+            "(force on B, global frame)"
+        )
     e = document["energy"]
-    lines.append(f"energy [kJ]: initial {e['initial_kinetic_J'] / 1e3:.1f}, final {e['final_kinetic_J'] / 1e3:.1f}, "
-                 f"absorbed {e['absorbed_J'] / 1e3:.1f}, recovered {e['recovered_J'] / 1e3:.1f}, "
-                 f"contact friction {e['contact_friction_J'] / 1e3:.1f}, tyres {e['tyres_J'] / 1e3:.1f}, "
-                 f"stored {e['stored_J'] / 1e3:.1f}; balance error {e['balance_error_J']:.3g} J")
+    lines.append(
+        f"energy [kJ]: initial {e['initial_kinetic_J'] / 1e3:.1f}, final {e['final_kinetic_J'] / 1e3:.1f}, "
+        f"absorbed {e['absorbed_J'] / 1e3:.1f}, recovered {e['recovered_J'] / 1e3:.1f}, "
+        f"contact friction {e['contact_friction_J'] / 1e3:.1f}, tyres {e['tyres_J'] / 1e3:.1f}, "
+        f"stored {e['stored_J'] / 1e3:.1f}; balance error {e['balance_error_J']:.3g} J"
+    )
     return "\n".join(lines)
 
 
@@ -208,9 +230,11 @@ def sweep_text(document: dict[str, Any]) -> str:
     sweep = document["sweep"]
     parameter = sweep["parameter"] + (f" ({sweep['vehicle']})" if sweep["vehicle"] else "")
     names = [v["name"] for v in document["rows"][0]["vehicles"]]
-    lines = [document["title"],
-             f"dt {document['dt_s'] * 1e6:.0f} µs × {document['steps']} steps ({document['duration_s'] * 1e3:.1f} ms); "
-             f"sweep of {parameter}, {len(document['rows'])} runs"]
+    lines = [
+        document["title"],
+        f"dt {document['dt_s'] * 1e6:.0f} µs × {document['steps']} steps ({document['duration_s'] * 1e3:.1f} ms); "
+        f"sweep of {parameter}, {len(document['rows'])} runs",
+    ]
     head = f"{sweep['parameter']:>16}"
     units = f"{'':>16}"
     for name in names:
@@ -222,13 +246,17 @@ def sweep_text(document: dict[str, Any]) -> str:
     for row in document["rows"]:
         line = f"{row[sweep['parameter']]:>16.4g}"
         for v in row["vehicles"]:
-            line += (f"{v['delta_v_kmh']:>10.1f}{math.degrees(v['delta_omega_radps']):>10.1f}"
-                     f"{v['peak_acceleration_g']:>9.1f}{v['max_crush_m'] * 1e3:>10.0f}")
+            line += (
+                f"{v['delta_v_kmh']:>10.1f}{math.degrees(v['delta_omega_radps']):>10.1f}"
+                f"{v['peak_acceleration_g']:>9.1f}{v['max_crush_m'] * 1e3:>10.0f}"
+            )
         end = _fmt(row["end_time_s"] * 1e3 if row["separated"] else None, "{:.1f}")
         line += f"{_fmt(row['pdof_deg'], '{:.1f}'):>8}{row['peak_contact_force_N'] / 1e3:>9.1f}{end:>8}"
         lines.append(line)
     if not all(row["separated"] for row in document["rows"]):
-        lines.append("— in the end column: not separated at the end of the run (ΔV not final: lengthen duration_s)")
+        lines.append(
+            "— in the end column: not separated at the end of the run (ΔV not final: lengthen duration_s)"
+        )
     return "\n".join(lines)
 
 
@@ -268,8 +296,14 @@ def plot_simulation(scenario_file: ScenarioFile, run: CollisionRun, document: di
             contour = np.asarray(deformed_contour(vehicle, run, index, step))
             closed = np.vstack([contour, contour[:1]])
             fade = 0.25 + 0.75 * rank / max(len(instants) - 1, 1)
-            top.plot(closed[:, 0], closed[:, 1], color=colour, alpha=fade, linewidth=0.9 if rank else 0.7,
-                     linestyle="--" if rank == 0 else "-")
+            top.plot(
+                closed[:, 0],
+                closed[:, 1],
+                color=colour,
+                alpha=fade,
+                linewidth=0.9 if rank else 0.7,
+                linestyle="--" if rank == 0 else "-",
+            )
         residual = np.asarray(deformed_contour(vehicle, run, index, None))
         closed = np.vstack([residual, residual[:1]])
         top.fill(closed[:, 0], closed[:, 1], color=colour, alpha=0.12)
@@ -277,8 +311,12 @@ def plot_simulation(scenario_file: ScenarioFile, run: CollisionRun, document: di
         top.plot(track[:, 0], track[:, 1], color=colour, linewidth=1.6, label=f"{name}: CG path")
         top.plot(track[instants, 0], track[instants, 1], "o", color=colour, markersize=3)
         heading = arrays["heading"][-1, index]
-        top.annotate("", xy=track[-1] + 0.6 * np.array([math.cos(heading), math.sin(heading)]), xytext=track[-1],
-                     arrowprops={"arrowstyle": "->", "color": colour})
+        top.annotate(
+            "",
+            xy=track[-1] + 0.6 * np.array([math.cos(heading), math.sin(heading)]),
+            xytext=track[-1],
+            arrowprops={"arrowstyle": "->", "color": colour},
+        )
     centre = arrays["impact_centre"][arrays["in_contact"]]
     if len(centre):
         top.plot(centre[:, 0], centre[:, 1], ".", color="0.3", markersize=2, label="impact centre")
@@ -294,7 +332,9 @@ def plot_simulation(scenario_file: ScenarioFile, run: CollisionRun, document: di
     for index, (name, colour) in enumerate(zip(scenario_file.names, COLOURS)):
         local = np.asarray(point_acceleration(run, index, np.zeros(2))) / STANDARD_GRAVITY
         pulses.plot(time_ms, local[:, 0], color=colour, linewidth=1.3, label=f"{name} longitudinal (x)")
-        pulses.plot(time_ms, local[:, 1], color=colour, linewidth=1.0, linestyle=":", label=f"{name} lateral (y)")
+        pulses.plot(
+            time_ms, local[:, 1], color=colour, linewidth=1.0, linestyle=":", label=f"{name} lateral (y)"
+        )
     pulses.set_ylabel("CG acceleration [g] (vehicle frame)")
     pulses.legend(fontsize=7, loc="best", ncol=2)
 
@@ -302,8 +342,13 @@ def plot_simulation(scenario_file: ScenarioFile, run: CollisionRun, document: di
     force_axes.plot(time_ms, magnitude / 1e3, color="0.2", linewidth=1.3)
     if document["time_of_peak_contact_force_s"] is not None:
         t_peak = document["time_of_peak_contact_force_s"] * 1e3
-        force_axes.plot(t_peak, document["peak_contact_force_N"] / 1e3, "v", color="C1",
-                        label=f"peak {document['peak_contact_force_N'] / 1e3:.0f} kN at {t_peak:.1f} ms")
+        force_axes.plot(
+            t_peak,
+            document["peak_contact_force_N"] / 1e3,
+            "v",
+            color="C1",
+            label=f"peak {document['peak_contact_force_N'] / 1e3:.0f} kN at {t_peak:.1f} ms",
+        )
         force_axes.legend(fontsize=8, loc="best")
     force_axes.set_ylabel("Contact force [kN]")
     force_axes.set_xlabel("Time [ms]")
@@ -316,8 +361,13 @@ def plot_simulation(scenario_file: ScenarioFile, run: CollisionRun, document: di
         middle, half = 0.5 * (low + high), max(0.5 * (high - low) * 1.1, 5.0)
         pdof_axes.set_ylim(middle - half, middle + half)
     if document["pdof_deg"] is not None:
-        pdof_axes.axhline(document["pdof_deg"], color="C1", linestyle=":", linewidth=1.0,
-                          label=f"at peak force {document['pdof_deg']:.1f}°")
+        pdof_axes.axhline(
+            document["pdof_deg"],
+            color="C1",
+            linestyle=":",
+            linewidth=1.0,
+            label=f"at peak force {document['pdof_deg']:.1f}°",
+        )
         pdof_axes.legend(fontsize=8, loc="best")
     pdof_axes.set_ylabel("PDOF [deg] (force on B, global)")
     pdof_axes.set_xlabel("Time [ms]")
@@ -348,8 +398,14 @@ def plot_sweep(scenario_file: ScenarioFile, document: dict[str, Any]) -> Figure:
             ax.plot(values, series, color=colour, linewidth=1.3, label=name)
             ax.plot(values[separated], series[separated], "o", color=colour, markersize=3)
             if not separated.all():
-                ax.plot(values[~separated], series[~separated], "o", markerfacecolor="none", color=colour,
-                        markersize=4)
+                ax.plot(
+                    values[~separated],
+                    series[~separated],
+                    "o",
+                    markerfacecolor="none",
+                    color=colour,
+                    markersize=4,
+                )
     dv_axes.set_ylabel("ΔV [km/h]")
     peak_axes.set_ylabel("Peak CG acceleration [g]")
     target = f" of {sweep['vehicle']}" if sweep["vehicle"] else ""
@@ -360,7 +416,6 @@ def plot_sweep(scenario_file: ScenarioFile, document: dict[str, Any]) -> Figure:
     note = "" if separated.all() else " (hollow: not separated by the end)"
     figure.suptitle(f"{scenario_file.title}\n{len(values)} runs{note}", fontsize=11)
     return figure
-
 
 
 # --------------------------------------------------------------------------- the command
@@ -406,5 +461,12 @@ def run_simulate(args: argparse.Namespace) -> int:
 # --------------------------------------------------------------------------- arguments
 
 
-__all__ = ["plot_simulation", "plot_sweep", "run_summary", "simulate_document", "simulate_text", "sweep_document",
-           "sweep_text"]
+__all__ = [
+    "plot_simulation",
+    "plot_sweep",
+    "run_summary",
+    "simulate_document",
+    "simulate_text",
+    "sweep_document",
+    "sweep_text",
+]

@@ -133,48 +133,89 @@ class _State(NamedTuple):
 
 def _record(vehicle: Vehicle, motion: Motion, *, force, contact, separated, stored, absorbed):
     b = motion.body
-    return (b.position, b.velocity, motion.acceleration, b.heading, b.yaw_rate, motion.yaw_acceleration, force,
-            contact, separated, kinetic_energy(b, vehicle.mass, vehicle.yaw_inertia), stored, absorbed)
+    return (
+        b.position,
+        b.velocity,
+        motion.acceleration,
+        b.heading,
+        b.yaw_rate,
+        motion.yaw_acceleration,
+        force,
+        contact,
+        separated,
+        kinetic_energy(b, vehicle.mass, vehicle.yaw_inertia),
+        stored,
+        absorbed,
+    )
 
 
 def _step(state: _State, _, *, vehicle, k, wall_x, dt):
     """One leapfrog step (3.161); the node maxima advance with the new positions."""
+
     def loads(at):
         force, moment, aux = _loads(vehicle, k, state.x_max, at, wall_x=wall_x, active=~state.separated)
         return force, moment, (force, *aux)  # the force is recorded too
 
     motion, (force, new_max, arm, stored, absorbed, contact) = leapfrog(
-        state.motion, loads, dt=dt, mass=vehicle.mass, yaw_inertia=vehicle.yaw_inertia)
+        state.motion, loads, dt=dt, mass=vehicle.mass, yaw_inertia=vehicle.yaw_inertia
+    )
     node_vx = motion.body.velocity[0] - motion.body.yaw_rate * arm[:, 1]
     separated = state.separated | (~contact & jnp.all(node_vx < 0.0))
-    return _State(motion, new_max, separated), _record(vehicle, motion, force=force, contact=contact, separated=separated,
-                                                       stored=stored, absorbed=absorbed)
+    return _State(motion, new_max, separated), _record(
+        vehicle, motion, force=force, contact=contact, separated=separated, stored=stored, absorbed=absorbed
+    )
 
 
 @partial(jax.jit, static_argnames="steps")
 def _simulate(vehicle: Vehicle, *, speed, dt, heading, wall_x, initial_gap, steps: int) -> BarrierRun:
     dtype = jnp.result_type(vehicle.nodes, speed, dt)
-    speed, dt, heading, wall_x, initial_gap = (jnp.asarray(v, dtype) for v in (speed, dt, heading, wall_x, initial_gap))
+    speed, dt, heading, wall_x, initial_gap = (
+        jnp.asarray(v, dtype) for v in (speed, dt, heading, wall_x, initial_gap)
+    )
     k = normal_stiffness(vehicle.k_long, vehicle.k_trans, heading)
     front = jnp.max(rotate(heading, vehicle.nodes)[:, 0])
     zero = jnp.zeros_like(speed)
     start = Body(jnp.stack([wall_x - initial_gap - front, zero]), heading, jnp.stack([speed, zero]), zero)
-    force, moment, (x_max, _, stored, absorbed, contact) = _loads(vehicle, k, jnp.zeros_like(vehicle.k_long), start,
-                                                                  wall_x=wall_x, active=True)
-    state = _State(Motion(start, force / vehicle.mass, moment / vehicle.yaw_inertia), x_max, jnp.asarray(False))
-    first = _record(vehicle, state.motion, force=force, contact=contact, separated=state.separated, stored=stored,
-                    absorbed=absorbed)
-    final, history = lax.scan(partial(_step, vehicle=vehicle, k=k, wall_x=wall_x, dt=dt), state, None, length=steps)
+    force, moment, (x_max, _, stored, absorbed, contact) = _loads(
+        vehicle, k, jnp.zeros_like(vehicle.k_long), start, wall_x=wall_x, active=True
+    )
+    state = _State(
+        Motion(start, force / vehicle.mass, moment / vehicle.yaw_inertia), x_max, jnp.asarray(False)
+    )
+    first = _record(
+        vehicle,
+        state.motion,
+        force=force,
+        contact=contact,
+        separated=state.separated,
+        stored=stored,
+        absorbed=absorbed,
+    )
+    final, history = lax.scan(
+        partial(_step, vehicle=vehicle, k=k, wall_x=wall_x, dt=dt), state, None, length=steps
+    )
     history = jax.tree_util.tree_map(lambda a, b: jnp.concatenate([a[None], b]), first, history)
     pos, vel, acc, theta, omega, alpha, force, contact, separated, kinetic, stored, absorbed = history
     time = dt * jnp.arange(steps + 1, dtype=dtype)
     t_sep = jnp.where(jnp.any(separated), time[jnp.argmax(separated)], jnp.nan)
     return BarrierRun(
-        time=time, position=pos, velocity=vel, acceleration=acc, heading=theta, yaw_rate=omega,
-        yaw_acceleration=alpha, contact_force=force, in_contact=contact, separated=separated,
-        kinetic_energy=kinetic, stored_energy=stored, absorbed_energy=absorbed,
-        max_deflection=final.x_max, residual_crush=(1.0 - vehicle.unloading) * final.x_max,
-        delta_v=final.motion.body.velocity - start.velocity, delta_omega=final.motion.body.yaw_rate,
+        time=time,
+        position=pos,
+        velocity=vel,
+        acceleration=acc,
+        heading=theta,
+        yaw_rate=omega,
+        yaw_acceleration=alpha,
+        contact_force=force,
+        in_contact=contact,
+        separated=separated,
+        kinetic_energy=kinetic,
+        stored_energy=stored,
+        absorbed_energy=absorbed,
+        max_deflection=final.x_max,
+        residual_crush=(1.0 - vehicle.unloading) * final.x_max,
+        delta_v=final.motion.body.velocity - start.velocity,
+        delta_omega=final.motion.body.yaw_rate,
         separation_time=t_sep,
     )
 
@@ -198,7 +239,9 @@ def _check(vehicle, *, speed, dt, steps, initial_gap):
     if concrete(speed) and not float(speed) > 0.0:
         raise ContourError(f"impact speed must be positive, got {float(speed)!r} m/s")
     if concrete(initial_gap) and float(initial_gap) < 0.0:
-        raise ContourError(f"the vehicle overlaps the wall at t = 0 (initial_gap = {float(initial_gap)!r} m < 0)")
+        raise ContourError(
+            f"the vehicle overlaps the wall at t = 0 (initial_gap = {float(initial_gap)!r} m < 0)"
+        )
     if concrete(vehicle):
         validate(vehicle)
     if concrete(dt) and not float(dt) > 0.0:
@@ -233,7 +276,16 @@ def simulate_barrier(
     t = 0, a valid vehicle; traced inputs skip the checks that need their values.
     """
     _check(vehicle, speed=speed, dt=dt, steps=steps, initial_gap=initial_gap)
-    return _simulate(vehicle, speed=speed, dt=dt, heading=heading, wall_x=wall_x, initial_gap=initial_gap, steps=int(steps))
+    return _simulate(
+        vehicle, speed=speed, dt=dt, heading=heading, wall_x=wall_x, initial_gap=initial_gap, steps=int(steps)
+    )
 
 
-__all__ = ["BarrierRun", "bilinear_force", "energy_error", "normal_stiffness", "simulate_barrier", "stable_time_step"]
+__all__ = [
+    "BarrierRun",
+    "bilinear_force",
+    "energy_error",
+    "normal_stiffness",
+    "simulate_barrier",
+    "stable_time_step",
+]

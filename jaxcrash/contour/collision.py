@@ -127,11 +127,16 @@ class Scenario(NamedTuple):
     contact_friction: jax.Array
 
 
-def scenario(vehicle_a, vehicle_b, initial_a, initial_b, *, tyres_a=None, tyres_b=None, contact_friction=0.0) -> Scenario:
+def scenario(
+    vehicle_a, vehicle_b, initial_a, initial_b, *, tyres_a=None, tyres_b=None, contact_friction=0.0
+) -> Scenario:
     """A :class:`Scenario`; tyres default to none (``no_tyres``: zero friction)."""
     dtype = vehicle_a.nodes.dtype
     return Scenario(
-        vehicle_a, vehicle_b, initial_a, initial_b,
+        vehicle_a,
+        vehicle_b,
+        initial_a,
+        initial_b,
         no_tyres(dtype) if tyres_a is None else tyres_a,
         no_tyres(dtype) if tyres_b is None else tyres_b,
         jnp.asarray(contact_friction, dtype),
@@ -187,8 +192,13 @@ class CollisionRun(NamedTuple):
     def energy_total(self) -> jax.Array:
         """kinetic + absorbed − recovered + friction + tyres at each sample, J: the initial
         kinetic energy, to O(Δt²) (:func:`~jaxcrash.contour.leapfrog.energy_error`)."""
-        return (jnp.sum(self.kinetic_energy, axis=-1) + self.absorbed_energy - self.recovered_energy
-                + self.friction_energy + jnp.sum(self.tyre_energy, axis=-1))
+        return (
+            jnp.sum(self.kinetic_energy, axis=-1)
+            + self.absorbed_energy
+            - self.recovered_energy
+            + self.friction_energy
+            + jnp.sum(self.tyre_energy, axis=-1)
+        )
 
 
 # --------------------------------------------------------------------------- one node
@@ -201,8 +211,14 @@ def pair_pressure(h, *, c_node, set_node, u_node, c_partner, set_partner, u_part
     Each spring deflects δ(p) = max(p·c, S + u·p·c) (loading line, or the stiffer unloading line
     down to the permanent set S), so the sum is the largest of four lines in p and the root is the
     least of their four roots; no force while h is within the permanent sets."""
-    slopes = jnp.stack([c_node + c_partner, c_node + u_partner * c_partner,
-                        u_node * c_node + c_partner, u_node * c_node + u_partner * c_partner])
+    slopes = jnp.stack(
+        [
+            c_node + c_partner,
+            c_node + u_partner * c_partner,
+            u_node * c_node + c_partner,
+            u_node * c_node + u_partner * c_partner,
+        ]
+    )
     offsets = jnp.stack([0.0 * h, set_partner, set_node, set_node + set_partner])
     p = jnp.maximum(jnp.min((h - offsets) / slopes), 0.0)
     deflect = lambda c, s, u: jnp.maximum(p * c, s + u * p * c)
@@ -245,9 +261,18 @@ def _pairs(side: _Side, other: _Side, inside, direction):
 
     def one(exit, node: _Side, is_inside):
         h, edge, lam = exit
-        c_p, s_p, u_p = (_interpolate(v, edge, lam) for v in (other.compliance, other.permanent_set, other.unloading))
-        p, d_node, d_partner = pair_pressure(jnp.where(is_inside, h, 0.0), c_node=node.compliance, set_node=node.permanent_set,
-                                             u_node=node.unloading, c_partner=c_p, set_partner=s_p, u_partner=u_p)
+        c_p, s_p, u_p = (
+            _interpolate(v, edge, lam) for v in (other.compliance, other.permanent_set, other.unloading)
+        )
+        p, d_node, d_partner = pair_pressure(
+            jnp.where(is_inside, h, 0.0),
+            c_node=node.compliance,
+            set_node=node.permanent_set,
+            u_node=node.unloading,
+            c_partner=c_p,
+            set_partner=s_p,
+            u_partner=u_p,
+        )
         p = jnp.where(is_inside, p, 0.0)
         stored = 0.5 * node.width * (node.unloading * node.compliance + u_p * c_p) * p**2
         # A node with no width across the PDOF (a side lying along the other's side) carries
@@ -255,8 +280,15 @@ def _pairs(side: _Side, other: _Side, inside, direction):
         # intrusion reaches their width (the seed's count of intruding nodes, continuous).
         bearing = is_inside & (node.width > 0.0)
         engaged = jnp.where(bearing, jnp.minimum(h, node.width) / node.share, 0.0)
-        return (p * node.width, jnp.where(bearing, d_node, 0.0), jnp.where(bearing, d_partner, 0.0), edge, lam, stored,
-                engaged)
+        return (
+            p * node.width,
+            jnp.where(bearing, d_node, 0.0),
+            jnp.where(bearing, d_partner, 0.0),
+            edge,
+            lam,
+            stored,
+            engaged,
+        )
 
     return jax.vmap(one)(ray_exits(side.points, direction, other.points), side, inside)
 
@@ -331,7 +363,9 @@ def _pushes(push):
     return jnp.stack([-push, push])
 
 
-def _contact(vehicles: Vehicle, bodies: Body, x_max, *, last_normal, last_direction, blend, tolerance, friction) -> _Contact:
+def _contact(
+    vehicles: Vehicle, bodies: Body, x_max, *, last_normal, last_direction, blend, tolerance, friction
+) -> _Contact:
     """Stages (1)–(5) for both vehicles at once: every array has a leading (A, B) axis, the
     per-vehicle work is vmapped over it (each vehicle against :func:`_other`)."""
     points = jax.vmap(lambda v, b: b.position + rotate(b.heading, v.nodes))(vehicles, bodies)
@@ -352,15 +386,20 @@ def _contact(vehicles: Vehicle, bodies: Body, x_max, *, last_normal, last_direct
     # by its deflection); the centroid of the intruding nodes while no force acts.
     contact_points = sides.points + own[..., None] * motion[:, None, :]
     centroid = ratio(jnp.einsum("sn,snk->k", inside.astype(points.dtype), points), jnp.sum(inside))
-    centre = jnp.where(pressure_force > 0.0,
-                       ratio(jnp.einsum("s,sn,snk->k", weight, force, contact_points), pressure_force), centroid)
+    centre = jnp.where(
+        pressure_force > 0.0,
+        ratio(jnp.einsum("s,sn,snk->k", weight, force, contact_points), pressure_force),
+        centroid,
+    )
     # Impact plane: each face's mean outward normal and its stiffness per length, nodes weighted
     # by their force.
     normals = jax.vmap(lambda v, b: rotate(b.heading, outward_normals(v.nodes)))(vehicles, bodies)
     face = unit(jnp.einsum("sn,snk->sk", force, normals), jnp.zeros((2, 2), points.dtype))
     stiff = ratio(jnp.sum(force * vehicles.k_long / sides.share, axis=1), jnp.sum(force, axis=1))
     raw_normal = unit(stiff[0] * face[0] - stiff[1] * face[1], last_normal)
-    normal = unit(last_normal + blend * (raw_normal - last_normal), raw_normal)  # relaxed, see PLANE_RELAXATION_S
+    normal = unit(
+        last_normal + blend * (raw_normal - last_normal), raw_normal
+    )  # relaxed, see PLANE_RELAXATION_S
     # (3) PDOF inside the friction cone.
     tangent = perp(normal)
     velocity = _velocity_at(bodies, centre)
@@ -375,16 +414,29 @@ def _contact(vehicles: Vehicle, bodies: Body, x_max, *, last_normal, last_direct
     # Rods: drag, and the dragged springs' load by virtual work (each side's share of the approach).
     work = weight * jnp.sum(own * force, axis=1) + _other(weight * jnp.sum(partner * force, axis=1))
     share = jnp.where(pressure_force > 0.0, ratio(work, jnp.sum(work)), 0.0)
-    extra_force, extra_stored, deflection = jax.vmap(_rods, in_axes=(0, 0, 0, None))(sides, deflection, -motion, tolerance)
+    extra_force, extra_stored, deflection = jax.vmap(_rods, in_axes=(0, 0, 0, None))(
+        sides, deflection, -motion, tolerance
+    )
     magnitude = jnp.where(any_inside, pressure_force + share @ extra_force, 0.0)
     stored = jnp.where(any_inside, weight @ jnp.sum(stored, axis=1) + jnp.sum(extra_stored), 0.0)
-    return _Contact(magnitude * direction, centre, direction, push, normal, any_inside & (magnitude > 0.0), stored, deflection)
+    return _Contact(
+        magnitude * direction,
+        centre,
+        direction,
+        push,
+        normal,
+        any_inside & (magnitude > 0.0),
+        stored,
+        deflection,
+    )
 
 
 def _spring(side: _Side, deflection):
     """A node spring's force at a deflection: the loading line kδ above X, else the unloading line
     (k/u)·max(0, δ − S) (the bilinear law)."""
-    return jnp.minimum(side.k_d * deflection, side.k_d / side.unloading * jnp.maximum(deflection - side.permanent_set, 0.0))
+    return jnp.minimum(
+        side.k_d * deflection, side.k_d / side.unloading * jnp.maximum(deflection - side.permanent_set, 0.0)
+    )
 
 
 def _rods(side: _Side, deflection, direction, tolerance):
@@ -429,11 +481,21 @@ class _Loads(NamedTuple):
 def _loads(pair: _Pair, bodies: Body, x_max, *, last_normal, last_direction, blend, tolerance, active):
     """Forces (2, 2) and moments (2,) on A and B (contact, at the impact centre, and tyres) for
     the impulse theorems (3.161), and the loads themselves (for their power)."""
-    contact = _contact(pair.vehicles, bodies, x_max, last_normal=last_normal, last_direction=last_direction, blend=blend,
-                       tolerance=tolerance, friction=pair.friction)
+    contact = _contact(
+        pair.vehicles,
+        bodies,
+        x_max,
+        last_normal=last_normal,
+        last_direction=last_direction,
+        blend=blend,
+        tolerance=tolerance,
+        friction=pair.friction,
+    )
     force_b = jnp.where(active, contact.force_on_b, 0.0)
     on_bodies = jnp.stack([-force_b, force_b])
-    tyre_force, tyre_moment, _ = jax.vmap(tyre_forces)(pair.tyres, bodies.velocity, bodies.yaw_rate, bodies.heading)
+    tyre_force, tyre_moment, _ = jax.vmap(tyre_forces)(
+        pair.tyres, bodies.velocity, bodies.yaw_rate, bodies.heading
+    )
     forces = on_bodies + tyre_force
     moments = cross(contact.centre - bodies.position, on_bodies) + tyre_moment
     return forces, moments, _Loads(contact._replace(force_on_b=force_b), tyre_force, tyre_moment)
@@ -447,17 +509,33 @@ def _powers(loads: _Loads, bodies: Body):
     relative = velocity[0] - velocity[1]
     tangent = perp(contact.normal)
     tyre_power = -jnp.sum(loads.tyre_force * bodies.velocity, axis=-1) - loads.tyre_moment * bodies.yaw_rate
-    return jnp.concatenate([jnp.stack([(contact.force_on_b @ contact.normal) * (relative @ contact.normal),
-                                       (contact.force_on_b @ tangent) * (relative @ tangent)]), tyre_power])
+    return jnp.concatenate(
+        [
+            jnp.stack(
+                [
+                    (contact.force_on_b @ contact.normal) * (relative @ contact.normal),
+                    (contact.force_on_b @ tangent) * (relative @ tangent),
+                ]
+            ),
+            tyre_power,
+        ]
+    )
 
 
 def _accumulate(energy, power, old_power, dt):
     """Trapezoidal work (J): absorbed (+deformation power), recovered (−), friction, tyres."""
     deform, old = power[0], old_power[0]
-    return energy + 0.5 * dt * jnp.concatenate([
-        jnp.stack([jnp.maximum(deform, 0.0) + jnp.maximum(old, 0.0), jnp.maximum(-deform, 0.0) + jnp.maximum(-old, 0.0)]),
-        power[1:] + old_power[1:],
-    ])
+    return energy + 0.5 * dt * jnp.concatenate(
+        [
+            jnp.stack(
+                [
+                    jnp.maximum(deform, 0.0) + jnp.maximum(old, 0.0),
+                    jnp.maximum(-deform, 0.0) + jnp.maximum(-old, 0.0),
+                ]
+            ),
+            power[1:] + old_power[1:],
+        ]
+    )
 
 
 def _step(state: _State, _, *, pair: _Pair, dt, tolerance, record_nodes):
@@ -465,9 +543,19 @@ def _step(state: _State, _, *, pair: _Pair, dt, tolerance, record_nodes):
     scene at rest stays frozen."""
     live = ~state.done
     blend = jnp.where(state.engaged, jnp.minimum(dt / PLANE_RELAXATION_S, 1.0), 1.0)
-    loads = partial(_loads, pair, x_max=state.x_max, last_normal=state.normal, last_direction=state.direction, blend=blend,
-                    tolerance=tolerance, active=live)
-    motion, applied = leapfrog(state.motion, loads, dt=dt, mass=pair.vehicles.mass, yaw_inertia=pair.vehicles.yaw_inertia)
+    loads = partial(
+        _loads,
+        pair,
+        x_max=state.x_max,
+        last_normal=state.normal,
+        last_direction=state.direction,
+        blend=blend,
+        tolerance=tolerance,
+        active=live,
+    )
+    motion, applied = leapfrog(
+        state.motion, loads, dt=dt, mass=pair.vehicles.mass, yaw_inertia=pair.vehicles.yaw_inertia
+    )
     contact, moved = applied.contact, motion.body
     powers = _powers(applied, moved)
     # Node histories: the largest deflection, and the push (in each vehicle's frame) that set it.
@@ -476,16 +564,32 @@ def _step(state: _State, _, *, pair: _Pair, dt, tolerance, record_nodes):
     x_max = jnp.maximum(state.x_max, jnp.where(active, contact.deflection, 0.0))
     local_push = rotate(-moved.heading, _pushes(contact.push))
     crush_direction = jnp.where(grow[..., None], local_push[:, None, :], state.crush_direction)
-    at_rest = (~active & jnp.all(jnp.linalg.norm(moved.velocity, axis=-1) < REST_SPEED)
-               & jnp.all(jnp.abs(moved.yaw_rate) < REST_SPEED))
+    at_rest = (
+        ~active
+        & jnp.all(jnp.linalg.norm(moved.velocity, axis=-1) < REST_SPEED)
+        & jnp.all(jnp.abs(moved.yaw_rate) < REST_SPEED)
+    )
     energy = _accumulate(state.energy, powers, state.power, dt)
-    proposed = _State(motion, x_max, crush_direction, contact.normal, contact.direction, active, state.done | at_rest,
-                      powers, energy)
-    still = state.motion._replace(acceleration=jnp.zeros_like(motion.acceleration),
-                                  yaw_acceleration=jnp.zeros_like(motion.yaw_acceleration))
+    proposed = _State(
+        motion,
+        x_max,
+        crush_direction,
+        contact.normal,
+        contact.direction,
+        active,
+        state.done | at_rest,
+        powers,
+        energy,
+    )
+    still = state.motion._replace(
+        acceleration=jnp.zeros_like(motion.acceleration),
+        yaw_acceleration=jnp.zeros_like(motion.yaw_acceleration),
+    )
     frozen = state._replace(motion=still, power=jnp.zeros_like(powers))
     next_state = jax.tree_util.tree_map(lambda old, fresh: jnp.where(live, fresh, old), frozen, proposed)
-    return next_state, _record(next_state, contact, vehicles=pair.vehicles, live=live, record_nodes=record_nodes)
+    return next_state, _record(
+        next_state, contact, vehicles=pair.vehicles, live=live, record_nodes=record_nodes
+    )
 
 
 def _record(state: _State, contact: _Contact, *, vehicles: Vehicle, live, record_nodes):
@@ -493,13 +597,23 @@ def _record(state: _State, contact: _Contact, *, vehicles: Vehicle, live, record
     in_contact = live & contact.in_contact
     pdof = jnp.where(in_contact, jnp.arctan2(contact.direction[1], contact.direction[0]), jnp.nan)
     record = {
-        "position": b.position, "heading": b.heading, "velocity": b.velocity, "yaw_rate": b.yaw_rate,
-        "acceleration": state.motion.acceleration, "yaw_acceleration": state.motion.yaw_acceleration,
-        "contact_force": jnp.where(live, contact.force_on_b, 0.0), "impact_centre": contact.centre, "pdof": pdof,
-        "in_contact": in_contact, "done": state.done,
+        "position": b.position,
+        "heading": b.heading,
+        "velocity": b.velocity,
+        "yaw_rate": b.yaw_rate,
+        "acceleration": state.motion.acceleration,
+        "yaw_acceleration": state.motion.yaw_acceleration,
+        "contact_force": jnp.where(live, contact.force_on_b, 0.0),
+        "impact_centre": contact.centre,
+        "pdof": pdof,
+        "in_contact": in_contact,
+        "done": state.done,
         "kinetic_energy": kinetic_energy(b, vehicles.mass, vehicles.yaw_inertia),
-        "tyre_energy": state.energy[3:], "absorbed_energy": state.energy[0], "recovered_energy": state.energy[1],
-        "friction_energy": state.energy[2], "stored_energy": jnp.where(live, contact.stored, 0.0),
+        "tyre_energy": state.energy[3:],
+        "absorbed_energy": state.energy[0],
+        "recovered_energy": state.energy[1],
+        "friction_energy": state.energy[2],
+        "stored_energy": jnp.where(live, contact.stored, 0.0),
     }
     if record_nodes:
         # Node displacements in each vehicle's frame: the current deflection where it exceeds the
@@ -507,8 +621,11 @@ def _record(state: _State, contact: _Contact, *, vehicles: Vehicle, live, record
         permanent = (1.0 - vehicles.unloading) * state.x_max
         loaded = in_contact & (contact.deflection > permanent)
         local = rotate(-b.heading, _pushes(contact.push))
-        record["deflection"] = jnp.where(loaded[..., None], contact.deflection[..., None] * local[:, None, :],
-                                         permanent[..., None] * state.crush_direction)
+        record["deflection"] = jnp.where(
+            loaded[..., None],
+            contact.deflection[..., None] * local[:, None, :],
+            permanent[..., None] * state.crush_direction,
+        )
     return record
 
 
@@ -521,13 +638,30 @@ def _simulate(sc: Scenario, dt, tolerance, *, steps: int, record_nodes: bool) ->
     start = _stack(sc.initial_a, sc.initial_b)
     x_max = jnp.zeros(pair.vehicles.k_long.shape, dtype)
     first_normal = unit(start.position[1] - start.position[0], jnp.array([1.0, 0.0], dtype))
-    forces, moments, applied = _loads(pair, start, x_max, last_normal=first_normal, last_direction=first_normal, blend=1.0,
-                                      tolerance=tolerance, active=True)
+    forces, moments, applied = _loads(
+        pair,
+        start,
+        x_max,
+        last_normal=first_normal,
+        last_direction=first_normal,
+        blend=1.0,
+        tolerance=tolerance,
+        active=True,
+    )
     contact = applied.contact
     motion = Motion(start, forces / pair.vehicles.mass[:, None], moments / pair.vehicles.yaw_inertia)
     crush_direction = jnp.broadcast_to(jnp.array([-1.0, 0.0], dtype), (*x_max.shape, 2))
-    state = _State(motion, x_max, crush_direction, contact.normal, contact.direction, contact.in_contact, jnp.asarray(False),
-                   _powers(applied, start), jnp.zeros(5, dtype))
+    state = _State(
+        motion,
+        x_max,
+        crush_direction,
+        contact.normal,
+        contact.direction,
+        contact.in_contact,
+        jnp.asarray(False),
+        _powers(applied, start),
+        jnp.zeros(5, dtype),
+    )
     first = _record(state, contact, vehicles=pair.vehicles, live=jnp.asarray(True), record_nodes=record_nodes)
     step = partial(_step, pair=pair, dt=dt, tolerance=tolerance, record_nodes=record_nodes)
     final, history = lax.scan(step, state, None, length=steps)
@@ -541,10 +675,14 @@ def _simulate(sc: Scenario, dt, tolerance, *, steps: int, record_nodes: bool) ->
     end = jnp.where(ended, after_last, steps)
     velocity, yaw_rate = history["velocity"], history["yaw_rate"]
     return CollisionRun(
-        time=time, deflection=history.pop("deflection", None), **history,
-        max_deflection=final.x_max, residual_crush=(1.0 - pair.vehicles.unloading) * final.x_max,
+        time=time,
+        deflection=history.pop("deflection", None),
+        **history,
+        max_deflection=final.x_max,
+        residual_crush=(1.0 - pair.vehicles.unloading) * final.x_max,
         residual_direction=final.crush_direction,
-        delta_v=velocity[end] - velocity[0], delta_omega=yaw_rate[end] - yaw_rate[0],
+        delta_v=velocity[end] - velocity[0],
+        delta_omega=yaw_rate[end] - yaw_rate[0],
         end_time=jnp.where(ended, time[end], jnp.nan),
     )
 
@@ -572,7 +710,8 @@ def check_node_count(n_nodes: int) -> None:
         raise ContourError(
             f"{n_nodes} contour nodes: at most {MAX_NODES} per vehicle, as every step tests each node against every "
             f"edge of the other vehicle, so its time and memory grow as n² ({n_nodes**2:.3g} node–edge pairs per "
-            f"step, {MAX_NODES**2:.3g} at {MAX_NODES})")
+            f"step, {MAX_NODES**2:.3g} at {MAX_NODES})"
+        )
 
 
 def step_travel(sc: Scenario, dt) -> tuple[float, float, float]:
@@ -596,7 +735,9 @@ def check_scenario(sc: Scenario, dt, steps) -> None:
     for vehicle in (sc.vehicle_a, sc.vehicle_b):
         check_node_count(vehicle.n_nodes)
     if sc.vehicle_a.n_nodes != sc.vehicle_b.n_nodes:
-        raise ContourError(f"both vehicles need the same number of contour nodes, got {sc.vehicle_a.n_nodes} and {sc.vehicle_b.n_nodes}")
+        raise ContourError(
+            f"both vehicles need the same number of contour nodes, got {sc.vehicle_a.n_nodes} and {sc.vehicle_b.n_nodes}"
+        )
     for name, vehicle in (("vehicle A", sc.vehicle_a), ("vehicle B", sc.vehicle_b)):
         if concrete(vehicle):
             try:
@@ -621,17 +762,26 @@ def check_scenario(sc: Scenario, dt, steps) -> None:
                 f"time step {float(dt):.3g} s lets a node move {travel:.3g} m relative to the other vehicle in one step "
                 f"(relative speed {speed:.3g} m/s, with yaw rate × node radius), more than {MAX_STEP_TRAVEL:g} of the "
                 f"smallest node spacing {spacing:.3g} m, so contact could be missed; use a time step <= "
-                f"{MAX_STEP_TRAVEL * spacing / speed:.3g} s")
+                f"{MAX_STEP_TRAVEL * spacing / speed:.3g} s"
+            )
     if concrete(sc):
         a = sc.initial_a.position + rotate(sc.initial_a.heading, sc.vehicle_a.nodes)
         b = sc.initial_b.position + rotate(sc.initial_b.heading, sc.vehicle_b.nodes)
         overlap = int(jnp.sum(point_in_polygon(a, b)) + jnp.sum(point_in_polygon(b, a)))
         if overlap:
-            raise ContourError(f"the vehicles overlap at t = 0 ({overlap} contour nodes lie inside the other vehicle)")
+            raise ContourError(
+                f"the vehicles overlap at t = 0 ({overlap} contour nodes lie inside the other vehicle)"
+            )
 
 
-def simulate(sc: Scenario, *, dt: ArrayLike, steps: int, rod_tolerance: ArrayLike = ROD_TOLERANCE,
-             record_nodes: bool = False) -> CollisionRun:
+def simulate(
+    sc: Scenario,
+    *,
+    dt: ArrayLike,
+    steps: int,
+    rod_tolerance: ArrayLike = ROD_TOLERANCE,
+    record_nodes: bool = False,
+) -> CollisionRun:
     """Run ``steps`` leapfrog steps of the two-vehicle impact ``sc``, MODELS.md §3.4 (3.155–3.161);
     the module docstring gives each stage. ``rod_tolerance``: the rods' allowed stretch ε as a
     fraction of their length (3.157). ``record_nodes`` keeps every node's displacement at every
@@ -649,8 +799,9 @@ def history_bytes(sc: Scenario, steps: int, *, record_nodes: bool = False) -> in
     returns (its histories: ``steps + 1`` samples, and T·n·2 node displacements per vehicle with
     ``record_nodes``), from the shapes alone (``jax.eval_shape``: nothing is computed)."""
     # dt and ε as the Python floats simulate gets: the trace is then the one its run reuses.
-    shapes = jax.eval_shape(partial(_simulate, steps=int(steps), record_nodes=bool(record_nodes)), sc, 1.0,
-                            ROD_TOLERANCE)
+    shapes = jax.eval_shape(
+        partial(_simulate, steps=int(steps), record_nodes=bool(record_nodes)), sc, 1.0, ROD_TOLERANCE
+    )
     return sum(leaf.size * leaf.dtype.itemsize for leaf in jax.tree_util.tree_leaves(shapes))
 
 
@@ -681,7 +832,22 @@ def deformed_contour(vehicle: Vehicle, run: CollisionRun, index: int, step: int 
 
 
 __all__ = [
-    "MAX_NODES", "MAX_STEP_TRAVEL", "Body", "CollisionRun", "Scenario", "body", "check_node_count",
-    "check_scenario", "collision_time_step_bound", "deformed_contour", "energy_error", "history_bytes",
-    "outward_normals", "pair_pressure", "point_acceleration", "scenario", "simulate", "step_travel",
+    "MAX_NODES",
+    "MAX_STEP_TRAVEL",
+    "Body",
+    "CollisionRun",
+    "Scenario",
+    "body",
+    "check_node_count",
+    "check_scenario",
+    "collision_time_step_bound",
+    "deformed_contour",
+    "energy_error",
+    "history_bytes",
+    "outward_normals",
+    "pair_pressure",
+    "point_acceleration",
+    "scenario",
+    "simulate",
+    "step_travel",
 ]

@@ -46,9 +46,18 @@ from .vehicle import ContourError, Vehicle, vehicle_from_dimensions
 __all__ = ["OVERRIDE_KEYS", "vehicle_from_test"]
 
 #: Keyword arguments accepted as ``overrides`` (m, kg, kg·m²).
-OVERRIDE_KEYS = ("length_m", "width_m", "mass_kg", "wheelbase_m", "front_overhang_m",
-                 "cg_behind_front_axle_m", "cg_from_front_m", "track_m", "yaw_inertia_kgm2",
-                 "wheel_radius_m")
+OVERRIDE_KEYS = (
+    "length_m",
+    "width_m",
+    "mass_kg",
+    "wheelbase_m",
+    "front_overhang_m",
+    "cg_behind_front_axle_m",
+    "cg_from_front_m",
+    "track_m",
+    "yaw_inertia_kgm2",
+    "wheel_radius_m",
+)
 
 #: key → (io.Vehicle attribute, EV5 field) for what the header may give.
 _HEADER = {
@@ -81,12 +90,17 @@ def _number(where: str, key: str, value) -> float:
     return x
 
 
-def vehicle_from_test(test: Test | str | PathLike, vehicle: int = 1, *, n_nodes: int = 50,
-                      corner_radius: float | None = None,
-                      stiffness: Mapping[str, tuple[float, float]] | None = None,
-                      front_stiffness: float | None = None,
-                      unloading: float | Mapping[str, float] = 1.0,
-                      **overrides) -> tuple[Vehicle, dict]:
+def vehicle_from_test(
+    test: Test | str | PathLike,
+    vehicle: int = 1,
+    *,
+    n_nodes: int = 50,
+    corner_radius: float | None = None,
+    stiffness: Mapping[str, tuple[float, float]] | None = None,
+    front_stiffness: float | None = None,
+    unloading: float | Mapping[str, float] = 1.0,
+    **overrides,
+) -> tuple[Vehicle, dict]:
     """The contour vehicle of VEHICLE record ``vehicle`` of ``test``, and what it was built from.
 
     ``test`` is a :class:`jaxcrash.io.Test` or a path for ``jaxcrash.io.read_test``. The
@@ -110,8 +124,10 @@ def vehicle_from_test(test: Test | str | PathLike, vehicle: int = 1, *, n_nodes:
     """
     unknown = sorted(set(overrides) - set(OVERRIDE_KEYS))
     if unknown:
-        raise TypeError(f"vehicle_from_test() got unexpected override(s) {', '.join(unknown)}; "
-                        f"choose from {', '.join(OVERRIDE_KEYS)}")
+        raise TypeError(
+            f"vehicle_from_test() got unexpected override(s) {', '.join(unknown)}; "
+            f"choose from {', '.join(OVERRIDE_KEYS)}"
+        )
     if not isinstance(test, Test):
         from ..io import read_test
 
@@ -143,32 +159,39 @@ def vehicle_from_test(test: Test | str | PathLike, vehicle: int = 1, *, n_nodes:
     for key in _REQUIRED:
         if values[key] is None:
             attr, code = _HEADER[key]
-            how = "was removed by override" if key in overrides else \
-                f"is missing from the header ({code}, Vehicle.{attr})"
+            how = (
+                "was removed by override"
+                if key in overrides
+                else f"is missing from the header ({code}, Vehicle.{attr})"
+            )
             raise ContourError(f"{where}: the {_NAMES[key]} {how}; pass {key}= to give it")
     length, width, mass = values["length_m"], values["width_m"], values["mass_kg"]
     for key in _REQUIRED:
         if values[key] <= 0:
-            raise ContourError(f"{where}: {key} must be positive, got {values[key]:g} "
-                               f"({source[key]})")
+            raise ContourError(f"{where}: {key} must be positive, got {values[key]:g} ({source[key]})")
 
     wheelbase = values["wheelbase_m"]
     if wheelbase is not None and not 0.0 < wheelbase < length:
-        raise ContourError(f"{where}: wheelbase_m {wheelbase:g} ({source['wheelbase_m']}) must "
-                           f"lie in (0, length_m {length:g})")
+        raise ContourError(
+            f"{where}: wheelbase_m {wheelbase:g} ({source['wheelbase_m']}) must "
+            f"lie in (0, length_m {length:g})"
+        )
     overhang = values["front_overhang_m"]
     if overhang is None and wheelbase is not None and "front_overhang_m" not in overrides:
         overhang = 0.5 * (length - wheelbase)
         values["front_overhang_m"] = overhang
-        source["front_overhang_m"] = ("assumed: (length_m - wheelbase_m)/2, the wheelbase "
-                                      "centred in the length (no front overhang in the header)")
+        source["front_overhang_m"] = (
+            "assumed: (length_m - wheelbase_m)/2, the wheelbase "
+            "centred in the length (no front overhang in the header)"
+        )
     if overhang is not None:
         if overhang < 0.0 or overhang >= length:
-            raise ContourError(f"{where}: front_overhang_m {overhang:g} must lie in [0, length_m "
-                               f"{length:g})")
+            raise ContourError(f"{where}: front_overhang_m {overhang:g} must lie in [0, length_m {length:g})")
         if wheelbase is not None and overhang + wheelbase > length:
-            raise ContourError(f"{where}: front overhang {overhang:g} m + wheelbase {wheelbase:g} m "
-                               f"exceeds the length {length:g} m")
+            raise ContourError(
+                f"{where}: front overhang {overhang:g} m + wheelbase {wheelbase:g} m "
+                f"exceeds the length {length:g} m"
+            )
 
     cg_axle = values["cg_behind_front_axle_m"]
     if "cg_from_front_m" in overrides and overrides["cg_from_front_m"] is not None:
@@ -190,8 +213,10 @@ def vehicle_from_test(test: Test | str | PathLike, vehicle: int = 1, *, n_nodes:
         source["cg_from_front_m"] = "assumed: length_m/2 (no CG, overhang or wheelbase given)"
     values["cg_behind_front_axle_m"] = cg_axle
     if not 0.0 < cg_front < length:
-        raise ContourError(f"{where}: the CG, {cg_front:g} m behind the front "
-                           f"({source['cg_from_front_m']}), is outside the length {length:g} m")
+        raise ContourError(
+            f"{where}: the CG, {cg_front:g} m behind the front "
+            f"({source['cg_from_front_m']}), is outside the length {length:g} m"
+        )
 
     if wheelbase is not None and overhang is not None:
         axles = (overhang, overhang + wheelbase)
@@ -210,13 +235,24 @@ def vehicle_from_test(test: Test | str | PathLike, vehicle: int = 1, *, n_nodes:
         source["yaw_inertia_kgm2"] = "default: mass_kg (length_m² + width_m²)/12"
     if overrides.get("wheel_radius_m") is not None:
         if axles is None:
-            raise ContourError(f"{where}: wheel_radius_m sizes the wheels at the axles, and there are none "
-                               f"({source['axles_m']})")
+            raise ContourError(
+                f"{where}: wheel_radius_m sizes the wheels at the axles, and there are none "
+                f"({source['axles_m']})"
+            )
         options["wheel_radius"] = _number(where, "wheel_radius_m", overrides["wheel_radius_m"])
     try:
         built = vehicle_from_dimensions(
-            length, width, mass=mass, cg_from_front=cg_front, n_nodes=n_nodes, axles=axles,
-            stiffness=stiffness, front_stiffness=front_stiffness, unloading=unloading, **options)
+            length,
+            width,
+            mass=mass,
+            cg_from_front=cg_front,
+            n_nodes=n_nodes,
+            axles=axles,
+            stiffness=stiffness,
+            front_stiffness=front_stiffness,
+            unloading=unloading,
+            **options,
+        )
     except ContourError as exc:
         raise ContourError(f"{where}: {exc}") from None
 

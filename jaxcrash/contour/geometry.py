@@ -20,7 +20,9 @@ from jax.typing import ArrayLike
 def rotate(theta, points):
     """Points (..., 2) turned by θ anticlockwise (θ broadcasts against the leading axes)."""
     c, s = jnp.cos(theta), jnp.sin(theta)
-    return jnp.stack([c * points[..., 0] - s * points[..., 1], s * points[..., 0] + c * points[..., 1]], axis=-1)
+    return jnp.stack(
+        [c * points[..., 0] - s * points[..., 1], s * points[..., 0] + c * points[..., 1]], axis=-1
+    )
 
 
 def cross(a, b):
@@ -161,15 +163,19 @@ def polygon_centroid(points: np.ndarray) -> np.ndarray:
 def _orientation(p, q, r, scale):
     """Sign of the turn p → q → r, vectorised over leading axes; 0 within 1e-12·scale² (collinear
     up to rounding: ``scale`` is the size of the coordinates)."""
-    value = (q[..., 0] - p[..., 0]) * (r[..., 1] - p[..., 1]) - (q[..., 1] - p[..., 1]) * (r[..., 0] - p[..., 0])
+    value = (q[..., 0] - p[..., 0]) * (r[..., 1] - p[..., 1]) - (q[..., 1] - p[..., 1]) * (
+        r[..., 0] - p[..., 0]
+    )
     return np.where(np.abs(value) <= 1e-12 * scale**2, 0, np.sign(value))
 
 
 def _on_segment(p, q, r):
     """r lies within the bounding box of p–q (used for collinear triples)."""
     return (
-        (np.minimum(p[..., 0], q[..., 0]) <= r[..., 0]) & (r[..., 0] <= np.maximum(p[..., 0], q[..., 0]))
-        & (np.minimum(p[..., 1], q[..., 1]) <= r[..., 1]) & (r[..., 1] <= np.maximum(p[..., 1], q[..., 1]))
+        (np.minimum(p[..., 0], q[..., 0]) <= r[..., 0])
+        & (r[..., 0] <= np.maximum(p[..., 0], q[..., 0]))
+        & (np.minimum(p[..., 1], q[..., 1]) <= r[..., 1])
+        & (r[..., 1] <= np.maximum(p[..., 1], q[..., 1]))
     )
 
 
@@ -185,8 +191,10 @@ def segments_intersect(a0, a1, b0, b1, *, scale) -> np.ndarray:
     o3, o4 = _orientation(b0, b1, a0, scale), _orientation(b0, b1, a1, scale)
     proper = (o1 * o2 < 0) & (o3 * o4 < 0)
     touch = (
-        ((o1 == 0) & _on_segment(a0, a1, b0)) | ((o2 == 0) & _on_segment(a0, a1, b1))
-        | ((o3 == 0) & _on_segment(b0, b1, a0)) | ((o4 == 0) & _on_segment(b0, b1, a1))
+        ((o1 == 0) & _on_segment(a0, a1, b0))
+        | ((o2 == 0) & _on_segment(a0, a1, b1))
+        | ((o3 == 0) & _on_segment(b0, b1, a0))
+        | ((o4 == 0) & _on_segment(b0, b1, a1))
     )
     return proper | touch
 
@@ -244,7 +252,12 @@ def is_simple_polygon(points: ArrayLike, *, block: int = PAIR_BLOCK) -> bool:
         k = np.searchsorted(first, pair, side="right") - 1
         i, j = order[k], order[k + 1 + pair - first[k]]
         gap = (i - j) % n
-        keep = ((gap != 1) & (gap != n - 1) & np.all(low[i] <= high[j], axis=1) & np.all(low[j] <= high[i], axis=1))
+        keep = (
+            (gap != 1)
+            & (gap != n - 1)
+            & np.all(low[i] <= high[j], axis=1)
+            & np.all(low[j] <= high[i], axis=1)
+        )
         i, j = i[keep], j[keep]
         if np.any(segments_intersect(start[i], end[i], start[j], end[j], scale=scale)):
             return False

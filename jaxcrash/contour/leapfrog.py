@@ -29,7 +29,12 @@ class Body(NamedTuple):
 def body(position=(0.0, 0.0), heading=0.0, velocity=(0.0, 0.0), yaw_rate=0.0, *, dtype=None) -> Body:
     """A :class:`Body` from plain numbers (dtype: the JAX default float unless given)."""
     dtype = dtype or jnp.asarray(0.0).dtype
-    return Body(jnp.asarray(position, dtype), jnp.asarray(heading, dtype), jnp.asarray(velocity, dtype), jnp.asarray(yaw_rate, dtype))
+    return Body(
+        jnp.asarray(position, dtype),
+        jnp.asarray(heading, dtype),
+        jnp.asarray(velocity, dtype),
+        jnp.asarray(yaw_rate, dtype),
+    )
 
 
 class Motion(NamedTuple):
@@ -41,7 +46,9 @@ class Motion(NamedTuple):
     yaw_acceleration: jax.Array
 
 
-def leapfrog(motion: Motion, loads: Callable[[Body], tuple[jax.Array, jax.Array, Any]], *, dt, mass, yaw_inertia):
+def leapfrog(
+    motion: Motion, loads: Callable[[Body], tuple[jax.Array, jax.Array, Any]], *, dt, mass, yaw_inertia
+):
     """One kick–drift–kick step of (3.161): half a kick, a drift over Δt, the loads at the moved
     body (which carries the half-step velocities, for forces that depend on them: friction,
     tyres), half a kick. ``loads(body)`` returns (force, moment, aux); ``mass`` and
@@ -53,7 +60,9 @@ def leapfrog(motion: Motion, loads: Callable[[Body], tuple[jax.Array, jax.Array,
     force, moment, aux = loads(moved)
     acceleration = force / jnp.asarray(mass)[..., None]
     yaw_acceleration = moment / yaw_inertia
-    new = moved._replace(velocity=half_v + 0.5 * dt * acceleration, yaw_rate=half_w + 0.5 * dt * yaw_acceleration)
+    new = moved._replace(
+        velocity=half_v + 0.5 * dt * acceleration, yaw_rate=half_w + 0.5 * dt * yaw_acceleration
+    )
     return Motion(new, acceleration, yaw_acceleration), aux
 
 

@@ -112,13 +112,17 @@ def validate_tyres(tyres: Tyres) -> Tyres:
         raise ContourError("wheel positions must be finite")
     load = np.asarray(tyres.normal_load, dtype=float)
     if not np.all(np.isfinite(load) & (load >= 0.0)):
-        raise ContourError(f"normal loads must be finite and >= 0 at every wheel, smallest is {float(load.min())!r} N")
+        raise ContourError(
+            f"normal loads must be finite and >= 0 at every wheel, smallest is {float(load.min())!r} N"
+        )
     mu = np.asarray(tyres.mu, dtype=float)
     if not np.all(np.isfinite(mu) & (mu >= 0.0)):
         raise ContourError(f"mu must be finite and >= 0 at every wheel, smallest is {float(mu.min())!r}")
     braking = np.asarray(tyres.braking, dtype=float)
     if not np.all((braking >= 0.0) & (braking <= 1.0)):
-        raise ContourError(f"braking shares must lie in [0, 1] at every wheel, got range [{float(braking.min())!r}, {float(braking.max())!r}]")
+        raise ContourError(
+            f"braking shares must lie in [0, 1] at every wheel, got range [{float(braking.min())!r}, {float(braking.max())!r}]"
+        )
     return tyres
 
 
@@ -164,10 +168,14 @@ def tyres_at_axles(
     if concrete(cg_from_front, axles):
         front, rear, cg = float(axles[0]), float(axles[1]), float(cg_from_front)
         if not (np.isfinite(front) and np.isfinite(rear) and np.isfinite(cg) and front < cg < rear):
-            raise ContourError(f"the CG ({cg!r} m behind the front) must lie strictly between the axles ({front!r}, {rear!r}) m")
+            raise ContourError(
+                f"the CG ({cg!r} m behind the front) must lie strictly between the axles ({front!r}, {rear!r}) m"
+            )
     for name, value in (("mu", mu), ("braking", braking)):
         if value.shape not in ((), (4,)):
-            raise ContourError(f"{name} must be a scalar or one value per wheel (4,), got shape {value.shape}")
+            raise ContourError(
+                f"{name} must be a scalar or one value per wheel (4,), got shape {value.shape}"
+            )
     values = [jnp.asarray(value) for value in (mass, cg_from_front, axles, track, mu, braking, g)]
     dtype = jnp.result_type(*values, 0.0)  # floating, else the inputs' type
     mass, cg, axles, track, mu, braking, g = (value.astype(dtype) for value in values)
@@ -222,7 +230,9 @@ def friction_circle_force(
     return jnp.stack([fbx, fy], axis=-1)
 
 
-def contact_velocities(tyres: Tyres, velocity: ArrayLike, yaw_rate: ArrayLike, heading: ArrayLike) -> jax.Array:
+def contact_velocities(
+    tyres: Tyres, velocity: ArrayLike, yaw_rate: ArrayLike, heading: ArrayLike
+) -> jax.Array:
     """Velocity of each wheel's contact point in the vehicle frame (w, 2), m/s: Rᵀ(θ)v + ω ẑ × r."""
     local = rotate(-jnp.asarray(heading), jnp.asarray(velocity))
     r = tyres.wheels
@@ -230,7 +240,12 @@ def contact_velocities(tyres: Tyres, velocity: ArrayLike, yaw_rate: ArrayLike, h
 
 
 def tyre_forces(
-    tyres: Tyres, velocity: ArrayLike, yaw_rate: ArrayLike, heading: ArrayLike, *, slip_speed: ArrayLike = SLIP_SPEED
+    tyres: Tyres,
+    velocity: ArrayLike,
+    yaw_rate: ArrayLike,
+    heading: ArrayLike,
+    *,
+    slip_speed: ArrayLike = SLIP_SPEED,
 ) -> tuple[jax.Array, jax.Array, jax.Array]:
     """The road's loads on the vehicle: (force (2,) global N, moment about the CG N·m, power W).
 
@@ -260,6 +275,13 @@ def _tyre_forces(tyres, velocity, yaw_rate, heading, *, slip_speed):
 
 
 __all__ = [
-    "SLIP_SPEED", "G", "Tyres", "contact_velocities", "friction_circle_force", "no_tyres", "tyre_forces",
-    "tyres_at_axles", "validate_tyres",
+    "SLIP_SPEED",
+    "G",
+    "Tyres",
+    "contact_velocities",
+    "friction_circle_force",
+    "no_tyres",
+    "tyre_forces",
+    "tyres_at_axles",
+    "validate_tyres",
 ]

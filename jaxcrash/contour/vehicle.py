@@ -79,13 +79,41 @@ def _rounded_rectangle(length, width, *, radius, front_x, n_nodes):
     # (length, class, point(t) for t in [0, piece length])
     pieces = [
         (hy, FRONT, lambda t: (cx + hx + radius + 0 * t, t)),
-        (quarter, CORNER, lambda t: (cx + hx + radius * np.cos(t / max(radius, 1e-300)), hy + radius * np.sin(t / max(radius, 1e-300)))),
+        (
+            quarter,
+            CORNER,
+            lambda t: (
+                cx + hx + radius * np.cos(t / max(radius, 1e-300)),
+                hy + radius * np.sin(t / max(radius, 1e-300)),
+            ),
+        ),
         (2 * hx, SIDE, lambda t: (cx + hx - t, hy + radius + 0 * t)),
-        (quarter, CORNER, lambda t: (cx - hx - radius * np.sin(t / max(radius, 1e-300)), hy + radius * np.cos(t / max(radius, 1e-300)))),
+        (
+            quarter,
+            CORNER,
+            lambda t: (
+                cx - hx - radius * np.sin(t / max(radius, 1e-300)),
+                hy + radius * np.cos(t / max(radius, 1e-300)),
+            ),
+        ),
         (2 * hy, REAR, lambda t: (cx - hx - radius + 0 * t, hy - t)),
-        (quarter, CORNER, lambda t: (cx - hx - radius * np.cos(t / max(radius, 1e-300)), -hy - radius * np.sin(t / max(radius, 1e-300)))),
+        (
+            quarter,
+            CORNER,
+            lambda t: (
+                cx - hx - radius * np.cos(t / max(radius, 1e-300)),
+                -hy - radius * np.sin(t / max(radius, 1e-300)),
+            ),
+        ),
         (2 * hx, SIDE, lambda t: (cx - hx + t, -hy - radius + 0 * t)),
-        (quarter, CORNER, lambda t: (cx + hx + radius * np.sin(t / max(radius, 1e-300)), -hy - radius * np.cos(t / max(radius, 1e-300)))),
+        (
+            quarter,
+            CORNER,
+            lambda t: (
+                cx + hx + radius * np.sin(t / max(radius, 1e-300)),
+                -hy - radius * np.cos(t / max(radius, 1e-300)),
+            ),
+        ),
         (hy, FRONT, lambda t: (cx + hx + radius + 0 * t, -hy + t)),
     ]
     lengths = np.array([piece[0] for piece in pieces])
@@ -102,7 +130,9 @@ def _rounded_rectangle(length, width, *, radius, front_x, n_nodes):
         classes[mask] = cls
     # A node at a vertex of a sharp (radius 0) rectangle is a corner node too.
     vertices = np.array([[cx + hx, hy], [cx - hx, hy], [cx - hx, -hy], [cx + hx, -hy]])
-    at_vertex = np.min(np.linalg.norm(points[:, None, :] - vertices[None], axis=-1), axis=1) <= 1e-9 * perimeter
+    at_vertex = (
+        np.min(np.linalg.norm(points[:, None, :] - vertices[None], axis=-1), axis=1) <= 1e-9 * perimeter
+    )
     classes[at_vertex & (radius == 0.0)] = CORNER
     return points, classes
 
@@ -124,8 +154,10 @@ def _positive(name: str, value) -> float:
 
 def _check_count(count: int, what: str) -> None:
     if count < MIN_NODES:
-        raise ContourError(f"a contour vehicle needs at least {MIN_NODES} {what} (an outline with a front, a rear and "
-                           f"two sides), got {count}")
+        raise ContourError(
+            f"a contour vehicle needs at least {MIN_NODES} {what} (an outline with a front, a rear and "
+            f"two sides), got {count}"
+        )
 
 
 def validate(vehicle: Vehicle) -> Vehicle:
@@ -146,10 +178,14 @@ def validate(vehicle: Vehicle) -> Vehicle:
         if values.shape != (len(nodes),):
             raise ContourError(f"{name} needs one value per node ({len(nodes)}), got shape {values.shape}")
         if not np.all(np.isfinite(values) & (values > 0.0)):
-            raise ContourError(f"{name} must be positive and finite at every node, smallest is {values.min()!r} N/m")
+            raise ContourError(
+                f"{name} must be positive and finite at every node, smallest is {values.min()!r} N/m"
+            )
     unloading = np.asarray(vehicle.unloading, dtype=float)
     if unloading.shape != (len(nodes),) or not np.all((unloading > 0.0) & (unloading <= 1.0)):
-        raise ContourError(f"unloading ratios must lie in (0, 1] at every node, got range [{unloading.min()!r}, {unloading.max()!r}]")
+        raise ContourError(
+            f"unloading ratios must lie in (0, 1] at every node, got range [{unloading.min()!r}, {unloading.max()!r}]"
+        )
     return vehicle
 
 
@@ -189,7 +225,9 @@ def _per_class(nodes, classes, *, stiffness, stiffness_per_metre, front_stiffnes
         ratios = np.ones(5)
         for name, value in unloading.items():
             if name not in CLASS_NAMES:
-                raise ContourError(f"unknown node class {name!r} in unloading: choose from {', '.join(CLASS_NAMES)}")
+                raise ContourError(
+                    f"unknown node class {name!r} in unloading: choose from {', '.join(CLASS_NAMES)}"
+                )
             ratios[CLASS_NAMES.index(name)] = float(value)
         node_unloading = ratios[classes]
     else:
@@ -197,9 +235,17 @@ def _per_class(nodes, classes, *, stiffness, stiffness_per_metre, front_stiffnes
     return k[:, 0], k[:, 1], node_unloading
 
 
-def _assemble(nodes, classes, *, mass, yaw_inertia, stiffness, stiffness_per_metre, front_stiffness, unloading) -> Vehicle:
-    k_long, k_trans, node_unloading = _per_class(nodes, classes, stiffness=stiffness, stiffness_per_metre=stiffness_per_metre,
-                                                 front_stiffness=front_stiffness, unloading=unloading)
+def _assemble(
+    nodes, classes, *, mass, yaw_inertia, stiffness, stiffness_per_metre, front_stiffness, unloading
+) -> Vehicle:
+    k_long, k_trans, node_unloading = _per_class(
+        nodes,
+        classes,
+        stiffness=stiffness,
+        stiffness_per_metre=stiffness_per_metre,
+        front_stiffness=front_stiffness,
+        unloading=unloading,
+    )
     vehicle = Vehicle(
         mass=jnp.asarray(float(mass)),
         yaw_inertia=jnp.asarray(float(yaw_inertia)),
@@ -251,7 +297,9 @@ def vehicle_from_dimensions(
     mass = _positive("mass", mass)
     radius = float(corner_radius)
     if not 0.0 <= radius <= 0.5 * min(length, width):
-        raise ContourError(f"corner_radius must lie in [0, min(L, W)/2] = [0, {0.5 * min(length, width)}] m, got {radius}")
+        raise ContourError(
+            f"corner_radius must lie in [0, min(L, W)/2] = [0, {0.5 * min(length, width)}] m, got {radius}"
+        )
     front_x = 0.5 * length if cg_from_front is None else float(cg_from_front)
     if not 0.0 < front_x < length:
         raise ContourError(f"cg_from_front must lie inside the vehicle (0, {length}) m, got {front_x}")
@@ -266,7 +314,8 @@ def vehicle_from_dimensions(
         raise ContourError(
             f"n_nodes = {n_nodes} is too few for the {length:g} × {width:g} m outline: each side (front, rear, left, "
             f"right, with half of each corner arc) needs 2 nodes, so nodes at most half the shortest side "
-            f"({shortest:.3g} m) apart along the {perimeter:.3g} m perimeter; give n_nodes >= {needed}")
+            f"({shortest:.3g} m) apart along the {perimeter:.3g} m perimeter; give n_nodes >= {needed}"
+        )
     if yaw_inertia is None:
         yaw_inertia = mass * (length**2 + width**2) / 12.0
     _positive("yaw_inertia", yaw_inertia)
@@ -274,16 +323,27 @@ def vehicle_from_dimensions(
     if axles is not None:
         front, rear = check_axles(axles, length)
         wheel_radius = _positive("wheel_radius", wheel_radius)
-        if not (wheel_radius <= front and rear + wheel_radius <= length and 2.0 * wheel_radius <= rear - front):
+        if not (
+            wheel_radius <= front and rear + wheel_radius <= length and 2.0 * wheel_radius <= rear - front
+        ):
             raise ContourError(
                 f"wheel_radius {wheel_radius:g} m: the wheels about the axles at {front:g} and {rear:g} m behind the "
                 f"front must lie within the length {length:g} m and apart (each overhang >= wheel_radius, "
-                f"the wheelbase >= 2 wheel_radius)")
+                f"the wheelbase >= 2 wheel_radius)"
+            )
         axle_x = front_x - np.array([front, rear])
         near = np.min(np.abs(nodes[:, :1] - axle_x[None, :]), axis=1) <= wheel_radius
         classes[(classes == SIDE) & near] = WHEEL
-    return _assemble(nodes, classes, mass=mass, yaw_inertia=yaw_inertia, stiffness=stiffness,
-                     stiffness_per_metre=stiffness_per_metre, front_stiffness=front_stiffness, unloading=unloading)
+    return _assemble(
+        nodes,
+        classes,
+        mass=mass,
+        yaw_inertia=yaw_inertia,
+        stiffness=stiffness,
+        stiffness_per_metre=stiffness_per_metre,
+        front_stiffness=front_stiffness,
+        unloading=unloading,
+    )
 
 
 def check_axles(axles, length: float) -> tuple[float, float]:
@@ -291,11 +351,15 @@ def check_axles(axles, length: float) -> tuple[float, float]:
     ``ContourError`` unless 0 <= front < rear <= length (the wheels are on the vehicle)."""
     values = np.asarray(axles, dtype=float)
     if values.shape != (2,):
-        raise ContourError(f"axles must be (front, rear) distances behind the front, got shape {values.shape}")
+        raise ContourError(
+            f"axles must be (front, rear) distances behind the front, got shape {values.shape}"
+        )
     front, rear = float(values[0]), float(values[1])
     if not 0.0 <= front < rear <= length:
-        raise ContourError(f"axles (front, rear) must lie behind the front and within the length, "
-                           f"0 <= front < rear <= {length:g} m, got ({front:g}, {rear:g}) m")
+        raise ContourError(
+            f"axles (front, rear) must lie behind the front and within the length, "
+            f"0 <= front < rear <= {length:g} m, got ({front:g}, {rear:g}) m"
+        )
     return front, rear
 
 
@@ -352,8 +416,16 @@ def vehicle_from_polygon(
     if yaw_inertia is None:
         extent = pts.max(axis=0) - pts.min(axis=0)
         yaw_inertia = mass * float(extent @ extent) / 12.0
-    return _assemble(pts - centre, classes, mass=mass, yaw_inertia=yaw_inertia, stiffness=stiffness,
-                     stiffness_per_metre=stiffness_per_metre, front_stiffness=front_stiffness, unloading=unloading)
+    return _assemble(
+        pts - centre,
+        classes,
+        mass=mass,
+        yaw_inertia=yaw_inertia,
+        stiffness=stiffness,
+        stiffness_per_metre=stiffness_per_metre,
+        front_stiffness=front_stiffness,
+        unloading=unloading,
+    )
 
 
 def mirrored(vehicle: Vehicle) -> Vehicle:

@@ -16,9 +16,25 @@ from .losses import Cauchy, Linear, Loss, SoftL1
 from .result import BatchFitResult, FitResult
 from .solvers import REASONS, LevenbergMarquardt, Optax, Solver, Status, Tolerances
 
-__all__ = ["REASONS", "BatchFitResult", "Cauchy", "FitError", "FitResult", "LevenbergMarquardt", "Linear",
-           "Loss", "Optax", "SoftL1", "Solver", "Status", "Tolerances", "fit", "fit_arrays", "fit_batch",
-           "fittable_models"]
+__all__ = [
+    "REASONS",
+    "BatchFitResult",
+    "Cauchy",
+    "FitError",
+    "FitResult",
+    "LevenbergMarquardt",
+    "Linear",
+    "Loss",
+    "Optax",
+    "SoftL1",
+    "Solver",
+    "Status",
+    "Tolerances",
+    "fit",
+    "fit_arrays",
+    "fit_batch",
+    "fittable_models",
+]
 
 
 class _CallablePackage(types.ModuleType):

@@ -11,9 +11,9 @@ from __future__ import annotations
 
 import math
 import sys
-from pathlib import Path
-from functools import lru_cache
 from collections.abc import Mapping, Sequence
+from functools import lru_cache
+from pathlib import Path
 from typing import Any
 
 import jax
@@ -22,16 +22,30 @@ import numpy as np
 
 from ..io import Trace
 from ..limits import MASS_RANGE_KG, SPEED_RANGE_MPS, out_of_range
-from ..models import MODELS, get as get_model
+from ..models import MODELS
+from ..models import get as get_model
 from ..progress import progress_bar
 from ..signal import Pulse, cfc_filter, condition, kinematics, pulse_check, pulse_metrics, violations
 from ..signal.iso18571 import iso18571_rating
 from ..signal.plausibility import INCONSISTENT
 from . import problem
 from .losses import LOSSES_BY_NAME, Loss
-from .problem import (CACHE_SIZE, Measured, Options, Structure, bijections, compiled_batch_rounds,
-                      compiled_batch_solve, compiled_solve, default_bounds, derived_keys, lm_start,
-                      pack_measured, pack_state, state_reason)
+from .problem import (
+    CACHE_SIZE,
+    Measured,
+    Options,
+    Structure,
+    bijections,
+    compiled_batch_rounds,
+    compiled_batch_solve,
+    compiled_solve,
+    default_bounds,
+    derived_keys,
+    lm_start,
+    pack_measured,
+    pack_state,
+    state_reason,
+)
 from .result import BatchFitResult, FitResult
 from .solvers import SOLVERS_BY_NAME, LevenbergMarquardt, Solver, Status, Tolerances
 
@@ -54,8 +68,14 @@ def _check_options(model_name: str, loss: str | Loss, solver: str | Solver):
     model = get_model(model_name)  # ValueError naming the known models
     if not hasattr(model, "initial_params"):
         fittable = ", ".join(fittable_models())
-        raise FitError(f"the {model_name} model has no fitting start (initial_params); fittable models: {fittable}")
-    return model, _named(loss, Loss, LOSSES_BY_NAME, "loss"), _named(solver, Solver, SOLVERS_BY_NAME, "solver")
+        raise FitError(
+            f"the {model_name} model has no fitting start (initial_params); fittable models: {fittable}"
+        )
+    return (
+        model,
+        _named(loss, Loss, LOSSES_BY_NAME, "loss"),
+        _named(solver, Solver, SOLVERS_BY_NAME, "solver"),
+    )
 
 
 def _named(value, base: type, by_name: dict, what: str):
@@ -85,25 +105,48 @@ def _bounds(model_name: str, bounds: Mapping[str, tuple[float, float]] | None):
     return tuple((name, low, high) for name, (low, high) in merged.items())
 
 
-def _settings(model_name, free, bounds, loss, loss_scale_g, velocity_weight, crush_weight,
-              solver, max_steps, tolerances, dtype=float) -> tuple[Structure, Options]:
+def _settings(
+    model_name,
+    free,
+    bounds,
+    loss,
+    loss_scale_g,
+    velocity_weight,
+    crush_weight,
+    solver,
+    max_steps,
+    tolerances,
+    dtype=float,
+) -> tuple[Structure, Options]:
     """(structure, options) of a fit (``problem.settings``), losses and solvers by name or object."""
-    return problem.settings(model_name, free, bounds, loss=_named(loss, Loss, LOSSES_BY_NAME, "loss"),
-                            solver=_named(solver, Solver, SOLVERS_BY_NAME, "solver"),
-                            loss_scale_g=float(loss_scale_g), velocity_weight=float(velocity_weight),
-                            crush_weight=float(crush_weight), max_steps=int(max_steps),
-                            tolerances=tolerances, dtype=dtype)
+    return problem.settings(
+        model_name,
+        free,
+        bounds,
+        loss=_named(loss, Loss, LOSSES_BY_NAME, "loss"),
+        solver=_named(solver, Solver, SOLVERS_BY_NAME, "solver"),
+        loss_scale_g=float(loss_scale_g),
+        velocity_weight=float(velocity_weight),
+        crush_weight=float(crush_weight),
+        max_steps=int(max_steps),
+        tolerances=tolerances,
+        dtype=dtype,
+    )
 
 
 def _require(model, v0, mass, where: str):
     if v0 is None or out_of_range(v0, SPEED_RANGE_MPS):
-        raise FitError(f"{where}: no impact speed in the accepted range, {SPEED_RANGE_MPS[0]:.3g} to "
-                       f"{SPEED_RANGE_MPS[1]:.4g} m/s (got {v0!r}); pass v0= in m/s")
+        raise FitError(
+            f"{where}: no impact speed in the accepted range, {SPEED_RANGE_MPS[0]:.3g} to "
+            f"{SPEED_RANGE_MPS[1]:.4g} m/s (got {v0!r}); pass v0= in m/s"
+        )
     if mass is None and model.NEEDS_MASS:
         raise FitError(f"{where}: the {model.NAME} model needs the vehicle mass; pass mass= in kg")
     if mass is not None and out_of_range(mass, MASS_RANGE_KG):
-        raise FitError(f"{where}: vehicle mass {mass!r} kg is outside the accepted range, "
-                       f"{MASS_RANGE_KG[0]:g} to {MASS_RANGE_KG[1]:g} kg")
+        raise FitError(
+            f"{where}: vehicle mass {mass!r} kg is outside the accepted range, "
+            f"{MASS_RANGE_KG[0]:g} to {MASS_RANGE_KG[1]:g} kg"
+        )
 
 
 def _check_window(t: np.ndarray, window, where: str) -> tuple[float, float]:
@@ -111,12 +154,15 @@ def _check_window(t: np.ndarray, window, where: str) -> tuple[float, float]:
     if not (t0 < t1):
         raise FitError(f"{where}: fit window ({t0:g}, {t1:g}) s is empty")
     if t0 < t[0] - 1e-12 or t1 > t[-1] + 1e-12:
-        raise FitError(f"{where}: fit window ({t0:g}, {t1:g}) s lies outside the record "
-                       f"({t[0]:g} to {t[-1]:g} s)")
+        raise FitError(
+            f"{where}: fit window ({t0:g}, {t1:g}) s lies outside the record ({t[0]:g} to {t[-1]:g} s)"
+        )
     inside = int(np.sum((t >= t0) & (t <= t1)))
     if inside < MIN_WINDOW_SAMPLES:
-        raise FitError(f"{where}: fit window ({t0:g}, {t1:g}) s holds {inside} samples, need at least "
-                       f"{MIN_WINDOW_SAMPLES}")
+        raise FitError(
+            f"{where}: fit window ({t0:g}, {t1:g}) s holds {inside} samples, need at least "
+            f"{MIN_WINDOW_SAMPLES}"
+        )
     return t0, t1
 
 
@@ -134,10 +180,14 @@ def _window_mask(t: np.ndarray, window, t_end: float, where: str) -> tuple[np.nd
     if held < MIN_WINDOW_SAMPLES:
         # Model and data are both ~0 outside the pulse: a fit there "converges" at once to
         # whatever it starts from, with no information on any parameter.
-        where_it_is = ("ends before first contact (t = 0)" if t1 <= 0.0 else
-                       f"starts after the end of the pulse (t_end = {t_end:g} s)" if t0 >= t_end else
-                       f"holds only {held} samples of the pulse (0 to t_end = {t_end:g} s), need at least "
-                       f"{MIN_WINDOW_SAMPLES}")
+        where_it_is = (
+            "ends before first contact (t = 0)"
+            if t1 <= 0.0
+            else f"starts after the end of the pulse (t_end = {t_end:g} s)"
+            if t0 >= t_end
+            else f"holds only {held} samples of the pulse (0 to t_end = {t_end:g} s), need at least "
+            f"{MIN_WINDOW_SAMPLES}"
+        )
         raise FitError(f"{where}: fit window ({t0:g}, {t1:g}) s holds no pulse to fit: it {where_it_is}")
     return ((t >= t0) & (t <= t1)).astype(float), (t0, t1)
 
@@ -161,10 +211,22 @@ def _compiled_initial(model_name: str):
 
 
 def _start_params(model, measured: dict, v0, mass, initial, fixed) -> Any:
-    keys = ("centroid_time", "t_dynamic_crush", "restitution", "t_end", "residual_crush", "t_peak",
-            "delta_v", "dynamic_crush", "peak_accel")
-    guess = _compiled_initial(model.NAME)({k: np.float64(measured[k]) for k in keys}, np.float64(v0),
-                                          np.float64(math.nan if mass is None else mass))
+    keys = (
+        "centroid_time",
+        "t_dynamic_crush",
+        "restitution",
+        "t_end",
+        "residual_crush",
+        "t_peak",
+        "delta_v",
+        "dynamic_crush",
+        "peak_accel",
+    )
+    guess = _compiled_initial(model.NAME)(
+        {k: np.float64(measured[k]) for k in keys},
+        np.float64(v0),
+        np.float64(math.nan if mass is None else mass),
+    )
     values = {name: float(value) for name, value in jax.device_get(guess)._asdict().items()}
     for source in (initial or {}), (fixed or {}):
         for name, value in dict(source._asdict() if hasattr(source, "_asdict") else source).items():
@@ -177,8 +239,10 @@ def _start_params(model, measured: dict, v0, mass, initial, fixed) -> Any:
 def _free(model, fixed, where: str) -> tuple[str, ...]:
     unknown = [name for name in fixed if name not in model.Params._fields]
     if unknown:
-        raise FitError(f"{where}: unknown parameter(s) {unknown} of {model.NAME} in fixed; "
-                       f"parameters: {', '.join(model.Params._fields)}")
+        raise FitError(
+            f"{where}: unknown parameter(s) {unknown} of {model.NAME} in fixed; "
+            f"parameters: {', '.join(model.Params._fields)}"
+        )
     free = tuple(name for name in model.Params._fields if name not in fixed)
     if not free:
         raise FitError(f"{where}: every parameter of {model.NAME} is fixed; nothing to fit")
@@ -199,17 +263,33 @@ def _alternate(bounds, start, free, factors) -> Any:
             odds = (u / (1.0 - u)) ** factor if factor != 1.0 else u / (1.0 - u)
             values[name] = low + (high - low) * odds / (1.0 + odds)
         else:
-            values[name] = low + (values[name] - low) * factor if math.isfinite(low) else values[name] * factor
+            values[name] = (
+                low + (values[name] - low) * factor if math.isfinite(low) else values[name] * factor
+            )
     return type(start)(**values)
 
 
-def fit(data, model: str, *, window: tuple[float, float] | None = None, cfc: int | None = 60,
-        velocity_weight: float = 0.0, crush_weight: float = 0.0,
-        fixed: Mapping[str, float] | None = None, bounds: Mapping[str, tuple[float, float]] | None = None,
-        initial: Mapping[str, float] | None = None, loss: str = "linear", loss_scale_g: float = 1.0,
-        solver: str = "lm", max_steps: int = 200, tolerances: Tolerances = Tolerances(),
-        v0: float | None = None, mass: float | None = None, multistart: bool = True,
-        rating: bool = True) -> FitResult:
+def fit(
+    data,
+    model: str,
+    *,
+    window: tuple[float, float] | None = None,
+    cfc: int | None = 60,
+    velocity_weight: float = 0.0,
+    crush_weight: float = 0.0,
+    fixed: Mapping[str, float] | None = None,
+    bounds: Mapping[str, tuple[float, float]] | None = None,
+    initial: Mapping[str, float] | None = None,
+    loss: str = "linear",
+    loss_scale_g: float = 1.0,
+    solver: str = "lm",
+    max_steps: int = 200,
+    tolerances: Tolerances = Tolerances(),
+    v0: float | None = None,
+    mass: float | None = None,
+    multistart: bool = True,
+    rating: bool = True,
+) -> FitResult:
     """Fits ``model`` (a name of :func:`fittable_models`) to a measured pulse.
 
     ``data``: a conditioned :class:`~jaxcrash.signal.Pulse`, or a Trace / list of Traces that
@@ -227,19 +307,38 @@ def fit(data, model: str, *, window: tuple[float, float] | None = None, cfc: int
     """
     model_module, _, _ = _check_options(model, loss, solver)
     pulse = _as_pulse(data, cfc=cfc, v0=v0, mass=mass)
-    return _fit_arrays(model_module, pulse.time_s, pulse.accel_mps2, pulse.velocity_mps,
-                       pulse.displacement_m, pulse.metrics,
-                       v0=pulse.impact_speed_mps if v0 is None else v0,
-                       mass=pulse.mass_kg if mass is None else mass, where=_describe(pulse),
-                       window=window, cfc=pulse.cfc, velocity_weight=velocity_weight,
-                       crush_weight=crush_weight, fixed=fixed, bounds=bounds, initial=initial,
-                       loss=loss, loss_scale_g=loss_scale_g, solver=solver, max_steps=max_steps,
-                       tolerances=tolerances, multistart=multistart, rating=rating,
-                       test=pulse.test_id, channels=pulse.channels)
+    return _fit_arrays(
+        model_module,
+        pulse.time_s,
+        pulse.accel_mps2,
+        pulse.velocity_mps,
+        pulse.displacement_m,
+        pulse.metrics,
+        v0=pulse.impact_speed_mps if v0 is None else v0,
+        mass=pulse.mass_kg if mass is None else mass,
+        where=_describe(pulse),
+        window=window,
+        cfc=pulse.cfc,
+        velocity_weight=velocity_weight,
+        crush_weight=crush_weight,
+        fixed=fixed,
+        bounds=bounds,
+        initial=initial,
+        loss=loss,
+        loss_scale_g=loss_scale_g,
+        solver=solver,
+        max_steps=max_steps,
+        tolerances=tolerances,
+        multistart=multistart,
+        rating=rating,
+        test=pulse.test_id,
+        channels=pulse.channels,
+    )
 
 
-def fit_arrays(t, accel, model: str, *, v0: float, mass: float | None = None, cfc: int | None = None,
-               **options) -> FitResult:
+def fit_arrays(
+    t, accel, model: str, *, v0: float, mass: float | None = None, cfc: int | None = None, **options
+) -> FitResult:
     """:func:`fit` for a pulse given as arrays: times ``t`` (s, uniform) and acceleration
     ``accel`` (m/s², the sign convention of ``jaxcrash.models``), filtered with ``cfc`` first
     when it is given."""
@@ -252,8 +351,19 @@ def fit_arrays(t, accel, model: str, *, v0: float, mass: float | None = None, cf
     velocity, crush = kinematics(t, accel, v0=v0)
     measured = {k: float(v) for k, v in pulse_metrics(t, accel, v0=v0, kinematics_=(velocity, crush)).items()}
     velocity, crush = np.asarray(velocity), np.asarray(crush)
-    return _fit_arrays(model_module, t, accel, velocity, crush, measured, v0=v0, mass=mass,
-                       where="arrays", cfc=cfc, **options)
+    return _fit_arrays(
+        model_module,
+        t,
+        accel,
+        velocity,
+        crush,
+        measured,
+        v0=v0,
+        mass=mass,
+        where="arrays",
+        cfc=cfc,
+        **options,
+    )
 
 
 def _describe(pulse: Pulse) -> str:
@@ -263,10 +373,34 @@ def _describe(pulse: Pulse) -> str:
     return f"{files}{test} curve(s) {', '.join(map(str, pulse.channels))}"
 
 
-def _fit_arrays(model, t, accel, velocity, crush, measured, *, v0, mass, where, window=None, cfc=None,
-                velocity_weight=0.0, crush_weight=0.0, fixed=None, bounds=None, initial=None,
-                loss="linear", loss_scale_g=1.0, solver="lm", max_steps=200,
-                tolerances=Tolerances(), multistart=True, rating=True, test=None, channels=()):
+def _fit_arrays(
+    model,
+    t,
+    accel,
+    velocity,
+    crush,
+    measured,
+    *,
+    v0,
+    mass,
+    where,
+    window=None,
+    cfc=None,
+    velocity_weight=0.0,
+    crush_weight=0.0,
+    fixed=None,
+    bounds=None,
+    initial=None,
+    loss="linear",
+    loss_scale_g=1.0,
+    solver="lm",
+    max_steps=200,
+    tolerances=Tolerances(),
+    multistart=True,
+    rating=True,
+    test=None,
+    channels=(),
+):
     _require(model, v0, mass, where)
     inconsistent = pulse_check(measured, v0=v0, record_end_s=float(t[-1])).inconsistent
     if inconsistent:  # the input is wrong: a fit would only dress it up as a result
@@ -277,36 +411,99 @@ def _fit_arrays(model, t, accel, velocity, crush, measured, *, v0, mass, where, 
     free = _free(model, fixed, where)
     start = _start_params(model, measured, v0, mass, initial, fixed)
     if not all(math.isfinite(value) for value in start):
-        raise FitError(f"{where}: no physical start for {model.NAME}: the measured pulse gives "
-                       f"{dict(start._asdict())} (does the record show a crash pulse?); pass initial=")
+        raise FitError(
+            f"{where}: no physical start for {model.NAME}: the measured pulse gives "
+            f"{dict(start._asdict())} (does the record show a crash pulse?); pass initial="
+        )
     if not _inside(bounds_, start):
-        raise FitError(f"{where}: the start {dict(start._asdict())} lies outside the bounds "
-                       f"{[b for b in bounds_]}")
-    structure, options = _settings(model.NAME, free, bounds_, loss, loss_scale_g, velocity_weight,
-                                   crush_weight, solver, max_steps, tolerances)
-    peak = abs(measured["peak_accel"]) if math.isfinite(measured["peak_accel"]) else float(np.max(np.abs(accel)))
-    crush_scale = measured["dynamic_crush"] if math.isfinite(measured["dynamic_crush"]) else float(np.max(np.abs(crush)))
-    data = Measured(accel=np.asarray(accel, float), v0=np.float64(v0),
-                    mass=np.float64(math.nan if mass is None else mass), peak=np.float64(peak),
-                    dynamic_crush=np.float64(crush_scale), window=np.asarray(window, float))
+        raise FitError(
+            f"{where}: the start {dict(start._asdict())} lies outside the bounds {[b for b in bounds_]}"
+        )
+    structure, options = _settings(
+        model.NAME,
+        free,
+        bounds_,
+        loss,
+        loss_scale_g,
+        velocity_weight,
+        crush_weight,
+        solver,
+        max_steps,
+        tolerances,
+    )
+    peak = (
+        abs(measured["peak_accel"]) if math.isfinite(measured["peak_accel"]) else float(np.max(np.abs(accel)))
+    )
+    crush_scale = (
+        measured["dynamic_crush"]
+        if math.isfinite(measured["dynamic_crush"])
+        else float(np.max(np.abs(crush)))
+    )
+    data = Measured(
+        accel=np.asarray(accel, float),
+        v0=np.float64(v0),
+        mass=np.float64(math.nan if mass is None else mass),
+        peak=np.float64(peak),
+        dynamic_crush=np.float64(crush_scale),
+        window=np.asarray(window, float),
+    )
     solve = compiled_solve(structure)
-    starts = [start] + ([_alternate(bounds_, start, free, f) for f in START_FACTORS[1:]] if multistart else [])
+    starts = [start] + (
+        [_alternate(bounds_, start, free, f) for f in START_FACTORS[1:]] if multistart else []
+    )
     best, best_start = None, start
     for candidate in starts:
         if not _inside(bounds_, candidate):
             continue
         out = jax.device_get(solve(options, t, data, candidate))
-        better = best is None or (bool(out["converged"]), -float(out["cost"])) > (bool(best["converged"]), -float(best["cost"]))
+        better = best is None or (bool(out["converged"]), -float(out["cost"])) > (
+            bool(best["converged"]),
+            -float(best["cost"]),
+        )
         if better and math.isfinite(float(out["cost"])):
             best, best_start = out, candidate
     if best is None:
         raise FitError(f"{where}: no start gave a finite {model.NAME} residual")
-    return _result(model, structure, best, best_start, t, accel, velocity, crush, mask, window,
-                   len(starts), cfc, v0, mass, rating, test, channels)
+    return _result(
+        model,
+        structure,
+        best,
+        best_start,
+        t,
+        accel,
+        velocity,
+        crush,
+        mask,
+        window,
+        len(starts),
+        cfc,
+        v0,
+        mass,
+        rating,
+        test,
+        channels,
+    )
 
 
-def _result(model, structure, out, start, t, accel, velocity, crush, mask, window, starts_tried, cfc,
-            v0, mass, rating, test, channels) -> FitResult:
+def _result(
+    model,
+    structure,
+    out,
+    start,
+    t,
+    accel,
+    velocity,
+    crush,
+    mask,
+    window,
+    starts_tried,
+    cfc,
+    v0,
+    mass,
+    rating,
+    test,
+    channels,
+) -> FitResult:
     params = model.Params(*(float(value) for value in out["params"]))
     covariance = np.asarray(out["covariance"], float)
     errors = np.sqrt(np.abs(np.diag(covariance)))
@@ -316,22 +513,48 @@ def _result(model, structure, out, start, t, accel, velocity, crush, mask, windo
         correlation = covariance / np.outer(errors, errors)
     keys = derived_keys(model.NAME)
     derived = {key: (float(out["derived"][i]), float(out["derived_stderr"][i])) for i, key in enumerate(keys)}
-    fitted = tuple(np.asarray(q) for q in _compiled_response(model.NAME)(
-        params, t, np.float64(v0), np.float64(math.nan if mass is None else mass)))
+    fitted = tuple(
+        np.asarray(q)
+        for q in _compiled_response(model.NAME)(
+            params, t, np.float64(v0), np.float64(math.nan if mass is None else mass)
+        )
+    )
     inside = mask > 0
     iso = iso18571_rating(t[inside], accel[inside], fitted[2][inside]) if rating else None
     return FitResult(
-        model=model.NAME, params=params, free=structure.free, stderr=stderr, covariance=covariance,
-        correlation=correlation, rank=int(out["rank"]),
-        at_bound=tuple(name for name, flag in zip(structure.free, out["at_bound"]) if flag), derived=derived, rmse_g=float(out["rmse_g"]),
-        r_squared=float(out["r_squared"]), iso18571=iso, converged=bool(out["converged"]),
+        model=model.NAME,
+        params=params,
+        free=structure.free,
+        stderr=stderr,
+        covariance=covariance,
+        correlation=correlation,
+        rank=int(out["rank"]),
+        at_bound=tuple(name for name, flag in zip(structure.free, out["at_bound"]) if flag),
+        derived=derived,
+        rmse_g=float(out["rmse_g"]),
+        r_squared=float(out["r_squared"]),
+        iso18571=iso,
+        converged=bool(out["converged"]),
         reason=_reason(int(out["reason"]), params, stderr, derived, structure.free, t[-1]),
-        iterations=int(out["steps"]), cost=float(out["cost"]),
-        starts_tried=starts_tried, start=start, window_s=window, n_samples=int(inside.sum()),
-        cfc=cfc, loss=structure.loss.name, solver=structure.solver.name, v0_mps=float(v0),
-        mass_kg=None if mass is None else float(mass), test=test, channels=tuple(channels),
-        time_s=t, measured_accel_mps2=accel, measured_velocity_mps=velocity, measured_crush_m=crush,
-        fitted=fitted)
+        iterations=int(out["steps"]),
+        cost=float(out["cost"]),
+        starts_tried=starts_tried,
+        start=start,
+        window_s=window,
+        n_samples=int(inside.sum()),
+        cfc=cfc,
+        loss=structure.loss.name,
+        solver=structure.solver.name,
+        v0_mps=float(v0),
+        mass_kg=None if mass is None else float(mass),
+        test=test,
+        channels=tuple(channels),
+        time_s=t,
+        measured_accel_mps2=accel,
+        measured_velocity_mps=velocity,
+        measured_crush_m=crush,
+        fitted=fitted,
+    )
 
 
 def _reason(code: int, params, stderr: dict, derived: dict, free, record_end: float) -> str:
@@ -339,16 +562,21 @@ def _reason(code: int, params, stderr: dict, derived: dict, free, record_end: fl
     value = {key: v for key, (v, _) in derived.items()}
     details = {
         Status.NONFINITE_PARAMS: lambda: f"{dict(params._asdict())}",
-        Status.NONFINITE_ERRORS: lambda: ", ".join(f"σ({name}) = {stderr[name]:g}" for name in free
-                                                     if not math.isfinite(stderr[name])),
-        Status.INFINITE_CHARACTERISTICS: lambda: ", ".join(f"{key} = {v:g}" for key, v in value.items()
-                                                             if math.isinf(v)),
+        Status.NONFINITE_ERRORS: lambda: ", ".join(
+            f"σ({name}) = {stderr[name]:g}" for name in free if not math.isfinite(stderr[name])
+        ),
+        Status.INFINITE_CHARACTERISTICS: lambda: ", ".join(
+            f"{key} = {v:g}" for key, v in value.items() if math.isinf(v)
+        ),
         Status.BAD_RESTITUTION: lambda: f"ε = {value['restitution']:.4g}",
-        Status.NEGATIVE_CRUSH: lambda: (f"C = {value['residual_crush'] * 1e3:.4g} mm "
-                                         f"(X = {value['dynamic_crush'] * 1e3:.4g} mm)"),
+        Status.NEGATIVE_CRUSH: lambda: (
+            f"C = {value['residual_crush'] * 1e3:.4g} mm (X = {value['dynamic_crush'] * 1e3:.4g} mm)"
+        ),
         Status.EXCESS_DELTA_V: lambda: f"ΔV = {value['delta_v']:.4g} m/s",
-        Status.BEYOND_RECORD: lambda: (f"t_X = {value['t_dynamic_crush']:.4g} s, t_end = {value['t_end']:.4g} s; "
-                                        f"the record ends at {record_end:.4g} s"),
+        Status.BEYOND_RECORD: lambda: (
+            f"t_X = {value['t_dynamic_crush']:.4g} s, t_end = {value['t_end']:.4g} s; "
+            f"the record ends at {record_end:.4g} s"
+        ),
     }
     return Status(code).message + (f": {details[code]()}" if code in details else "")
 
@@ -363,13 +591,31 @@ def _compiled_response(model_name: str):
     return jax.jit(response)
 
 
-def fit_batch(t, accel, *, v0, mass=None, model: str, window: tuple[float, float] | None = None,
-              cfc: int | None = None, fixed: Mapping[str, float] | None = None,
-              bounds: Mapping[str, tuple[float, float]] | None = None, loss: str = "linear",
-              loss_scale_g: float = 1.0, velocity_weight: float = 0.0, crush_weight: float = 0.0,
-              solver: str = "lm", max_steps: int = 200, tolerances: Tolerances = Tolerances(),
-              chunk_size: int = 32, block_size: int = 4096, steps_per_round: int = 1,
-              dtype=None, devices=None, progress: bool | None = None) -> BatchFitResult:
+def fit_batch(
+    t,
+    accel,
+    *,
+    v0,
+    mass=None,
+    model: str,
+    window: tuple[float, float] | None = None,
+    cfc: int | None = None,
+    fixed: Mapping[str, float] | None = None,
+    bounds: Mapping[str, tuple[float, float]] | None = None,
+    loss: str = "linear",
+    loss_scale_g: float = 1.0,
+    velocity_weight: float = 0.0,
+    crush_weight: float = 0.0,
+    solver: str = "lm",
+    max_steps: int = 200,
+    tolerances: Tolerances = Tolerances(),
+    chunk_size: int = 32,
+    block_size: int = 4096,
+    steps_per_round: int = 1,
+    dtype=None,
+    devices=None,
+    progress: bool | None = None,
+) -> BatchFitResult:
     """Fits ``model`` to N equal-length traces, ``chunk_size`` traces per compiled, vmapped call.
 
     ``t``: times (M,) in s, shared; ``accel``: (N, M) in m/s²; ``v0`` and ``mass``: scalars or
@@ -403,14 +649,18 @@ def fit_batch(t, accel, *, v0, mass=None, model: str, window: tuple[float, float
     mass_array = np.broadcast_to(np.asarray(math.nan if mass is None else mass, dtype), (n,))
     bad = ~((v0 >= SPEED_RANGE_MPS[0]) & (v0 <= SPEED_RANGE_MPS[1]))
     if bad.any():
-        raise FitError(f"fit_batch: impact speed v0 = {v0[np.argmax(bad)]!r} m/s (trace {int(np.argmax(bad))}) is "
-                       f"outside the accepted range, {SPEED_RANGE_MPS[0]:.3g} to {SPEED_RANGE_MPS[1]:.4g} m/s")
+        raise FitError(
+            f"fit_batch: impact speed v0 = {v0[np.argmax(bad)]!r} m/s (trace {int(np.argmax(bad))}) is "
+            f"outside the accepted range, {SPEED_RANGE_MPS[0]:.3g} to {SPEED_RANGE_MPS[1]:.4g} m/s"
+        )
     if mass is None and model_module.NEEDS_MASS:
         raise FitError(f"fit_batch: the {model} model needs a vehicle mass per trace (kg)")
     bad = ~((mass_array >= MASS_RANGE_KG[0]) & (mass_array <= MASS_RANGE_KG[1]))
     if mass is not None and bad.any():
-        raise FitError(f"fit_batch: vehicle mass {mass_array[np.argmax(bad)]!r} kg (trace {int(np.argmax(bad))}) "
-                       f"is outside the accepted range, {MASS_RANGE_KG[0]:g} to {MASS_RANGE_KG[1]:g} kg")
+        raise FitError(
+            f"fit_batch: vehicle mass {mass_array[np.argmax(bad)]!r} kg (trace {int(np.argmax(bad))}) "
+            f"is outside the accepted range, {MASS_RANGE_KG[0]:g} to {MASS_RANGE_KG[1]:g} kg"
+        )
     if cfc is not None:
         accel = np.asarray(cfc_filter(accel, 1.0 / float(np.mean(np.diff(t))), cfc), dtype)
 
@@ -418,8 +668,19 @@ def fit_batch(t, accel, *, v0, mass=None, model: str, window: tuple[float, float
     free = _free(model_module, fixed, "fit_batch")
     if window is not None:
         _check_window(t, window, "fit_batch")
-    structure, options = _settings(model, free, _bounds(model, bounds), loss, loss_scale_g, velocity_weight,
-                                   crush_weight, solver, max_steps, tolerances, dtype)
+    structure, options = _settings(
+        model,
+        free,
+        _bounds(model, bounds),
+        loss,
+        loss_scale_g,
+        velocity_weight,
+        crush_weight,
+        solver,
+        max_steps,
+        tolerances,
+        dtype,
+    )
     fixed_values = np.array([fixed[name] for name in _fixed_names(structure)], dtype)
     chunk = max(1, min(int(chunk_size), n))
     block = max(chunk, int(block_size) // chunk * chunk)
@@ -433,16 +694,43 @@ def fit_batch(t, accel, *, v0, mass=None, model: str, window: tuple[float, float
     for begin in range(0, n, block):
         rows = np.arange(begin, min(begin + block, n))
         scalars, start, state, refusal = _in_chunks(
-            lambda idx, device: prepare(options, fixed_values, t_device.on(device), *jax.device_put(
-                (accel[idx], v0[idx], mass_array[idx]), device), window_array), rows, chunk, devices)
+            lambda idx, device: prepare(
+                options,
+                fixed_values,
+                t_device.on(device),
+                *jax.device_put((accel[idx], v0[idx], mass_array[idx]), device),
+                window_array,
+            ),
+            rows,
+            chunk,
+            devices,
+        )
         block_accel = accel[rows]
         if isinstance(solver, LevenbergMarquardt):
-            out = _solve_in_rounds(structure, options, t_device, block_accel, scalars, start, state, chunk,
-                                   steps_per_round, devices)
+            out = _solve_in_rounds(
+                structure,
+                options,
+                t_device,
+                block_accel,
+                scalars,
+                start,
+                state,
+                chunk,
+                steps_per_round,
+                devices,
+            )
         else:
             solve = compiled_batch_solve(structure)
-            out = _in_chunks(lambda i, device: solve(options, t_device.on(device), *jax.device_put(
-                (block_accel[i], scalars[i], start[i]), device)), np.arange(rows.size), chunk, devices)
+            out = _in_chunks(
+                lambda i, device: solve(
+                    options,
+                    t_device.on(device),
+                    *jax.device_put((block_accel[i], scalars[i], start[i]), device),
+                ),
+                np.arange(rows.size),
+                chunk,
+                devices,
+            )
         # A trace `fit` would refuse (no pulse, an impact speed the pulse contradicts, a window
         # without pulse) is never converged; Levenberg–Marquardt already stopped it at its start.
         refused = refusal != 0
@@ -461,17 +749,26 @@ def fit_batch(t, accel, *, v0, mass=None, model: str, window: tuple[float, float
     stderr.update({name: errors[:, i] for i, name in enumerate(free)})
     keys = derived_keys(model)
     return BatchFitResult(
-        model=model, free=free, params={name: out["params"][:, i] for i, name in enumerate(names)},
-        stderr=stderr, derived={key: out["derived"][:, i] for i, key in enumerate(keys)},
-        rmse_g=out["rmse_g"], r_squared=out["r_squared"], cost=out["cost"], iterations=out["steps"],
-        converged=out["converged"], reason=out["reason"], start=start_all)
+        model=model,
+        free=free,
+        params={name: out["params"][:, i] for i, name in enumerate(names)},
+        stderr=stderr,
+        derived={key: out["derived"][:, i] for i, key in enumerate(keys)},
+        rmse_g=out["rmse_g"],
+        r_squared=out["r_squared"],
+        cost=out["cost"],
+        iterations=out["steps"],
+        converged=out["converged"],
+        reason=out["reason"],
+        start=start_all,
+    )
 
 
 def _chunks(idx: np.ndarray, chunk: int):
     """``idx`` in pieces of exactly ``chunk`` indices, the last padded by repeating its final
     index (so one compilation serves every piece)."""
     for begin in range(0, idx.size, chunk):
-        part = idx[begin:begin + chunk]
+        part = idx[begin : begin + chunk]
         yield np.concatenate([part, np.repeat(part[-1:], chunk - part.size)])
 
 
@@ -493,15 +790,29 @@ def _in_chunks(call, idx: np.ndarray, chunk: int, devices):
     concatenated on the host. Chunks go round-robin to ``devices``, and every chunk is
     dispatched before any result is fetched, so JAX's asynchronous dispatch overlaps the
     host's work with the computations."""
-    pending = [(min(chunk, idx.size - begin), call(padded, devices[number % len(devices)]))
-               for number, (begin, padded) in enumerate(zip(range(0, idx.size, chunk), _chunks(idx, chunk)))]
-    parts = [jax.tree_util.tree_map(lambda leaf, size=size: np.asarray(leaf)[:size], jax.device_get(result))
-             for size, result in pending]
+    pending = [
+        (min(chunk, idx.size - begin), call(padded, devices[number % len(devices)]))
+        for number, (begin, padded) in enumerate(zip(range(0, idx.size, chunk), _chunks(idx, chunk)))
+    ]
+    parts = [
+        jax.tree_util.tree_map(lambda leaf, size=size: np.asarray(leaf)[:size], jax.device_get(result))
+        for size, result in pending
+    ]
     return jax.tree_util.tree_map(lambda *leaves: np.concatenate(leaves), *parts)
 
 
-def _solve_in_rounds(structure: Structure, options: Options, t, accel, scalars, start, state, chunk: int, steps_per_round: int,
-                     devices):
+def _solve_in_rounds(
+    structure: Structure,
+    options: Options,
+    t,
+    accel,
+    scalars,
+    start,
+    state,
+    chunk: int,
+    steps_per_round: int,
+    devices,
+):
     """Advances the still-running members ``steps_per_round`` steps at a time, packing them
     into full chunks; once they fit in one chunk, runs that chunk to completion in one call
     (a few stragglers are not worth a round trip per step). All per-trace arrays are packed
@@ -548,20 +859,33 @@ def _compiled_prepare(structure: Structure, default_window: bool):
         end = jnp.where(jnp.isfinite(measured["t_end"]), WINDOW_END_FACTOR * measured["t_end"], t[-1])
         t0, t1 = (0.0, jnp.minimum(end, t[-1])) if default_window else (window[0], window[1])
         start = model.initial_params(measured, v0=v0, mass=mass if model.NEEDS_MASS else None)
-        start = start._replace(**{name: fixed_values[i].astype(accel.dtype) for i, name in enumerate(fixed_names)})
+        start = start._replace(
+            **{name: fixed_values[i].astype(accel.dtype) for i, name in enumerate(fixed_names)}
+        )
         maps = bijections(structure, options)
-        start = start._replace(**{name: maps[name].clip_inside(getattr(start, name)) for name in structure.free})
+        start = start._replace(
+            **{name: maps[name].clip_inside(getattr(start, name)) for name in structure.free}
+        )
         peak = jnp.abs(measured["peak_accel"])
-        crush_scale = jnp.where(jnp.isfinite(measured["dynamic_crush"]), measured["dynamic_crush"],
-                                jnp.max(jnp.abs(crush)))
-        data = Measured(accel=accel, v0=v0, mass=mass, peak=peak, dynamic_crush=crush_scale,
-                        window=jnp.stack([jnp.asarray(t0, accel.dtype), jnp.asarray(t1, accel.dtype)]))
+        crush_scale = jnp.where(
+            jnp.isfinite(measured["dynamic_crush"]), measured["dynamic_crush"], jnp.max(jnp.abs(crush))
+        )
+        data = Measured(
+            accel=accel,
+            v0=v0,
+            mass=mass,
+            peak=peak,
+            dynamic_crush=crush_scale,
+            window=jnp.stack([jnp.asarray(t0, accel.dtype), jnp.asarray(t1, accel.dtype)]),
+        )
         broken = violations(measured, v0)
         speed = jnp.any(jnp.stack([broken[rule] for rule in INCONSISTENT if rule != "no_deceleration"]))
         held = jnp.sum(_pulse_samples(t, data.window, measured["t_end"]))
         refusal = jnp.select(
             [broken["no_deceleration"], speed, held < MIN_WINDOW_SAMPLES],
-            [Status.NO_DECELERATION, Status.INCONSISTENT_PULSE, Status.EMPTY_WINDOW], 0).astype(jnp.int32)
+            [Status.NO_DECELERATION, Status.INCONSISTENT_PULSE, Status.EMPTY_WINDOW],
+            0,
+        ).astype(jnp.int32)
         state = None
         if isinstance(structure.solver, LevenbergMarquardt):
             state = lm_start(structure, options, t, data, start)

@@ -64,4 +64,3 @@ class Cauchy(Loss):
 
 
 LOSSES_BY_NAME = {loss.name: loss for loss in (Linear(), SoftL1(), Cauchy())}
-

@@ -41,13 +41,24 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ..models import CHARACTERISTIC_UNITS, get as get_model
+from ..models import CHARACTERISTIC_UNITS
+from ..models import get as get_model
 from ..signal import kinematics, violations
 from ..units import STANDARD_GRAVITY
 from .bijections import Bijection, kind_of
 from .losses import LOSSES_BY_NAME, Linear, Loss
-from .solvers import (SOLVERS_BY_NAME, LevenbergMarquardt, LMState, Solver, SolverOutput, Status, Tolerances,
-                      lm_init, lm_output, lm_run)
+from .solvers import (
+    SOLVERS_BY_NAME,
+    LevenbergMarquardt,
+    LMState,
+    Solver,
+    SolverOutput,
+    Status,
+    Tolerances,
+    lm_init,
+    lm_output,
+    lm_run,
+)
 
 Array = jax.Array
 
@@ -97,21 +108,44 @@ class Options(NamedTuple):
     tolerances: Tolerances
 
 
-def settings(model: str, free, bounds, *, loss: Loss, solver: Solver, loss_scale_g: float = 1.0,
-             velocity_weight: float = 0.0, crush_weight: float = 0.0, max_steps: int = 200,
-             tolerances: Tolerances = Tolerances(), dtype=float) -> tuple[Structure, Options]:
+def settings(
+    model: str,
+    free,
+    bounds,
+    *,
+    loss: Loss,
+    solver: Solver,
+    loss_scale_g: float = 1.0,
+    velocity_weight: float = 0.0,
+    crush_weight: float = 0.0,
+    max_steps: int = 200,
+    tolerances: Tolerances = Tolerances(),
+    dtype=float,
+) -> tuple[Structure, Options]:
     """Splits a fit's settings into the static and the traced part.
 
     Args: the model name, the free parameters, ``bounds`` as (name, low, high) for every
     parameter in Params order, the loss and solver objects, the numbers, and the float type.
     Returns: (:class:`Structure`, :class:`Options`)."""
     lows, highs = (np.array([bound[k] for bound in bounds], dtype) for k in (1, 2))
-    structure = Structure(model=model, free=tuple(free), kinds=tuple(kind_of(b[1], b[2]) for b in bounds),
-                          loss=loss, solver=solver, velocity=bool(velocity_weight), crush=bool(crush_weight))
-    options = Options(low=lows, high=highs, loss_scale_g=np.asarray(loss_scale_g, dtype),
-                      velocity_weight=np.asarray(velocity_weight, dtype),
-                      crush_weight=np.asarray(crush_weight, dtype), max_steps=np.asarray(max_steps, np.int32),
-                      tolerances=Tolerances(*(np.asarray(value, dtype) for value in tolerances)))
+    structure = Structure(
+        model=model,
+        free=tuple(free),
+        kinds=tuple(kind_of(b[1], b[2]) for b in bounds),
+        loss=loss,
+        solver=solver,
+        velocity=bool(velocity_weight),
+        crush=bool(crush_weight),
+    )
+    options = Options(
+        low=lows,
+        high=highs,
+        loss_scale_g=np.asarray(loss_scale_g, dtype),
+        velocity_weight=np.asarray(velocity_weight, dtype),
+        crush_weight=np.asarray(crush_weight, dtype),
+        max_steps=np.asarray(max_steps, np.int32),
+        tolerances=Tolerances(*(np.asarray(value, dtype) for value in tolerances)),
+    )
     return structure, options
 
 
@@ -146,8 +180,10 @@ def bijections(structure: Structure, options: Options) -> dict[str, Bijection]:
     """The reparametrisation of each parameter: its kind from ``structure``, its bounds from
     ``options``."""
     names = get_model(structure.model).Params._fields
-    return {name: Bijection(kind, options.low[i], options.high[i])
-            for i, (name, kind) in enumerate(zip(names, structure.kinds))}
+    return {
+        name: Bijection(kind, options.low[i], options.high[i])
+        for i, (name, kind) in enumerate(zip(names, structure.kinds))
+    }
 
 
 def derived_quantities(model, params, *, v0, mass) -> dict[str, Array]:
@@ -160,8 +196,9 @@ def derived_quantities(model, params, *, v0, mass) -> dict[str, Array]:
     return values
 
 
-def implausibility(t: Array, data: Measured, z: Array, params, variances: Array, at_bound: Array,
-                   quantities: dict) -> Array:
+def implausibility(
+    t: Array, data: Measured, z: Array, params, variances: Array, at_bound: Array, quantities: dict
+) -> Array:
     """The reason code of the first plausibility rule a fit breaks, 0 if none: its unknowns or
     parameters not finite; a free parameter off its bounds without a finite variance (not
     identifiable; one on a bound has none by design); ε outside [0, 1] (3.62), C < 0 or
@@ -173,15 +210,26 @@ def implausibility(t: Array, data: Measured, z: Array, params, variances: Array,
     broken = violations(quantities, data.v0)
     beyond = FAR_BEYOND_RECORD * t[-1]
     return jnp.select(
-        [~(jnp.all(jnp.isfinite(z)) & jnp.all(jnp.isfinite(jnp.stack(list(params))))),
-         ~jnp.all(jnp.isfinite(variances) | at_bound),
-         broken["restitution"] | broken["no_deceleration"],
-         broken["residual_crush"],
-         broken["delta_v"],
-         jnp.any(jnp.isinf(characteristics)),
-         (quantities["t_dynamic_crush"] > beyond) | (quantities["t_end"] > beyond)],
-        [Status.NONFINITE_PARAMS, Status.NONFINITE_ERRORS, Status.BAD_RESTITUTION, Status.NEGATIVE_CRUSH,
-         Status.EXCESS_DELTA_V, Status.INFINITE_CHARACTERISTICS, Status.BEYOND_RECORD], 0).astype(jnp.int32)
+        [
+            ~(jnp.all(jnp.isfinite(z)) & jnp.all(jnp.isfinite(jnp.stack(list(params))))),
+            ~jnp.all(jnp.isfinite(variances) | at_bound),
+            broken["restitution"] | broken["no_deceleration"],
+            broken["residual_crush"],
+            broken["delta_v"],
+            jnp.any(jnp.isinf(characteristics)),
+            (quantities["t_dynamic_crush"] > beyond) | (quantities["t_end"] > beyond),
+        ],
+        [
+            Status.NONFINITE_PARAMS,
+            Status.NONFINITE_ERRORS,
+            Status.BAD_RESTITUTION,
+            Status.NEGATIVE_CRUSH,
+            Status.EXCESS_DELTA_V,
+            Status.INFINITE_CHARACTERISTICS,
+            Status.BEYOND_RECORD,
+        ],
+        0,
+    ).astype(jnp.int32)
 
 
 def _physical(structure: Structure, options: Options, start, scales: dict, z: Array):
@@ -241,12 +289,19 @@ def lm_start(structure: Structure, options: Options, t: Array, data: Measured, s
     return lm_init(residuals, z0, options.tolerances, fused=True)
 
 
-def lm_advance(structure: Structure, options: Options, t: Array, data: Measured, start, state: LMState,
-               steps) -> LMState:
+def lm_advance(
+    structure: Structure, options: Options, t: Array, data: Measured, start, state: LMState, steps
+) -> LMState:
     """``steps`` more Levenberg–Marquardt steps (fewer if it stops)."""
     _, _, _, residuals = _problem(structure, options, t, data, start)
-    return lm_run(residuals, state, until=state.steps + steps, max_steps=options.max_steps,
-                  tolerances=options.tolerances, fused=True)
+    return lm_run(
+        residuals,
+        state,
+        until=state.steps + steps,
+        max_steps=options.max_steps,
+        tolerances=options.tolerances,
+        fused=True,
+    )
 
 
 def solve(structure: Structure, options: Options, t: Array, data: Measured, start) -> dict[str, Array]:
@@ -257,8 +312,9 @@ def solve(structure: Structure, options: Options, t: Array, data: Measured, star
     return summarise(structure, options, t, data, start, out)
 
 
-def summarise(structure: Structure, options: Options, t: Array, data: Measured, start,
-              out: SolverOutput) -> dict[str, Array]:
+def summarise(
+    structure: Structure, options: Options, t: Array, data: Measured, start, out: SolverOutput
+) -> dict[str, Array]:
     """Everything a fit reports, at the solver's optimum ``out``.
 
     Returns arrays: ``params`` (physical values, fixed ones included, in Params field order),
@@ -281,8 +337,12 @@ def summarise(structure: Structure, options: Options, t: Array, data: Measured, 
         return jnp.stack([getattr(values, name) for name in structure.free])
 
     def derived_of(z):
-        quantities = derived_quantities(model, _physical(structure, options, start, scales, z), v0=data.v0,
-                                        mass=mass if mass is not None else data.mass)
+        quantities = derived_quantities(
+            model,
+            _physical(structure, options, start, scales, z),
+            v0=data.v0,
+            mass=mass if mass is not None else data.mass,
+        )
         return jnp.stack([quantities[key] for key in sorted(quantities)])
 
     plain = isinstance(structure.loss, Linear) and not structure.velocity and not structure.crush
@@ -362,6 +422,7 @@ def compiled_solve(structure: Structure):
 # and device as four arrays (acceleration, scalars, start, solver state), not as a pytree of
 # a dozen small leaves each paying its own transfer.
 
+
 def pack_measured(data: Measured) -> tuple[Array, Array]:
     """(acceleration, [v0, mass, peak, dynamic_crush, t0, t1])."""
     scalars = jnp.stack([data.v0, data.mass, data.peak, data.dynamic_crush, data.window[0], data.window[1]])
@@ -369,23 +430,43 @@ def pack_measured(data: Measured) -> tuple[Array, Array]:
 
 
 def unpack_measured(accel: Array, scalars: Array) -> Measured:
-    return Measured(accel=accel, v0=scalars[0], mass=scalars[1], peak=scalars[2],
-                    dynamic_crush=scalars[3], window=scalars[4:6])
+    return Measured(
+        accel=accel,
+        v0=scalars[0],
+        mass=scalars[1],
+        peak=scalars[2],
+        dynamic_crush=scalars[3],
+        window=scalars[4:6],
+    )
 
 
 def pack_state(state: LMState) -> Array:
     """[z, JᵀJ (row-major), Jᵀr, cost, λ, ν, steps, reason] as one float array."""
     dtype = state.z.dtype
-    return jnp.concatenate([state.z, state.a.ravel(), state.g,
-                            jnp.stack([state.cost, state.lam, state.nu]).astype(dtype),
-                            jnp.stack([state.steps, state.reason]).astype(dtype)])
+    return jnp.concatenate(
+        [
+            state.z,
+            state.a.ravel(),
+            state.g,
+            jnp.stack([state.cost, state.lam, state.nu]).astype(dtype),
+            jnp.stack([state.steps, state.reason]).astype(dtype),
+        ]
+    )
 
 
 def unpack_state(packed: Array, p: int) -> LMState:
-    z, a, g = packed[:p], packed[p:p + p * p].reshape(p, p), packed[p + p * p:2 * p + p * p]
+    z, a, g = packed[:p], packed[p : p + p * p].reshape(p, p), packed[p + p * p : 2 * p + p * p]
     cost, lam, nu, steps, reason = (packed[2 * p + p * p + i] for i in range(5))
-    return LMState(z=z, a=a, g=g, cost=cost, lam=lam, nu=nu, steps=steps.astype(jnp.int32),
-                   reason=reason.astype(jnp.int32))
+    return LMState(
+        z=z,
+        a=a,
+        g=g,
+        cost=cost,
+        lam=lam,
+        nu=nu,
+        steps=steps.astype(jnp.int32),
+        reason=reason.astype(jnp.int32),
+    )
 
 
 def state_reason(packed):
@@ -416,13 +497,28 @@ def compiled_batch_rounds(structure: Structure):
     p = len(structure.free)
 
     def advance(options, t, accel, scalars, start, state, steps):
-        moved = lm_advance(structure, options, t, unpack_measured(accel, scalars), model.Params(*start),
-                           unpack_state(state, p), steps)
+        moved = lm_advance(
+            structure,
+            options,
+            t,
+            unpack_measured(accel, scalars),
+            model.Params(*start),
+            unpack_state(state, p),
+            steps,
+        )
         return pack_state(moved)
 
     def finish(options, t, accel, scalars, start, state):
-        return summarise(structure, options, t, unpack_measured(accel, scalars), model.Params(*start),
-                         lm_output(unpack_state(state, p)))
+        return summarise(
+            structure,
+            options,
+            t,
+            unpack_measured(accel, scalars),
+            model.Params(*start),
+            lm_output(unpack_state(state, p)),
+        )
 
-    return (jax.jit(jax.vmap(advance, in_axes=(None, None, 0, 0, 0, 0, None))),
-            jax.jit(jax.vmap(finish, in_axes=(None, None, 0, 0, 0, 0))))
+    return (
+        jax.jit(jax.vmap(advance, in_axes=(None, None, 0, 0, 0, 0, None))),
+        jax.jit(jax.vmap(finish, in_axes=(None, None, 0, 0, 0, 0))),
+    )

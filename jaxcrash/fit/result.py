@@ -10,7 +10,8 @@ from typing import Any
 
 import numpy as np
 
-from ..models import CHARACTERISTIC_UNITS, get as get_model
+from ..models import CHARACTERISTIC_UNITS
+from ..models import get as get_model
 from ..units import to_g
 
 
@@ -98,8 +99,10 @@ class FitResult:
             "correlation": [[_finite_or_none(x) for x in row] for row in self.correlation],
             "identifiable": self.identifiable,
             "at_bound": list(self.at_bound),
-            "derived": {k: {"value": _finite_or_none(v), "stderr": _finite_or_none(e), "unit": units[k]}
-                        for k, (v, e) in self.derived.items()},
+            "derived": {
+                k: {"value": _finite_or_none(v), "stderr": _finite_or_none(e), "unit": units[k]}
+                for k, (v, e) in self.derived.items()
+            },
             "rmse_g": _finite_or_none(self.rmse_g),
             "r_squared": _finite_or_none(self.r_squared),
             "iso18571": None if self.iso18571 is None else self.iso18571.as_dict(),
@@ -123,31 +126,46 @@ class FitResult:
         goodness of fit and convergence."""
         units = self.param_units
         status = "converged" if self.converged else "NOT converged"
-        lines = [f"{self.model} fit: {status} ({self.reason}) after {self.iterations} iterations, "
-                 f"{self.starts_tried} start(s); {self.solver}, {self.loss} loss",
-                 f"  window {self.window_s[0] * 1e3:.1f}–{self.window_s[1] * 1e3:.1f} ms, {self.n_samples} samples, "
-                 f"RMSE {self.rmse_g:.3f} g, R² {self.r_squared:.4f}"]
+        lines = [
+            f"{self.model} fit: {status} ({self.reason}) after {self.iterations} iterations, "
+            f"{self.starts_tried} start(s); {self.solver}, {self.loss} loss",
+            f"  window {self.window_s[0] * 1e3:.1f}–{self.window_s[1] * 1e3:.1f} ms, {self.n_samples} samples, "
+            f"RMSE {self.rmse_g:.3f} g, R² {self.r_squared:.4f}",
+        ]
         if self.iso18571 is not None:
             r = self.iso18571
-            lines.append(f"  ISO/TS 18571: overall {r.overall:.3f} ({r.grade}); corridor {r.corridor:.3f}, "
-                         f"phase {r.phase:.3f}, magnitude {r.magnitude:.3f}, slope {r.slope:.3f}")
+            lines.append(
+                f"  ISO/TS 18571: overall {r.overall:.3f} ({r.grade}); corridor {r.corridor:.3f}, "
+                f"phase {r.phase:.3f}, magnitude {r.magnitude:.3f}, slope {r.slope:.3f}"
+            )
         lines.append("  parameters:")
         for name, value in self.params._asdict().items():
             error = self.stderr[name]
-            note = "fixed" if name not in self.free else (
-                f"± {error:.4g}" + (f" ({100 * error / abs(value):.2g} %)" if value else ""))
+            note = (
+                "fixed"
+                if name not in self.free
+                else (f"± {error:.4g}" + (f" ({100 * error / abs(value):.2g} %)" if value else ""))
+            )
             lines.append(f"    {name:<8} = {float(value):.6g} {units[name]:<6} {note}")
         for name in self.at_bound:
             value = getattr(self.params, name)
-            lines.append(f"  note: {name} ended on a bound of its domain ({name} = {float(value):.6g}): the optimum "
-                         "lies on the bound, so it has no standard error and the other errors treat it as fixed")
+            lines.append(
+                f"  note: {name} ended on a bound of its domain ({name} = {float(value):.6g}): the optimum "
+                "lies on the bound, so it has no standard error and the other errors treat it as fixed"
+            )
         if not self.identifiable:
-            lines.append(f"  warning: the Jacobian has rank {self.rank} < {len(self.free) - len(self.at_bound)} "
-                         "free parameters off their bounds: they are not all identifiable from this pulse "
-                         "(standard errors NaN where a parameter has weight in the null direction)")
+            lines.append(
+                f"  warning: the Jacobian has rank {self.rank} < {len(self.free) - len(self.at_bound)} "
+                "free parameters off their bounds: they are not all identifiable from this pulse "
+                "(standard errors NaN where a parameter has weight in the null direction)"
+            )
         if len(self.free) > 1:
-            pairs = [f"{a}/{b} {self.correlation[i, j]:+.3f}" for i, a in enumerate(self.free)
-                     for j, b in enumerate(self.free) if j > i]
+            pairs = [
+                f"{a}/{b} {self.correlation[i, j]:+.3f}"
+                for i, a in enumerate(self.free)
+                for j, b in enumerate(self.free)
+                if j > i
+            ]
             lines.append("  correlations: " + ", ".join(pairs))
         lines.append("  derived (± 1 standard error):")
         quantity = quantity_units(self.model)
@@ -156,8 +174,10 @@ class FitResult:
             if unit == "m/s^2":
                 value, error, unit = to_g(value), to_g(error), "g"
             lines.append(f"    {key:<18} {value:12.5g} ± {error:<10.3g} {unit}")
-        lines.append("  (standard errors assume white residuals; a filtered pulse's residuals are "
-                     "correlated, so treat them as lower bounds)")
+        lines.append(
+            "  (standard errors assume white residuals; a filtered pulse's residuals are "
+            "correlated, so treat them as lower bounds)"
+        )
         return "\n".join(lines)
 
     __str__ = report

@@ -29,6 +29,7 @@ from jax import lax
 Array = jax.Array
 ResidualFunction = Callable[[Array], Array]
 
+
 class Status(IntEnum):
     """Why a fit stopped (``SolverOutput.reason``, ``FitResult.reason``): positive values are
     convergence, 0 is still running. The solvers set 1 to −2; the fitter sets −3 to −5 for a
@@ -48,7 +49,10 @@ class Status(IntEnum):
     RUNNING = 0, "running"
     MAX_STEPS = -1, "maximum number of steps reached"
     NONFINITE_RESIDUALS = -2, "non-finite residuals or Jacobian"
-    NO_DECELERATION = -3, "the measured pulse never decelerates the vehicle (check the channel's sign and axis)"
+    NO_DECELERATION = (
+        -3,
+        "the measured pulse never decelerates the vehicle (check the channel's sign and axis)",
+    )
     INCONSISTENT_PULSE = -4, "the measured pulse is inconsistent with the impact speed (ε > 1 or |ΔV| > 2·v0)"
     EMPTY_WINDOW = -5, "the fit window holds no part of the measured pulse"
     NONFINITE_PARAMS = -6, "fitted parameters not finite"
@@ -152,23 +156,43 @@ def _newton_decrement(a: Array, g: Array) -> Array:
     return 0.5 * g_hat @ jnp.linalg.solve(a_hat + 1e-12 * jnp.eye(a.shape[0], dtype=a.dtype), g_hat)
 
 
-def lm_init(residuals: ResidualFunction, z0: Array, tolerances: Tolerances = Tolerances(), *,
-            fused: bool = False) -> LMState:
+def lm_init(
+    residuals: ResidualFunction, z0: Array, tolerances: Tolerances = Tolerances(), *, fused: bool = False
+) -> LMState:
     """The state before the first Levenberg–Marquardt step (already converged when the start
     is a minimum by the gtol test). ``fused``: see ``_normal_equations`` (True for batches)."""
     z0 = jnp.asarray(z0)
     a0, g0, cost0 = _normal_equations(residuals, z0, fused)
     finite0 = jnp.isfinite(cost0) & jnp.all(jnp.isfinite(a0)) & jnp.all(jnp.isfinite(g0))
-    at_minimum = _newton_decrement(a0, g0) <= jnp.maximum(tolerances.gtol, 4.0 * jnp.finfo(z0.dtype).eps) * cost0
+    at_minimum = (
+        _newton_decrement(a0, g0) <= jnp.maximum(tolerances.gtol, 4.0 * jnp.finfo(z0.dtype).eps) * cost0
+    )
     # λ multiplies diag(JᵀJ) (Marquardt scaling), so it is dimensionless: start at 1e-3.
-    return LMState(z=z0, a=a0, g=g0, cost=cost0, lam=jnp.asarray(1e-3, z0.dtype),
-                   nu=jnp.asarray(2.0, z0.dtype), steps=jnp.asarray(0, jnp.int32),
-                   reason=jnp.where(finite0, jnp.where(at_minimum, Status.PREDICTED_DECREASE, Status.RUNNING),
-                                    Status.NONFINITE_RESIDUALS).astype(jnp.int32))
+    return LMState(
+        z=z0,
+        a=a0,
+        g=g0,
+        cost=cost0,
+        lam=jnp.asarray(1e-3, z0.dtype),
+        nu=jnp.asarray(2.0, z0.dtype),
+        steps=jnp.asarray(0, jnp.int32),
+        reason=jnp.where(
+            finite0,
+            jnp.where(at_minimum, Status.PREDICTED_DECREASE, Status.RUNNING),
+            Status.NONFINITE_RESIDUALS,
+        ).astype(jnp.int32),
+    )
 
 
-def lm_run(residuals: ResidualFunction, state: LMState, *, until: Array, max_steps: Array = 100,
-           tolerances: Tolerances = Tolerances(), fused: bool = False) -> LMState:
+def lm_run(
+    residuals: ResidualFunction,
+    state: LMState,
+    *,
+    until: Array,
+    max_steps: Array = 100,
+    tolerances: Tolerances = Tolerances(),
+    fused: bool = False,
+) -> LMState:
     """Levenberg–Marquardt steps from ``state`` until it stops or has taken ``until`` steps in
     all (so a batch can be advanced a few steps at a time and its finished members set aside).
 
@@ -211,21 +235,44 @@ def lm_run(residuals: ResidualFunction, state: LMState, *, until: Array, max_ste
         # z is relative by construction (log-scaled or logit parameters, 0 at the start), so
         # the step test is absolute: no parameter moved by more than xtol relative.
         small_step = accept & (jnp.max(jnp.abs(delta)) <= tolerances.xtol)
-        small_decrease = (accept & ((cost - cost_new) <= ftol * cost)) | (jnp.abs(cost - cost_new) <= floor * cost)
+        small_decrease = (accept & ((cost - cost_new) <= ftol * cost)) | (
+            jnp.abs(cost - cost_new) <= floor * cost
+        )
         small_gradient = _newton_decrement(a_next, g_next) <= gtol * cost_next
         reason = jnp.select(
             [small_gradient, small_decrease, small_step, steps >= max_steps, ~jnp.isfinite(lam_next)],
-            [Status.PREDICTED_DECREASE, Status.SMALL_DECREASE, Status.SMALL_STEP, Status.MAX_STEPS,
-             Status.NONFINITE_RESIDUALS], Status.RUNNING).astype(jnp.int32)
-        return LMState(z=jnp.where(accept, z + delta, z), a=a_next, g=g_next,
-                       cost=cost_next, lam=lam_next, nu=nu_next, steps=steps, reason=reason)
+            [
+                Status.PREDICTED_DECREASE,
+                Status.SMALL_DECREASE,
+                Status.SMALL_STEP,
+                Status.MAX_STEPS,
+                Status.NONFINITE_RESIDUALS,
+            ],
+            Status.RUNNING,
+        ).astype(jnp.int32)
+        return LMState(
+            z=jnp.where(accept, z + delta, z),
+            a=a_next,
+            g=g_next,
+            cost=cost_next,
+            lam=lam_next,
+            nu=nu_next,
+            steps=steps,
+            reason=reason,
+        )
 
     return lax.while_loop(running, step, state)
 
 
 def lm_output(state: LMState) -> SolverOutput:
-    return SolverOutput(z=state.z, cost=state.cost, steps=state.steps, reason=state.reason,
-                        converged=state.reason > 0, normal_matrix=state.a)
+    return SolverOutput(
+        z=state.z,
+        cost=state.cost,
+        steps=state.steps,
+        reason=state.reason,
+        converged=state.reason > 0,
+        normal_matrix=state.a,
+    )
 
 
 class Solver:
@@ -234,8 +281,9 @@ class Solver:
 
     name: str
 
-    def minimise(self, residuals: ResidualFunction, z0: Array, *, max_steps: Array,
-                 tolerances: Tolerances) -> SolverOutput:
+    def minimise(
+        self, residuals: ResidualFunction, z0: Array, *, max_steps: Array, tolerances: Tolerances
+    ) -> SolverOutput:
         """Args: the residual function of the unknowns, the start z0, the step limit and
         tolerances (arrays or numbers: traced, so new values do not recompile).
         Returns: the :class:`SolverOutput` at the optimum."""
@@ -250,8 +298,13 @@ class LevenbergMarquardt(Solver):
     name: str = "lm"
 
     def minimise(self, residuals, z0, *, max_steps, tolerances):
-        state = lm_run(residuals, lm_init(residuals, z0, tolerances), until=max_steps, max_steps=max_steps,
-                       tolerances=tolerances)
+        state = lm_run(
+            residuals,
+            lm_init(residuals, z0, tolerances),
+            until=max_steps,
+            max_steps=max_steps,
+            tolerances=tolerances,
+        )
         return lm_output(state)
 
 
@@ -282,6 +335,7 @@ class Optax(Solver):
         if optax.tree_utils.tree_get(transform.init(z0), "value") is not None:
             value_and_grad = optax.value_and_grad_from_state(loss)
         else:
+
             def value_and_grad(z, state):
                 return jax.value_and_grad(loss)(z)
 
@@ -298,15 +352,21 @@ class Optax(Solver):
 
         value0, grad0 = jax.value_and_grad(loss)(z0)
         z, _, steps, value, grad = lax.while_loop(
-            running, step, (z0, transform.init(z0), jnp.asarray(0), value0, jnp.full_like(grad0, jnp.inf)))
+            running, step, (z0, transform.init(z0), jnp.asarray(0), value0, jnp.full_like(grad0, jnp.inf))
+        )
         final = loss(z)
         small = jnp.max(jnp.abs(jax.grad(loss)(z))) <= gtol * jnp.maximum(final, tiny)
-        reason = jnp.where(~jnp.isfinite(final), Status.NONFINITE_RESIDUALS,
-                           jnp.where(small, Status.SMALL_GRADIENT, Status.MAX_STEPS)).astype(jnp.int32)
+        reason = jnp.where(
+            ~jnp.isfinite(final),
+            Status.NONFINITE_RESIDUALS,
+            jnp.where(small, Status.SMALL_GRADIENT, Status.MAX_STEPS),
+        ).astype(jnp.int32)
         return SolverOutput(z=z, cost=final, steps=steps, reason=reason, converged=reason > 0)
 
 
 #: The solvers by name (one instance each, so a name always finds the same compiled fit).
-SOLVERS_BY_NAME = {"lm": LevenbergMarquardt(), "lbfgs": Optax(optax.lbfgs(), "lbfgs"),
-                   "adam": Optax(optax.adam(0.05), "adam")}
-
+SOLVERS_BY_NAME = {
+    "lm": LevenbergMarquardt(),
+    "lbfgs": Optax(optax.lbfgs(), "lbfgs"),
+    "adam": Optax(optax.adam(0.05), "adam"),
+}

@@ -18,8 +18,22 @@ from .mme import read_mme
 from .text import read_csv
 from .trace import Barrier, Channel, Occupant, Restraint, Test, Trace, Vehicle
 
-__all__ = ["UNITS", "Barrier", "Channel", "DataError", "Occupant", "Restraint", "Test", "Trace",
-           "Vehicle", "read_csv", "read_ev5", "read_mme", "read_test", "si_unit"]
+__all__ = [
+    "UNITS",
+    "Barrier",
+    "Channel",
+    "DataError",
+    "Occupant",
+    "Restraint",
+    "Test",
+    "Trace",
+    "Vehicle",
+    "read_csv",
+    "read_ev5",
+    "read_mme",
+    "read_test",
+    "si_unit",
+]
 
 _TEXT_SUFFIXES = (".csv", ".txt", ".tsv", ".dat")
 
@@ -59,8 +73,9 @@ def read_test(path, **options) -> Test:
         if suffix in _TEXT_SUFFIXES:
             return read_csv(p, **options)
         if not zipfile.is_zipfile(p):
-            raise DataError(name, "unknown format: not a folder, .zip, .EV5, .mme or text "
-                                  "(.csv .txt .tsv .dat) file")
+            raise DataError(
+                name, "unknown format: not a folder, .zip, .EV5, .mme or text (.csv .txt .tsv .dat) file"
+            )
         try:
             with zipfile.ZipFile(p) as zf:
                 kinds = _kinds(zf.namelist())
@@ -74,5 +89,4 @@ def read_test(path, **options) -> Test:
         return read_mme(p, **options)
     if not kinds:
         raise DataError(name, "unknown format: no .EV5 or .mme header found")
-    raise DataError(name, "ambiguous: holds both .EV5 and .mme headers; read it with "
-                          "read_ev5 or read_mme")
+    raise DataError(name, "ambiguous: holds both .EV5 and .mme headers; read it with read_ev5 or read_mme")

@@ -22,8 +22,17 @@ from ..units import to_kmh
 from .errors import DataError
 from .trace import Vehicle
 
-__all__ = ["Folder", "Zip", "checked_mass", "checked_speed", "decode", "locate", "plain_vehicle",
-           "text_unit", "to_si"]
+__all__ = [
+    "Folder",
+    "Zip",
+    "checked_mass",
+    "checked_speed",
+    "decode",
+    "locate",
+    "plain_vehicle",
+    "text_unit",
+    "to_si",
+]
 
 DEG = math.pi / 180.0
 
@@ -156,8 +165,21 @@ def _add(quantity: str, unit: str, factor: float, *spellings: str) -> None:
 
 
 _add("acceleration", "m/s^2", _G, "g", "gs", "g's", "g0", "gn", "g_n", "g-force")
-_add("acceleration", "m/s^2", 1.0, "m/s^2", "m/s2", "m/sec^2", "m/sec2", "m*s^-2", "m.s^-2",
-     "ms^-2", "ms-2", "m/s/s", "mps2")
+_add(
+    "acceleration",
+    "m/s^2",
+    1.0,
+    "m/s^2",
+    "m/s2",
+    "m/sec^2",
+    "m/sec2",
+    "m*s^-2",
+    "m.s^-2",
+    "ms^-2",
+    "ms-2",
+    "m/s/s",
+    "mps2",
+)
 _add("acceleration", "m/s^2", 1e-3, "mm/s^2", "mm/s2")
 _add("acceleration", "m/s^2", 0.3048, "ft/s^2", "ft/s2")
 _add("force", "N", 1.0, "n")
@@ -214,8 +236,15 @@ def text_unit(spelling: str) -> tuple[str, str, float]:
     return si_unit(spelling)
 
 
-def to_si(values: np.ndarray, factor: float, fname: str, channel: str, unit: str, si_unit: str,
-          linenos: list[int] | None = None) -> np.ndarray:
+def to_si(
+    values: np.ndarray,
+    factor: float,
+    fname: str,
+    channel: str,
+    unit: str,
+    si_unit: str,
+    linenos: list[int] | None = None,
+) -> np.ndarray:
     """``values`` (as read, in ``unit``) × ``factor``: the conversion to SI of every reader's
     samples, and the check that they stay finite there (a finite 1e308 g is inf in m/s²); a
     sample that does not raises :class:`DataError` naming the file, the channel and its line."""
@@ -224,8 +253,11 @@ def to_si(values: np.ndarray, factor: float, fname: str, channel: str, unit: str
     bad = ~np.isfinite(si)
     if bad.any():
         k = int(np.argmax(bad))
-        raise DataError(fname, f"{channel}: sample {values[k]:g} {unit} is not finite in SI "
-                               f"({si_unit})", None if linenos is None else linenos[k])
+        raise DataError(
+            fname,
+            f"{channel}: sample {values[k]:g} {unit} is not finite in SI ({si_unit})",
+            None if linenos is None else linenos[k],
+        )
     return si
 
 
@@ -237,8 +269,9 @@ def checked_mass(mass_kg: float | None, fname: str, label: str, line: int | None
     :data:`~jaxcrash.limits.MASS_RANGE_KG` (0, negative, 1e300) raises :class:`DataError`."""
     if mass_kg is not None and out_of_range(mass_kg, MASS_RANGE_KG):
         low, high = MASS_RANGE_KG
-        raise DataError(fname, f"{label} = {mass_kg:g} kg is not a vehicle mass (accepted: {low:g} "
-                               f"to {high:g} kg)", line)
+        raise DataError(
+            fname, f"{label} = {mass_kg:g} kg is not a vehicle mass (accepted: {low:g} to {high:g} kg)", line
+        )
     return mass_kg
 
 
@@ -248,27 +281,58 @@ def checked_speed(speed_mps: float | None, fname: str, label: str, line: int | N
     outside :data:`~jaxcrash.limits.SPEED_RANGE_MPS` raises :class:`DataError`."""
     if speed_mps is not None and speed_mps != 0.0 and out_of_range(speed_mps, SPEED_RANGE_MPS):
         low, high = (to_kmh(v) for v in SPEED_RANGE_MPS)
-        raise DataError(fname, f"{label} = {to_kmh(speed_mps):g} km/h is not an impact speed "
-                               f"(accepted: 0 for a vehicle at rest, or {low:g} to {high:g} km/h)", line)
+        raise DataError(
+            fname,
+            f"{label} = {to_kmh(speed_mps):g} km/h is not an impact speed "
+            f"(accepted: 0 for a vehicle at rest, or {low:g} to {high:g} km/h)",
+            line,
+        )
     return speed_mps
 
 
 # --------------------------------------------------------------------------- records
 
 
-def plain_vehicle(number: int, mass_kg: float | None, speed_mps: float | None, *, model: str = "",
-                  body: str = "", vin: str = "", comment: str = "",
-                  fields: tuple[str, ...] = ()) -> Vehicle:
+def plain_vehicle(
+    number: int,
+    mass_kg: float | None,
+    speed_mps: float | None,
+    *,
+    model: str = "",
+    body: str = "",
+    vin: str = "",
+    comment: str = "",
+    fields: tuple[str, ...] = (),
+) -> Vehicle:
     """A :class:`Vehicle` that knows only its number, mass and speed (and a few strings)."""
-    return Vehicle(number=number, make="", model=model, year=None, nhtsa_number="", body=body,
-                   vin=vin, engine="", test_mass_kg=mass_kg, curb_mass_kg=None,
-                   wheelbase_m=None, length_m=None, width_m=None, cg_m=None, speed_mps=speed_mps,
-                   crab_angle_deg=None, pdof_deg=None, vdi="", crush_distance_m=None,
-                   comment=comment, fields=fields)
+    return Vehicle(
+        number=number,
+        make="",
+        model=model,
+        year=None,
+        nhtsa_number="",
+        body=body,
+        vin=vin,
+        engine="",
+        test_mass_kg=mass_kg,
+        curb_mass_kg=None,
+        wheelbase_m=None,
+        length_m=None,
+        width_m=None,
+        cg_m=None,
+        speed_mps=speed_mps,
+        crab_angle_deg=None,
+        pdof_deg=None,
+        vdi="",
+        crush_distance_m=None,
+        comment=comment,
+        fields=fields,
+    )
 
 
-def numeric_table(rows: list[list[str]], linenos: list[int], fname: str,
-                  names: list[str] | None = None) -> np.ndarray:
+def numeric_table(
+    rows: list[list[str]], linenos: list[int], fname: str, names: list[str] | None = None
+) -> np.ndarray:
     """The cells of ``rows`` (one list per data line, found on ``linenos``) as a float64 array.
     An empty, non-numeric, NaN or infinite cell raises :class:`DataError` naming the file, the
     line and, when ``names`` (one per column) are given, the column."""

@@ -80,14 +80,17 @@ UNITS: dict[str, tuple[str, str, float]] = {
 _X_UNITS = {"SEC": 1.0, "S": 1.0, "MSC": 1e-3, "MS": 1e-3}
 
 #: Field counts per section (the trailing free-text field may be missing or followed by `|`).
-_NFIELDS = {"TEST": 20, "VEHICLE": 81, "BARRIER": 5, "OCCUPANT": 44, "RESTRAINT": 7,
-            "INSTRUMENTATION": 20}
+_NFIELDS = {"TEST": 20, "VEHICLE": 81, "BARRIER": 5, "OCCUPANT": 44, "RESTRAINT": 7, "INSTRUMENTATION": 20}
 _SECTIONS = ("EV5", "TEST", "VEHICLE", "BARRIER", "OCCUPANT", "RESTRAINT", "INSTRUMENTATION", "END")
 _MARKER = re.compile(r"^-{3,}\s*([A-Za-z0-9_ ]+?)\s*-{3,}$")
 _NOVALID = re.compile(r"no\s+valid\s+data(?:\s+after\s+([-+]?\d+(?:\.\d*)?)\s*(ms|msec|s)?)?", re.IGNORECASE)
 _MISSING = {"", "NA", "N/A", "UNK", "UN", "NONE", "-"}
-_MONTHS = {m: i for i, m in enumerate(
-    ["JAN", "FEB", "MAR", "APR", "MAY", "JUN", "JUL", "AUG", "SEP", "OCT", "NOV", "DEC"], 1)}
+_MONTHS = {
+    m: i
+    for i, m in enumerate(
+        ["JAN", "FEB", "MAR", "APR", "MAY", "JUN", "JUL", "AUG", "SEP", "OCT", "NOV", "DEC"], 1
+    )
+}
 
 
 def si_unit(code: str) -> tuple[str, str, float]:
@@ -153,13 +156,15 @@ class _Fields:
 
     def mass(self, i: int, name: str) -> float | None:
         """A mass field (kg), checked against the accepted range."""
-        return checked_mass(self.f(i, name), self.fname, f"{self.section}: {name} (field {i + 1})",
-                            self.lineno)
+        return checked_mass(
+            self.f(i, name), self.fname, f"{self.section}: {name} (field {i + 1})", self.lineno
+        )
 
     def speed(self, i: int, name: str) -> float | None:
         """A speed field (km/h in the header, m/s returned), checked against the accepted range."""
-        return checked_speed(self.f(i, name, _KMH), self.fname, f"{self.section}: {name} (field {i + 1})",
-                             self.lineno)
+        return checked_speed(
+            self.f(i, name, _KMH), self.fname, f"{self.section}: {name} (field {i + 1})", self.lineno
+        )
 
     def i(self, i: int, name: str, required: bool = False) -> int | None:
         x = self.f(i, name, required=required)
@@ -262,15 +267,31 @@ def _build_test(text: str, fname: str, stem: str) -> tuple[Test, list[Channel]]:
         raise DataError(fname, f"VEHICLE: {len(sec['VEHICLE'])} records, expected 1 or 2")
     for lineno, line in sec["VEHICLE"]:
         v = _split(fname, lineno, "VEHICLE", line)
-        vehicles.append(Vehicle(
-            number=v.i(0, "VEHNO", required=True), make=v.s(1), model=v.s(2),
-            year=v.i(3, "YEAR"), nhtsa_number=v.s(4), body=v.s(5), vin=v.s(6), engine=v.s(7),
-            test_mass_kg=v.mass(10, "VEHTWT"), curb_mass_kg=v.f(11, "CURBWT"),
-            wheelbase_m=v.f(12, "WHLBAS", 1e-3), length_m=v.f(13, "VEHLEN", 1e-3),
-            width_m=v.f(14, "VEHWID", 1e-3), cg_m=v.f(15, "VEHCG", 1e-3),
-            speed_mps=v.speed(41, "VEHSPD"), crab_angle_deg=v.f(42, "CRBANG"),
-            pdof_deg=v.f(43, "PDOF"), vdi=v.s(53), crush_distance_m=v.f(56, "CRHDST", 1e-3),
-            comment=v.s(80), fields=tuple(x.strip() for x in v.raw)))
+        vehicles.append(
+            Vehicle(
+                number=v.i(0, "VEHNO", required=True),
+                make=v.s(1),
+                model=v.s(2),
+                year=v.i(3, "YEAR"),
+                nhtsa_number=v.s(4),
+                body=v.s(5),
+                vin=v.s(6),
+                engine=v.s(7),
+                test_mass_kg=v.mass(10, "VEHTWT"),
+                curb_mass_kg=v.f(11, "CURBWT"),
+                wheelbase_m=v.f(12, "WHLBAS", 1e-3),
+                length_m=v.f(13, "VEHLEN", 1e-3),
+                width_m=v.f(14, "VEHWID", 1e-3),
+                cg_m=v.f(15, "VEHCG", 1e-3),
+                speed_mps=v.speed(41, "VEHSPD"),
+                crab_angle_deg=v.f(42, "CRBANG"),
+                pdof_deg=v.f(43, "PDOF"),
+                vdi=v.s(53),
+                crush_distance_m=v.f(56, "CRHDST", 1e-3),
+                comment=v.s(80),
+                fields=tuple(x.strip() for x in v.raw),
+            )
+        )
     numbers = [v.number for v in vehicles]
     if len(set(numbers)) != len(numbers):
         raise DataError(fname, f"VEHICLE: duplicate vehicle number {numbers[0]}", sec["VEHICLE"][1][0])
@@ -280,21 +301,40 @@ def _build_test(text: str, fname: str, stem: str) -> tuple[Test, list[Channel]]:
         if len(sec["BARRIER"]) != 1:
             raise DataError(fname, "BARRIER: more than one record", sec["BARRIER"][1][0])
         b = _split(fname, sec["BARRIER"][0][0], "BARRIER", sec["BARRIER"][0][1])
-        barrier = Barrier(rigidity=b.s(0), shape=b.s(1), angle_deg=b.f(2, "BARANG"),
-                          diameter_m=b.f(3, "BARDIA", 1e-3), comment=b.s(4))
+        barrier = Barrier(
+            rigidity=b.s(0),
+            shape=b.s(1),
+            angle_deg=b.f(2, "BARANG"),
+            diameter_m=b.f(3, "BARDIA", 1e-3),
+            comment=b.s(4),
+        )
 
     occupants = []
     for lineno, line in sec.get("OCCUPANT", []):
         raw = line.split("|")
         o = _Fields(fname, lineno, "OCCUPANT", raw)
-        occupants.append(Occupant(vehicle_number=o.i(0, "VEHNO"), location=o.s(1),
-                                  occupant_type=o.s(2), fields=tuple(x.strip() for x in raw)))
+        occupants.append(
+            Occupant(
+                vehicle_number=o.i(0, "VEHNO"),
+                location=o.s(1),
+                occupant_type=o.s(2),
+                fields=tuple(x.strip() for x in raw),
+            )
+        )
     restraints = []
     for lineno, line in sec.get("RESTRAINT", []):
         r = _split(fname, lineno, "RESTRAINT", line)
-        restraints.append(Restraint(vehicle_number=r.i(0, "VEHNO"), occupant_location=r.s(1),
-                                    number=r.i(2, "RSTNO"), restraint_type=r.s(3), mount=r.s(4),
-                                    deployment=r.s(5), comment=r.s(6)))
+        restraints.append(
+            Restraint(
+                vehicle_number=r.i(0, "VEHNO"),
+                occupant_location=r.s(1),
+                number=r.i(2, "RSTNO"),
+                restraint_type=r.s(3),
+                mount=r.s(4),
+                deployment=r.s(5),
+                comment=r.s(6),
+            )
+        )
 
     channels = []
     seen = {}
@@ -302,8 +342,9 @@ def _build_test(text: str, fname: str, stem: str) -> tuple[Test, list[Channel]]:
         c = _split(fname, lineno, "INSTRUMENTATION", line)
         curve = c.i(1, "CURNO", required=True)
         if curve in seen:
-            raise DataError(fname, f"INSTRUMENTATION: curve {curve} listed twice "
-                                   f"(first at line {seen[curve]})", lineno)
+            raise DataError(
+                fname, f"INSTRUMENTATION: curve {curve} listed twice (first at line {seen[curve]})", lineno
+            )
         seen[curve] = lineno
         nfp = c.i(14, "NFP", required=True)
         nlp = c.i(15, "NLP", required=True)
@@ -313,21 +354,51 @@ def _build_test(text: str, fname: str, stem: str) -> tuple[Test, list[Channel]]:
         if nlp < nfp:
             raise c.err(f"NLP {nlp} < NFP {nfp}")
         name = c.s(19)
-        channels.append(Channel(
-            curve=curve, vehicle_number=c.i(0, "VEHNO", required=True), sensor_type=c.s(2),
-            location=c.s(3), attachment=c.s(4), axis=c.s(5), x_unit=c.s(6), y_unit=c.s(7),
-            prefilter_hz=c.f(8, "PREFIL"), initial_velocity_mps=c.f(13, "INIVEL", _KMH),
-            nfp=nfp, nlp=nlp, delt_s=delt, status=c.s(17).upper(), chstat=c.s(18).upper(),
-            name=name, valid_until_s=_valid_until(name), header_line=lineno))
+        channels.append(
+            Channel(
+                curve=curve,
+                vehicle_number=c.i(0, "VEHNO", required=True),
+                sensor_type=c.s(2),
+                location=c.s(3),
+                attachment=c.s(4),
+                axis=c.s(5),
+                x_unit=c.s(6),
+                y_unit=c.s(7),
+                prefilter_hz=c.f(8, "PREFIL"),
+                initial_velocity_mps=c.f(13, "INIVEL", _KMH),
+                nfp=nfp,
+                nlp=nlp,
+                delt_s=delt,
+                status=c.s(17).upper(),
+                chstat=c.s(18).upper(),
+                name=name,
+                valid_until_s=_valid_until(name),
+                header_line=lineno,
+            )
+        )
 
     test = {
-        "test_id": test_id, "version": t.s(0), "title": t.s(1), "objective": t.s(2), "date": _date(t.s(3)),
-        "performer": t.s(4), "contract": t.s(5), "reference": t.s(6), "test_type": t.s(7),
-        "configuration": t.s(8), "closing_speed_mps": t.speed(14, "CLSSPD"),
-        "impact_angle_deg": t.f(15, "IMPANG"), "offset_m": t.f(16, "OFFSET", 1e-3),
-        "impact_point": t.s(17), "total_curves": t.i(18, "TOTCRV"), "comment": t.s(19),
-        "vehicles": tuple(vehicles), "barrier": barrier, "occupants": tuple(occupants),
-        "restraints": tuple(restraints)}
+        "test_id": test_id,
+        "version": t.s(0),
+        "title": t.s(1),
+        "objective": t.s(2),
+        "date": _date(t.s(3)),
+        "performer": t.s(4),
+        "contract": t.s(5),
+        "reference": t.s(6),
+        "test_type": t.s(7),
+        "configuration": t.s(8),
+        "closing_speed_mps": t.speed(14, "CLSSPD"),
+        "impact_angle_deg": t.f(15, "IMPANG"),
+        "offset_m": t.f(16, "OFFSET", 1e-3),
+        "impact_point": t.s(17),
+        "total_curves": t.i(18, "TOTCRV"),
+        "comment": t.s(19),
+        "vehicles": tuple(vehicles),
+        "barrier": barrier,
+        "occupants": tuple(occupants),
+        "restraints": tuple(restraints),
+    }
     return test, channels
 
 
@@ -357,20 +428,26 @@ def _parse_channel(data: bytes, fname: str) -> tuple[np.ndarray, np.ndarray, lis
 
 def _load(src, test: Test, ch: Channel, header_name: str) -> Trace:
     if not ch.installed:
-        raise DataError(header_name, f"curve {ch.curve} ({ch.name}) is not installed (DASTAT=NO)",
-                        ch.header_line)
+        raise DataError(
+            header_name, f"curve {ch.curve} ({ch.name}) is not installed (DASTAT=NO)", ch.header_line
+        )
     if ch.file is None:
-        raise DataError(header_name, f"curve {ch.curve} ({ch.name}) is listed but its channel "
-                                     f"file is absent", ch.header_line)
+        raise DataError(
+            header_name,
+            f"curve {ch.curve} ({ch.name}) is listed but its channel file is absent",
+            ch.header_line,
+        )
     try:
         quantity, unit, factor = si_unit(ch.y_unit)
     except KeyError:
-        raise DataError(header_name, f"curve {ch.curve}: unknown unit YUNITS={ch.y_unit!r}",
-                        ch.header_line) from None
+        raise DataError(
+            header_name, f"curve {ch.curve}: unknown unit YUNITS={ch.y_unit!r}", ch.header_line
+        ) from None
     xfac = _X_UNITS.get(ch.x_unit.strip().upper() or "SEC")
     if xfac is None:
-        raise DataError(header_name, f"curve {ch.curve}: unknown time unit XUNITS={ch.x_unit!r}",
-                        ch.header_line)
+        raise DataError(
+            header_name, f"curve {ch.curve}: unknown time unit XUNITS={ch.x_unit!r}", ch.header_line
+        )
     fname = src.display(ch.file)
     t, y, linenos = _parse_channel(src.read(ch.file), fname)
     t = t * xfac
@@ -386,8 +463,11 @@ def _load(src, test: Test, ch: Channel, header_name: str) -> Trace:
     if off.any():
         k = int(np.argmax(off))
         what = "start time" if k == 0 else "irregular time"
-        raise DataError(fname, f"{what} {t[k]:.7g} s, expected {grid[k]:.7g} s "
-                               f"(NFP={ch.nfp}, DELT={ch.delt_s * 1e6:g} us)", linenos[k])
+        raise DataError(
+            fname,
+            f"{what} {t[k]:.7g} s, expected {grid[k]:.7g} s (NFP={ch.nfp}, DELT={ch.delt_s * 1e6:g} us)",
+            linenos[k],
+        )
     if len(t) != n_expected and not (ch.flagged and len(t) < n_expected):
         raise DataError(fname, f"{len(t)} rows, expected NLP-NFP+1 = {n_expected}")
     valid_until = ch.valid_until_s
@@ -396,13 +476,27 @@ def _load(src, test: Test, ch: Channel, header_name: str) -> Trace:
         valid_until = last if valid_until is None else valid_until
     mass, speed = test.mass_and_speed(ch.vehicle_number)
     return Trace(
-        time_s=t, values=to_si(y, factor, fname, f"curve {ch.curve}", ch.y_unit, unit, linenos),
-        quantity=quantity, unit=unit, test_id=test.test_id,
-        vehicle_number=ch.vehicle_number, vehicle_mass_kg=mass, impact_speed_mps=speed,
-        initial_velocity_mps=ch.initial_velocity_mps, channel=ch.curve, name=ch.name,
-        location=ch.location, attachment=ch.attachment, sensor_type=ch.sensor_type,
-        axis=ch.axis, original_unit=ch.y_unit, sample_rate_hz=ch.sample_rate_hz,
-        status=ch.status, valid_until_s=valid_until, source=ch.file)
+        time_s=t,
+        values=to_si(y, factor, fname, f"curve {ch.curve}", ch.y_unit, unit, linenos),
+        quantity=quantity,
+        unit=unit,
+        test_id=test.test_id,
+        vehicle_number=ch.vehicle_number,
+        vehicle_mass_kg=mass,
+        impact_speed_mps=speed,
+        initial_velocity_mps=ch.initial_velocity_mps,
+        channel=ch.curve,
+        name=ch.name,
+        location=ch.location,
+        attachment=ch.attachment,
+        sensor_type=ch.sensor_type,
+        axis=ch.axis,
+        original_unit=ch.y_unit,
+        sample_rate_hz=ch.sample_rate_hz,
+        status=ch.status,
+        valid_until_s=valid_until,
+        source=ch.file,
+    )
 
 
 # --------------------------------------------------------------------------- entry point

@@ -132,8 +132,7 @@ class _Fields:
         except ValueError:
             if not strict:
                 return None
-            raise DataError(self.fname, f"{self.label(key)} is not a number: {text!r}",
-                            lineno) from None
+            raise DataError(self.fname, f"{self.label(key)} is not a number: {text!r}", lineno) from None
         if not math.isfinite(x):
             if not strict:
                 return None
@@ -147,16 +146,16 @@ class _Fields:
         if x != int(x):
             if not strict:
                 return None
-            raise DataError(self.fname, f"{self.label(key)} is not an integer: {self.s(key)!r}",
-                            self.line(key))
+            raise DataError(
+                self.fname, f"{self.label(key)} is not an integer: {self.s(key)!r}", self.line(key)
+            )
         return int(x)
 
     def missing(self, key: str):
         e = self.entry(key)
         if e is not None:  # present but NOVALUE
             raise DataError(self.fname, f"{self.label(key)} is NOVALUE", e[0])
-        raise DataError(self.fname, f"truncated header: no '{self.label(key)}' line",
-                        self.last_line or None)
+        raise DataError(self.fname, f"truncated header: no '{self.label(key)}' line", self.last_line or None)
 
     def label(self, key: str) -> str:
         for k, _, _, written in self.order:
@@ -285,24 +284,35 @@ def _test_objects(h: _Fields, fname: str, velocity_unit: str) -> list:
     if declared is None:
         declared = max(objects, default=0)
     elif declared < 0:
-        raise DataError(fname, f"Number of test objects is negative: {declared}",
-                        h.line("number of test objects"))
+        raise DataError(
+            fname, f"Number of test objects is negative: {declared}", h.line("number of test objects")
+        )
     for n, entries in sorted(objects.items()):
         if not 1 <= n <= declared:
-            raise DataError(fname, f"test object {n} listed but Number of test objects is "
-                                   f"{declared}", entries[0][1])
+            raise DataError(
+                fname, f"test object {n} listed but Number of test objects is {declared}", entries[0][1]
+            )
     vehicles = []
     for n in range(1, declared + 1):
         if n not in objects:
-            raise DataError(fname, f"truncated header: no fields of test object {n} (Number of "
-                                   f"test objects is {declared})", h.last_line or None)
+            raise DataError(
+                fname,
+                f"truncated header: no fields of test object {n} (Number of test objects is {declared})",
+                h.last_line or None,
+            )
         suffix = f" test object {n}"
-        vehicles.append(plain_vehicle(
-            n, h.physical("mass" + suffix, "mass", "kg"),
-            h.physical("velocity" + suffix, "velocity", velocity_unit),
-            model=h.s("name of" + suffix), body=h.s("class of" + suffix),
-            vin=h.s("ref. number of" + suffix), comment=h.s("type of" + suffix),
-            fields=tuple(f"{w}:{v}" for _, _, v, w in objects[n])))
+        vehicles.append(
+            plain_vehicle(
+                n,
+                h.physical("mass" + suffix, "mass", "kg"),
+                h.physical("velocity" + suffix, "velocity", velocity_unit),
+                model=h.s("name of" + suffix),
+                body=h.s("class of" + suffix),
+                vin=h.s("ref. number of" + suffix),
+                comment=h.s("type of" + suffix),
+                fields=tuple(f"{w}:{v}" for _, _, v, w in objects[n]),
+            )
+        )
     return vehicles
 
 
@@ -317,14 +327,26 @@ def _parse_mme(text: str, fname: str, velocity_unit: str) -> dict:
         closing = moving[0] if len(moving) == 1 else None
     ref = h.s("laboratory test ref. number")
     return {
-        "test_id": int(ref) if ref.isdigit() else None, "version": h.s("version"), "title": h.s("title"),
-        "objective": h.s("regulation"), "date": _date(h.s("date of the test")),
-        "performer": h.s("laboratory name"), "contract": h.s("customer test ref. number"),
-        "reference": ref, "test_type": h.s("type of the test"),
-        "configuration": h.s("subtype of the test"), "closing_speed_mps": closing,
-        "impact_angle_deg": h.f("impact angle", strict=False), "offset_m": None, "impact_point": "",
-        "comment": "; ".join(h.all("comments") + h.all("comment")), "vehicles": tuple(vehicles),
-        "barrier": None, "occupants": (), "restraints": ()}
+        "test_id": int(ref) if ref.isdigit() else None,
+        "version": h.s("version"),
+        "title": h.s("title"),
+        "objective": h.s("regulation"),
+        "date": _date(h.s("date of the test")),
+        "performer": h.s("laboratory name"),
+        "contract": h.s("customer test ref. number"),
+        "reference": ref,
+        "test_type": h.s("type of the test"),
+        "configuration": h.s("subtype of the test"),
+        "closing_speed_mps": closing,
+        "impact_angle_deg": h.f("impact angle", strict=False),
+        "offset_m": None,
+        "impact_point": "",
+        "comment": "; ".join(h.all("comments") + h.all("comment")),
+        "vehicles": tuple(vehicles),
+        "barrier": None,
+        "occupants": (),
+        "restraints": (),
+    }
 
 
 def _parse_chn(text: str, fname: str) -> tuple[list[tuple[int, str, str, int]], int | None]:
@@ -346,8 +368,11 @@ def _parse_chn(text: str, fname: str) -> tuple[list[tuple[int, str, str, int]], 
     declared = h.i("number of channels")
     if declared is not None and declared != len(out):
         what = "truncated channel list: " if declared > len(out) else ""
-        raise DataError(fname, f"{what}Number of channels is {declared} but {len(out)} are listed",
-                        h.last_line if declared > len(out) else h.line("number of channels"))
+        raise DataError(
+            fname,
+            f"{what}Number of channels is {declared} but {len(out)} are listed",
+            h.last_line if declared > len(out) else h.line("number of channels"),
+        )
     return out, declared
 
 
@@ -359,8 +384,13 @@ def _split_code(code: str) -> dict:
     code = code.strip()
     if len(code) < 10:
         return {"obj": "", "location": "", "fine": "", "dimension": "", "direction": ""}
-    return {"obj": code[0], "location": code[2:6], "fine": code[6:-4], "dimension": code[-4:-2],
-                "direction": code[-2]}
+    return {
+        "obj": code[0],
+        "location": code[2:6],
+        "fine": code[6:-4],
+        "dimension": code[-4:-2],
+        "direction": code[-2],
+    }
 
 
 def _channel_meta(h: _Fields, fname: str) -> dict:
@@ -375,11 +405,13 @@ def _channel_meta(h: _Fields, fname: str) -> dict:
     dt = h.f("sampling interval", required=True)
     t0 = h.f("time of first sample", required=True)
     if n < 1:
-        raise DataError(fname, f"Number of samples must be positive, got {n}",
-                        h.line("number of samples"))
+        raise DataError(fname, f"Number of samples must be positive, got {n}", h.line("number of samples"))
     if dt <= 0:
-        raise DataError(fname, f"Sampling interval must be positive, got {h.s('sampling interval')!r}",
-                        h.line("sampling interval"))
+        raise DataError(
+            fname,
+            f"Sampling interval must be positive, got {h.s('sampling interval')!r}",
+            h.line("sampling interval"),
+        )
     return {"n": n, "dt": dt, "t0": t0, "unit": h.s("unit")}
 
 
@@ -396,8 +428,9 @@ def _peek(src: _Source, ref: str) -> _Fields:
     return h
 
 
-def _describe(number: int, code: str, name: str, ref: str | None, chn_line: int | None,
-              h: _Fields | None, fname: str) -> Channel:
+def _describe(
+    number: int, code: str, name: str, ref: str | None, chn_line: int | None, h: _Fields | None, fname: str
+) -> Channel:
     """The Channel record of one listed channel, from the .chn entry and its file's header."""
     meta = None
     status = ""
@@ -421,11 +454,25 @@ def _describe(number: int, code: str, name: str, ref: str | None, chn_line: int 
         nfp = round(meta["t0"] / meta["dt"])
         nlp, dt, unit = nfp + meta["n"] - 1, meta["dt"], meta["unit"]
     return Channel(
-        curve=number, vehicle_number=obj, sensor_type=dimension, location=parts["location"],
-        attachment=parts["fine"], axis=direction, x_unit="s", y_unit=unit,
+        curve=number,
+        vehicle_number=obj,
+        sensor_type=dimension,
+        location=parts["location"],
+        attachment=parts["fine"],
+        axis=direction,
+        x_unit="s",
+        y_unit=unit,
         prefilter_hz=h.f("cut off frequency", strict=False) if h is not None else None,
-        initial_velocity_mps=None, nfp=nfp, nlp=nlp, delt_s=dt, status=status, chstat="",
-        name=name or code, file=ref, header_line=chn_line)
+        initial_velocity_mps=None,
+        nfp=nfp,
+        nlp=nlp,
+        delt_s=dt,
+        status=status,
+        chstat="",
+        name=name or code,
+        file=ref,
+        header_line=chn_line,
+    )
 
 
 def _samples(lines: list[str], start: int | None, fname: str) -> tuple[np.ndarray, list[int]]:
@@ -437,8 +484,9 @@ def _samples(lines: list[str], start: int | None, fname: str) -> tuple[np.ndarra
             if not text:
                 continue
             if len(text.split()) != 1:
-                raise DataError(fname, f"{len(text.split())} values on one line, expected one "
-                                       f"sample per line", idx + 1)
+                raise DataError(
+                    fname, f"{len(text.split())} values on one line, expected one sample per line", idx + 1
+                )
             rows.append(text)
             linenos.append(idx + 1)
     y = numeric_table([[text] for text in rows], linenos, fname)[:, 0] if rows else np.zeros(0)
@@ -447,8 +495,11 @@ def _samples(lines: list[str], start: int | None, fname: str) -> tuple[np.ndarra
 
 def _load(src: _Source, test: Test, ch: Channel, chn_name: str) -> Trace:
     if ch.file is None:
-        raise DataError(chn_name, f"channel {ch.curve} ({ch.name}) is listed but its channel file "
-                                  f"is absent", ch.header_line)
+        raise DataError(
+            chn_name,
+            f"channel {ch.curve} ({ch.name}) is listed but its channel file is absent",
+            ch.header_line,
+        )
     fname = src.display(ch.file)
     data = src.read(ch.file)
     if not data.strip():
@@ -462,21 +513,40 @@ def _load(src: _Source, test: Test, ch: Channel, chn_name: str) -> Trace:
         raise DataError(fname, f"unknown unit {meta['unit']!r}", h.line("unit")) from None
     y, linenos = _samples(lines, start, fname)
     if len(y) != meta["n"]:
-        raise DataError(fname, f"{len(y)} samples, but Number of samples is {meta['n']}",
-                        h.line("number of samples"))
+        raise DataError(
+            fname, f"{len(y)} samples, but Number of samples is {meta['n']}", h.line("number of samples")
+        )
     t = meta["t0"] + meta["dt"] * np.arange(meta["n"], dtype=np.float64)
     if not np.isfinite(t[-1]):
-        raise DataError(fname, f"time of the last sample overflows: Sampling interval {meta['dt']:g} s "
-                               f"x Number of samples {meta['n']}", h.line("sampling interval"))
+        raise DataError(
+            fname,
+            f"time of the last sample overflows: Sampling interval {meta['dt']:g} s "
+            f"x Number of samples {meta['n']}",
+            h.line("sampling interval"),
+        )
     mass, speed = test.mass_and_speed(ch.vehicle_number)
     return Trace(
-        time_s=t, values=to_si(y, factor, fname, f"channel {ch.curve}", meta["unit"], unit, linenos),
-        quantity=quantity, unit=unit, test_id=test.test_id,
-        vehicle_number=ch.vehicle_number, vehicle_mass_kg=mass, impact_speed_mps=speed,
-        initial_velocity_mps=speed if test.vehicle(ch.vehicle_number) is not None else None, channel=ch.curve,
-        name=ch.name, location=ch.location, attachment=ch.attachment, sensor_type=ch.sensor_type,
-        axis=ch.axis, original_unit=meta["unit"], sample_rate_hz=1.0 / meta["dt"],
-        status=ch.status, valid_until_s=None, source=ch.file)
+        time_s=t,
+        values=to_si(y, factor, fname, f"channel {ch.curve}", meta["unit"], unit, linenos),
+        quantity=quantity,
+        unit=unit,
+        test_id=test.test_id,
+        vehicle_number=ch.vehicle_number,
+        vehicle_mass_kg=mass,
+        impact_speed_mps=speed,
+        initial_velocity_mps=speed if test.vehicle(ch.vehicle_number) is not None else None,
+        channel=ch.curve,
+        name=ch.name,
+        location=ch.location,
+        attachment=ch.attachment,
+        sensor_type=ch.sensor_type,
+        axis=ch.axis,
+        original_unit=meta["unit"],
+        sample_rate_hz=1.0 / meta["dt"],
+        status=ch.status,
+        valid_until_s=None,
+        source=ch.file,
+    )
 
 
 # --------------------------------------------------------------------------- entry point
@@ -499,8 +569,7 @@ def read_mme(path, *, velocity_unit: str = "m/s") -> Test:
     except KeyError:
         vq = None
     if vq != "velocity":
-        raise ValueError(f"velocity_unit must be a speed unit such as 'km/h' or 'm/s', "
-                         f"got {velocity_unit!r}")
+        raise ValueError(f"velocity_unit must be a speed unit such as 'km/h' or 'm/s', got {velocity_unit!r}")
     src, header_ref = _open_source(path)
     fname = src.display(header_ref)
     fields_ = _parse_mme(decode(src.read(header_ref)), fname, velocity_unit)
@@ -537,15 +606,21 @@ def read_mme(path, *, velocity_unit: str = "m/s") -> Test:
                 h = _peek(src, ref)
             except DataError:
                 h = _Fields(src.display(ref))
-        ch = _describe(number, code, name, ref, chn_line, h,
-                       src.display(ref) if ref is not None else chn_name)
+        ch = _describe(
+            number, code, name, ref, chn_line, h, src.display(ref) if ref is not None else chn_name
+        )
         channels.append(dataclasses.replace(ch, initial_velocity_mps=speeds.get(ch.vehicle_number)))
     holder: list[Test] = []
 
     def loader(ch: Channel) -> Trace:
         return _load(src, holder[0], ch, chn_name)
 
-    test = Test(**fields_, total_curves=declared if declared is not None else len(channels),
-                channels=tuple(channels), path=str(header_ref), _loader=loader)
+    test = Test(
+        **fields_,
+        total_curves=declared if declared is not None else len(channels),
+        channels=tuple(channels),
+        path=str(header_ref),
+        _loader=loader,
+    )
     holder.append(test)
     return test

@@ -55,9 +55,18 @@ __all__ = ["read_csv"]
 _BRACKET = re.compile(r"^(.*?)\s*[\(\[\{]\s*([^\)\]\}]*?)\s*[\)\]\}]\s*$")
 _TIME_SUFFIX = re.compile(r"^(.*?)[\s_]+(s|sec|ms|msec|us)$", re.IGNORECASE)
 _DECIMAL = re.compile(r"^[+-]?(\d*)(?:\.(\d*))?(?:[eE]([+-]?\d+))?$")
-_SENSOR = {"acceleration": "AC", "force": "FO", "displacement": "DS", "velocity": "VE",
-           "moment": "MO", "angle": "AN", "angular velocity": "AV",
-           "angular acceleration": "AA", "pressure": "PR", "voltage": "VO"}
+_SENSOR = {
+    "acceleration": "AC",
+    "force": "FO",
+    "displacement": "DS",
+    "velocity": "VE",
+    "moment": "MO",
+    "angle": "AN",
+    "angular velocity": "AV",
+    "angular acceleration": "AA",
+    "pressure": "PR",
+    "voltage": "VO",
+}
 #: Relative tolerance on the time step.
 STEP_RTOL = 1e-6
 
@@ -156,8 +165,15 @@ def _user_units(units, names: list[str], fname: str) -> dict[int, str]:
     return {i: u for i, u in enumerate(units) if u is not None}
 
 
-def read_csv(path, *, units=None, time_unit: str | None = None, delimiter: str | None = None,
-             vehicle_mass_kg: float | None = None, impact_speed_mps: float | None = None) -> Test:
+def read_csv(
+    path,
+    *,
+    units=None,
+    time_unit: str | None = None,
+    delimiter: str | None = None,
+    vehicle_mass_kg: float | None = None,
+    impact_speed_mps: float | None = None,
+) -> Test:
     """Read a delimited text time series (time column, then channel columns).
 
     ``units``: a dict (column name or 1-based channel number → unit), a list (one unit per
@@ -215,21 +231,32 @@ def read_csv(path, *, units=None, time_unit: str | None = None, delimiter: str |
         rows = content[1:]
         if rows:
             second = cells_of(rows[0][1])
-            if (len(second) == ncols and not _is_number(second[0])
-                    and all(c == "" or _known_unit(c) for c in second) and any(second)):
+            if (
+                len(second) == ncols
+                and not _is_number(second[0])
+                and all(c == "" or _known_unit(c) for c in second)
+                and any(second)
+            ):
                 header_units = [_normalise_cell(c) or u for c, u in zip(second, header_units)]
                 rows = rows[1:]
     if ncols < 2:
-        raise DataError(fname, f"{ncols} column: need a time column and at least one channel",
-                        header_line or content[0][0])
+        raise DataError(
+            fname,
+            f"{ncols} column: need a time column and at least one channel",
+            header_line or content[0][0],
+        )
     nch = ncols - 1
 
     # units
     given = _user_units(units, names[1:], fname)
     t_unit = time_unit if time_unit is not None else header_units[0]
     if t_unit is None:
-        raise DataError(fname, f"no unit for the time column {names[0]!r}: write it in the header "
-                               f"(e.g. 'time (s)') or pass time_unit=", header_line)
+        raise DataError(
+            fname,
+            f"no unit for the time column {names[0]!r}: write it in the header "
+            f"(e.g. 'time (s)') or pass time_unit=",
+            header_line,
+        )
     try:
         tq, _, t_factor = text_unit(t_unit)
     except KeyError:
@@ -241,8 +268,11 @@ def read_csv(path, *, units=None, time_unit: str | None = None, delimiter: str |
         u = given.get(i, header_units[i + 1])
         col = f"column {i + 2} ({names[i + 1]})"
         if u is None:
-            raise DataError(fname, f"no unit for {col}: write it in the header (e.g. "
-                                   f"'{names[i + 1]} (g)') or pass units=", header_line)
+            raise DataError(
+                fname,
+                f"no unit for {col}: write it in the header (e.g. '{names[i + 1]} (g)') or pass units=",
+                header_line,
+            )
         try:
             ch_units.append((u, *text_unit(u)))
         except KeyError:
@@ -268,8 +298,9 @@ def read_csv(path, *, units=None, time_unit: str | None = None, delimiter: str |
     dt = np.diff(t)
     if (dt <= 0).any():
         k = int(np.argmax(dt <= 0))
-        raise DataError(fname, f"time not increasing: {t[k + 1]:.9g} after {t[k]:.9g} {t_unit}",
-                        linenos[k + 1])
+        raise DataError(
+            fname, f"time not increasing: {t[k + 1]:.9g} after {t[k]:.9g} {t_unit}", linenos[k + 1]
+        )
     step = float((t[-1] - t[0]) / (n - 1))
     res = np.array([_resolution(cells[0]) for cells in table])
     # rounding of the printed times: each is off by up to half its last digit (but a
@@ -279,38 +310,95 @@ def read_csv(path, *, units=None, time_unit: str | None = None, delimiter: str |
     off = np.abs(dt - step) > tol
     if off.any():
         k = int(np.argmax(off))
-        raise DataError(fname, f"irregular time: step {dt[k]:.9g} {t_unit} from {t[k]:.9g} to "
-                               f"{t[k + 1]:.9g}, expected {step:.9g} {t_unit}", linenos[k + 1])
+        raise DataError(
+            fname,
+            f"irregular time: step {dt[k]:.9g} {t_unit} from {t[k]:.9g} to "
+            f"{t[k + 1]:.9g}, expected {step:.9g} {t_unit}",
+            linenos[k + 1],
+        )
 
     t_s = t * t_factor
     step_s = step * t_factor
     nfp = round(t_s[0] / step_s)
     channels = []
     for i, (u, quantity, _, _) in enumerate(ch_units):
-        channels.append(Channel(
-            curve=i + 1, vehicle_number=1, sensor_type=_SENSOR.get(quantity, ""), location="",
-            attachment="", axis="", x_unit=t_unit, y_unit=u, prefilter_hz=None,
-            initial_velocity_mps=speed, nfp=nfp, nlp=nfp + n - 1, delt_s=step_s, status="",
-            chstat="", name=names[i + 1], file=str(p), header_line=header_line))
+        channels.append(
+            Channel(
+                curve=i + 1,
+                vehicle_number=1,
+                sensor_type=_SENSOR.get(quantity, ""),
+                location="",
+                attachment="",
+                axis="",
+                x_unit=t_unit,
+                y_unit=u,
+                prefilter_hz=None,
+                initial_velocity_mps=speed,
+                nfp=nfp,
+                nlp=nfp + n - 1,
+                delt_s=step_s,
+                status="",
+                chstat="",
+                name=names[i + 1],
+                file=str(p),
+                header_line=header_line,
+            )
+        )
     vehicles = (plain_vehicle(1, mass, speed),) if (mass is not None or speed is not None) else ()
 
     def loader(ch: Channel) -> Trace:
         unit, quantity, si, factor = ch_units[ch.curve - 1]
-        values = to_si(arr[:, ch.curve], factor, fname, f"column {ch.curve + 1} ({ch.name})", unit, si,
-                       linenos)
+        values = to_si(
+            arr[:, ch.curve], factor, fname, f"column {ch.curve + 1} ({ch.name})", unit, si, linenos
+        )
         return Trace(
-            time_s=t_s.copy(), values=values, quantity=quantity, unit=si,
-            test_id=None, vehicle_number=1, vehicle_mass_kg=mass, impact_speed_mps=speed,
-            initial_velocity_mps=speed, channel=ch.curve, name=ch.name, location="",
-            attachment="", sensor_type=ch.sensor_type, axis="", original_unit=ch.y_unit,
-            sample_rate_hz=1.0 / step_s, status="", valid_until_s=None, source=str(p))
+            time_s=t_s.copy(),
+            values=values,
+            quantity=quantity,
+            unit=si,
+            test_id=None,
+            vehicle_number=1,
+            vehicle_mass_kg=mass,
+            impact_speed_mps=speed,
+            initial_velocity_mps=speed,
+            channel=ch.curve,
+            name=ch.name,
+            location="",
+            attachment="",
+            sensor_type=ch.sensor_type,
+            axis="",
+            original_unit=ch.y_unit,
+            sample_rate_hz=1.0 / step_s,
+            status="",
+            valid_until_s=None,
+            source=str(p),
+        )
 
     return Test(
-        test_id=None, version="", title=p.stem, objective="", date=None, performer="",
-        contract="", reference=p.name, test_type="", configuration="", closing_speed_mps=speed,
-        impact_angle_deg=None, offset_m=None, impact_point="", total_curves=nch,
-        comment="; ".join(c for c in comments if c), vehicles=vehicles, barrier=None,
-        occupants=(), restraints=(), channels=tuple(channels), path=str(p), _loader=loader)
+        test_id=None,
+        version="",
+        title=p.stem,
+        objective="",
+        date=None,
+        performer="",
+        contract="",
+        reference=p.name,
+        test_type="",
+        configuration="",
+        closing_speed_mps=speed,
+        impact_angle_deg=None,
+        offset_m=None,
+        impact_point="",
+        total_curves=nch,
+        comment="; ".join(c for c in comments if c),
+        vehicles=vehicles,
+        barrier=None,
+        occupants=(),
+        restraints=(),
+        channels=tuple(channels),
+        path=str(p),
+        _loader=loader,
+    )
 
 
 def _normalise_cell(cell: str) -> str | None:

@@ -261,9 +261,15 @@ class Test:
             raise DataError(self.path or "header", "this Test has no data source to load from")
         return self._loader(ch)
 
-    def select(self, *, vehicle: int | None = None, sensor_type: str | None = None,
-               axis: str | None = None, y_unit: str | None = None,
-               available: bool = False) -> tuple[Channel, ...]:
+    def select(
+        self,
+        *,
+        vehicle: int | None = None,
+        sensor_type: str | None = None,
+        axis: str | None = None,
+        y_unit: str | None = None,
+        available: bool = False,
+    ) -> tuple[Channel, ...]:
         """Channels matching all given criteria; ``available`` keeps only those with a file
         and valid data."""
         out = []

@@ -24,6 +24,15 @@ def get(name: str) -> Model:
 
 
 __all__ = [
-    "CHARACTERISTIC_UNITS", "MODELS", "Model", "get",
-    "campbell", "mchenry", "kelvin", "halfsine", "haversine", "triangular", "macmillan",
+    "CHARACTERISTIC_UNITS",
+    "MODELS",
+    "Model",
+    "get",
+    "campbell",
+    "mchenry",
+    "kelvin",
+    "halfsine",
+    "haversine",
+    "triangular",
+    "macmillan",
 ]

@@ -74,9 +74,7 @@ def require_mass(model_name: str, mass: Any) -> Array:
     return jnp.asarray(mass)
 
 
-def extend_beyond_contact(
-    contact: Callable[[Array], Kinematics], t: Array, t_end: Array
-) -> Kinematics:
+def extend_beyond_contact(contact: Callable[[Array], Kinematics], t: Array, t_end: Array) -> Kinematics:
     """Extends an in-contact solution on [0, t_end] to all times.
 
     ``contact(tc)`` gives (x, v, a) for 0 ≤ tc ≤ t_end. Before contact the vehicle approaches

@@ -214,7 +214,10 @@ def identify(t_centroid: ArrayLike, t_dynamic_crush: ArrayLike, mass: ArrayLike)
     """
     ratio = np.asarray(t_centroid) / np.asarray(t_dynamic_crush)
     _check_range(
-        "t_C/t_X", ratio, float(centroid_ratio(math.exp(_LOG_ZETA_LIMIT[1]))), MAX_CENTROID_RATIO,
+        "t_C/t_X",
+        ratio,
+        float(centroid_ratio(math.exp(_LOG_ZETA_LIMIT[1]))),
+        MAX_CENTROID_RATIO,
         f"a Kelvin pulse has 0 < t_C/t_X < 2/π = {MAX_CENTROID_RATIO:.4f} (undamped limit)",
     )
     return identify_traced(t_centroid, t_dynamic_crush, mass)
@@ -250,7 +253,6 @@ def effective_params(first: Params, second: Params) -> Params:
     return Params(k=series_stiffness(first.k, second.k), c=series_stiffness(first.c, second.c))
 
 
-
 #: Kelvin's pulse jumps to its peak at t = 0, so the representative barrier pulse gets a long
 #: contact (110 ms) to keep that peak near 55 g at 56 km/h.
 BARRIER_T_END_S = 0.110
@@ -278,6 +280,7 @@ def initial_params(measured: dict, *, v0: ArrayLike, mass: ArrayLike | None = No
     fallback = _params_from_restitution(eps, measured["t_end"], mass)
     return Params(*(jnp.where(inside, a, b) for a, b in zip(identified, fallback)))
 
+
 #: Units of :func:`extra_quantities`.
 EXTRA_UNITS = {"damping_ratio": "1", "natural_frequency": "Hz"}
 
@@ -285,13 +288,31 @@ EXTRA_UNITS = {"damping_ratio": "1", "natural_frequency": "Hz"}
 def extra_quantities(params: Params, *, v0: ArrayLike, mass: ArrayLike | None = None) -> dict[str, jax.Array]:
     """Damping ratio ζ = c/(2√(km)) and undamped natural frequency f = √(k/m)/(2π) (3.50)."""
     mass = require_mass(NAME, mass)
-    return {"damping_ratio": damping_ratio(params, mass),
-            "natural_frequency": natural_frequency(params, mass)}
+    return {
+        "damping_ratio": damping_ratio(params, mass),
+        "natural_frequency": natural_frequency(params, mass),
+    }
 
 
 __all__ = [
-    "NAME", "NEEDS_MASS", "PARAM_UNITS", "MAX_CENTROID_RATIO", "Params", "response", "characteristics",
-    "damping_ratio", "natural_frequency", "centroid_ratio", "restitution_of", "identify",
-    "identify_traced", "params_from_restitution", "effective_params", "effective_mass", "BOUNDS",
-    "initial_params", "EXTRA_UNITS", "extra_quantities",
+    "NAME",
+    "NEEDS_MASS",
+    "PARAM_UNITS",
+    "MAX_CENTROID_RATIO",
+    "Params",
+    "response",
+    "characteristics",
+    "damping_ratio",
+    "natural_frequency",
+    "centroid_ratio",
+    "restitution_of",
+    "identify",
+    "identify_traced",
+    "params_from_restitution",
+    "effective_params",
+    "effective_mass",
+    "BOUNDS",
+    "initial_params",
+    "EXTRA_UNITS",
+    "extra_quantities",
 ]

@@ -191,6 +191,7 @@ def initial_params(measured: dict, *, v0: ArrayLike, mass: ArrayLike | None = No
     beta = jnp.clip(jnp.nan_to_num(beta, nan=1.5), 1.0 + START_BETA_MARGIN, 0.99 * (2.0 / eps - 1.0))
     return Params(beta=beta, T=T, eps=eps)
 
+
 #: Units of :func:`extra_quantities`.
 EXTRA_UNITS = {"beta0": "1", "K": "N/m", "K_r": "N"}
 

@@ -106,7 +106,11 @@ def response(params: Params, t: ArrayLike, *, v0: ArrayLike, mass: ArrayLike | N
         return (
             jnp.where(loading, crush * jnp.sin(load_phase), residual + spring * jnp.cos(unload_phase)),
             jnp.where(loading, v0 * jnp.cos(load_phase), -spring * omega_unload * jnp.sin(unload_phase)),
-            jnp.where(loading, -v0 * omega_load * jnp.sin(load_phase), -spring * omega_unload**2 * jnp.cos(unload_phase)),
+            jnp.where(
+                loading,
+                -v0 * omega_load * jnp.sin(load_phase),
+                -spring * omega_unload**2 * jnp.cos(unload_phase),
+            ),
         )
 
     return extend_beyond_contact(contact, t, t_end)
@@ -142,4 +146,3 @@ def barrier_params(*, v0: float, mass: float, restitution: float) -> Params:
     residual_fraction = 1.0 - restitution / BARRIER_GAMMA  # C/X
     x0 = dynamic_crush * (1.0 - residual_fraction / BARRIER_BETA)
     return Params(k1=mass * omega_load**2, gamma=BARRIER_GAMMA, beta=BARRIER_BETA, x0=x0)
-

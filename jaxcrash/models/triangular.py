@@ -42,7 +42,9 @@ def _contact(params: Params, v0):
         x_rise = v0 * tc - P * tc**3 / (6.0 * k * T)
         v_rise = v0 - P * tc**2 / (2.0 * k * T)
         a_rise = -P * tc / (k * T)
-        x_fall = v0 * tc - P / (2.0 * (1.0 - k)) * (tc**2 - tc**3 / (3.0 * T) - k * T * tc + (k * T) ** 2 / 3.0)
+        x_fall = v0 * tc - P / (2.0 * (1.0 - k)) * (
+            tc**2 - tc**3 / (3.0 * T) - k * T * tc + (k * T) ** 2 / 3.0
+        )
         v_fall = v0 - P / (T * (1.0 - k)) * (T * tc - 0.5 * tc**2) + P * k * T / (2.0 * (1.0 - k))
         a_fall = -P * (T - tc) / (T * (1.0 - k))
         return (

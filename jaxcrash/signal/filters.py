@@ -63,8 +63,7 @@ def _check_design(cfc, sample_rate_hz, standard: str) -> tuple[float, float]:
         fs = float(sample_rate_hz)
     except (TypeError, jax.errors.ConcretizationTypeError):
         raise ValueError(
-            "sample_rate_hz must be a concrete number (it fixes the filter design), "
-            f"got {sample_rate_hz!r}"
+            f"sample_rate_hz must be a concrete number (it fixes the filter design), got {sample_rate_hz!r}"
         ) from None
     if not (math.isfinite(fs) and fs > 0):
         raise ValueError(f"sample_rate_hz must be a positive finite number, got {sample_rate_hz!r}")
@@ -253,8 +252,7 @@ def remove_bias(t: Array, signal: Array, window: tuple[float, float] = (-0.010, 
     (t,) = as_inexact(t)
     if t.ndim != 1 or x.ndim == 0 or t.shape[0] != x.shape[-1]:
         raise ValueError(
-            f"t must be 1-D with the length of the signal's last axis, got shapes "
-            f"{t.shape} and {x.shape}"
+            f"t must be 1-D with the length of the signal's last axis, got shapes {t.shape} and {x.shape}"
         )
     inside = (t >= t0) & (t < t1)
     count = jnp.sum(inside)
@@ -296,8 +294,7 @@ def resample(
     t, x = as_inexact(t, signal)
     if t.ndim != 1 or x.ndim == 0 or t.shape[0] != x.shape[-1]:
         raise ValueError(
-            f"t must be 1-D with the length of the signal's last axis, got shapes "
-            f"{t.shape} and {x.shape}"
+            f"t must be 1-D with the length of the signal's last axis, got shapes {t.shape} and {x.shape}"
         )
     start = t[0] if t_start is None else jnp.asarray(t_start, t.dtype)
     if n_samples is None:
@@ -324,11 +321,8 @@ def cumulative_integral(t: Array, signal: Array, initial: float | Array = 0.0) -
     t, x, initial = as_inexact(t, signal, initial)
     if t.ndim != 1 or x.ndim == 0 or t.shape[0] != x.shape[-1]:
         raise ValueError(
-            f"t must be 1-D with the length of the signal's last axis, got shapes "
-            f"{t.shape} and {x.shape}"
+            f"t must be 1-D with the length of the signal's last axis, got shapes {t.shape} and {x.shape}"
         )
     increments = 0.5 * jnp.diff(t) * (x[..., 1:] + x[..., :-1])
-    running = jnp.concatenate(
-        [jnp.zeros_like(x[..., :1]), jnp.cumsum(increments, axis=-1)], axis=-1
-    )
+    running = jnp.concatenate([jnp.zeros_like(x[..., :1]), jnp.cumsum(increments, axis=-1)], axis=-1)
     return jnp.asarray(initial)[..., None] + running

@@ -131,8 +131,7 @@ def _prepare(t, reference, comparison, sample_rate_hz) -> tuple[np.ndarray, np.n
         )
     if t.size < _MIN_SAMPLES:
         raise ValueError(f"need at least {_MIN_SAMPLES} samples, got {t.size}")
-    if not (np.all(np.isfinite(t)) and np.all(np.isfinite(reference))
-            and np.all(np.isfinite(comparison))):
+    if not (np.all(np.isfinite(t)) and np.all(np.isfinite(reference)) and np.all(np.isfinite(comparison))):
         raise ValueError("t, reference and comparison must be finite")
     steps = np.diff(t)
     dt = (t[-1] - t[0]) / (t.size - 1)
@@ -142,9 +141,7 @@ def _prepare(t, reference, comparison, sample_rate_hz) -> tuple[np.ndarray, np.n
         return reference, comparison, float(dt)
     rate = float(sample_rate_hz)
     if not (math.isfinite(rate) and rate > 0):
-        raise ValueError(
-            f"sample_rate_hz must be a positive number or None, got {sample_rate_hz!r}"
-        )
+        raise ValueError(f"sample_rate_hz must be a positive number or None, got {sample_rate_hz!r}")
     # Same grid convention as jaxcrash.signal.filters.resample: from t[0], the last grid
     # point not after t[-1] (a relative tolerance keeps t[-1] when it lies on the grid).
     n_new = math.floor((t[-1] - t[0]) * rate * (1 + 1e-9) + 1e-9) + 1
@@ -193,8 +190,9 @@ def _phase_shift(reference: np.ndarray, comparison: np.ndarray) -> tuple[int, fl
     sx, sxx = np.concatenate((zero, np.cumsum(x))), np.concatenate((zero, np.cumsum(x * x)))
     sy, syy = np.concatenate((zero, np.cumsum(y))), np.concatenate((zero, np.cumsum(y * y)))
     # Candidate order 0, +1, −1, +2, −2, …: the order of preference on ties.
-    m = np.concatenate(([0], np.stack([np.arange(1, max_shift + 1),
-                                       -np.arange(1, max_shift + 1)], axis=1).ravel()))
+    m = np.concatenate(
+        ([0], np.stack([np.arange(1, max_shift + 1), -np.arange(1, max_shift + 1)], axis=1).ravel())
+    )
     k = np.abs(m)
     n = n_total - k
     # Overlap: reference [a, a+n), comparison [b, b+n); a = 0, b = m when moved left.
@@ -265,15 +263,15 @@ def _dtw_path(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         lo, hi = int(low[s]), int(high[s]) + 1
         previous2, previous1, current = buffers[(s - 2) % 3], buffers[(s - 1) % 3], buffers[s % 3]
         vertical = previous1[lo:hi]  # (i − 1, j) on s − 1
-        horizontal = previous1[lo + 1:hi + 1]  # (i, j − 1) on s − 1
+        horizontal = previous1[lo + 1 : hi + 1]  # (i, j − 1) on s − 1
         diagonal = previous2[lo:hi]  # (i − 1, j − 1) on s − 2
         side = np.minimum(horizontal, diagonal)
         best = np.minimum(vertical, side)
         # First minimum wins, as numpy.argmin over (vertical, horizontal, diagonal).
         step = np.where(vertical <= side, 0, np.where(horizontal <= diagonal, 1, 2))
-        cost = (x[lo:hi] - y_reversed[n - 1 - s + lo:n - 1 - s + hi]) ** 2  # y[s − i]
+        cost = (x[lo:hi] - y_reversed[n - 1 - s + lo : n - 1 - s + hi]) ** 2  # y[s − i]
         current.fill(np.inf)
-        current[lo + 1:hi + 1] = best + cost
+        current[lo + 1 : hi + 1] = best + cost
         choice[s, : hi - lo] = step
     # Backtracking is inherently sequential: one step per path point (at most 2n − 1).
     di = (1, 0, 1)
@@ -324,7 +322,7 @@ def _smoothed_derivative(y: np.ndarray, dt: float) -> np.ndarray:
     out = np.empty_like(d)
     out[half:-half] = np.convolve(d, np.ones(SLOPE_SMOOTHING) / SLOPE_SMOOTHING, mode="valid")
     out[:half] = np.cumsum(d[: 2 * half - 1])[widths - 1] / widths
-    out[-1:-half - 1:-1] = np.cumsum(d[::-1][: 2 * half - 1])[widths - 1] / widths
+    out[-1 : -half - 1 : -1] = np.cumsum(d[::-1][: 2 * half - 1])[widths - 1] / widths
     return out
 
 
@@ -332,8 +330,7 @@ def _slope(reference_ts: np.ndarray, comparison_ts: np.ndarray, dt: float) -> tu
     """(E_S, ε_slope): ε_slope = Σ|C'_ts − T'_ts| / Σ|T'_ts| on the smoothed derivatives of the
     shifted curves; E_S = 1 for ε_slope = 0, 0 from ε_S = 2 on, ((ε_S − ε_slope)/ε_S)^ks
     between. dt cancels; it only gives the derivatives their units."""
-    error = _relative_l1(_smoothed_derivative(comparison_ts, dt),
-                         _smoothed_derivative(reference_ts, dt))
+    error = _relative_l1(_smoothed_derivative(comparison_ts, dt), _smoothed_derivative(reference_ts, dt))
     if error <= 0.0:
         return 1.0, error
     if error >= SLOPE_MAX_ERROR:
@@ -344,8 +341,9 @@ def _slope(reference_ts: np.ndarray, comparison_ts: np.ndarray, dt: float) -> tu
 # --------------------------------------------------------------------------------------------
 # Overall rating (Clause 6.1)
 # --------------------------------------------------------------------------------------------
-def iso18571_rating(t, reference, comparison, *, sample_rate_hz: float | None = SAMPLE_RATE_HZ
-                    ) -> ISO18571Rating:
+def iso18571_rating(
+    t, reference, comparison, *, sample_rate_hz: float | None = SAMPLE_RATE_HZ
+) -> ISO18571Rating:
     """ISO/TS 18571:2014 rating of ``comparison`` (the model / CAE curve) against
     ``reference`` (the measured test curve) on the common time grid ``t`` (s).
 
@@ -365,8 +363,12 @@ def iso18571_rating(t, reference, comparison, *, sample_rate_hz: float | None = 
     reference_ts, comparison_ts = _shifted(reference, comparison, shift)
     magnitude, magnitude_error = _magnitude(reference_ts, comparison_ts)
     slope, slope_error = _slope(reference_ts, comparison_ts, dt)
-    overall = (WEIGHTS["corridor"] * corridor + WEIGHTS["phase"] * phase
-               + WEIGHTS["magnitude"] * magnitude + WEIGHTS["slope"] * slope)
+    overall = (
+        WEIGHTS["corridor"] * corridor
+        + WEIGHTS["phase"] * phase
+        + WEIGHTS["magnitude"] * magnitude
+        + WEIGHTS["slope"] * slope
+    )
     return ISO18571Rating(
         corridor=corridor,
         phase=phase,

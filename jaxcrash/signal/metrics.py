@@ -109,7 +109,9 @@ def olc(t: Array, v: Array, x: Array, *, v0) -> tuple[Array, Array, Array]:
     return jnp.where(jnp.isnan(t2), jnp.nan, value), t1, t2
 
 
-def pulse_metrics(t: Array, a: Array, *, v0, kinematics_: tuple[Array, Array] | None = None) -> dict[str, Array]:
+def pulse_metrics(
+    t: Array, a: Array, *, v0, kinematics_: tuple[Array, Array] | None = None
+) -> dict[str, Array]:
     """The pulse quantities of :data:`METRIC_UNITS` for acceleration ``a`` (m/s²) sampled at
     increasing times ``t`` (s) and impact speed ``v0`` (m/s, > 0). See the module docstring
     for the definitions. 1-D inputs; ``jax.vmap`` for batches. ``kinematics_``: (v, x) from

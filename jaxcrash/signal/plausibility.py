@@ -46,15 +46,36 @@ INCONSISTENT = ("no_deceleration", "restitution", "delta_v")
 
 #: Metrics that scale with the impact speed: undefined when the speed is inconsistent with
 #: the pulse (v = v0 + ∫a, x = ∫v).
-SPEED_DEPENDENT = frozenset({"t_dynamic_crush", "dynamic_crush", "rebound_velocity", "restitution",
-                             "residual_crush", "centroid_time", "centroid_ratio", "olc",
-                             "t_olc_free_flight", "t_olc_end"})
+SPEED_DEPENDENT = frozenset(
+    {
+        "t_dynamic_crush",
+        "dynamic_crush",
+        "rebound_velocity",
+        "restitution",
+        "residual_crush",
+        "centroid_time",
+        "centroid_ratio",
+        "olc",
+        "t_olc_free_flight",
+        "t_olc_end",
+    }
+)
 #: Metrics of the end of the pulse: undefined when the record ends first.
-END_DEPENDENT = frozenset({"t_end", "rebound_velocity", "delta_v", "restitution", "residual_crush",
-                           "mean_accel"})
+END_DEPENDENT = frozenset(
+    {"t_end", "rebound_velocity", "delta_v", "restitution", "residual_crush", "mean_accel"}
+)
 #: Metrics that need the vehicle to stop (v = 0 at t_X).
-STOP_DEPENDENT = frozenset({"t_dynamic_crush", "dynamic_crush", "rebound_velocity", "restitution",
-                            "residual_crush", "centroid_time", "centroid_ratio"})
+STOP_DEPENDENT = frozenset(
+    {
+        "t_dynamic_crush",
+        "dynamic_crush",
+        "rebound_velocity",
+        "restitution",
+        "residual_crush",
+        "centroid_time",
+        "centroid_ratio",
+    }
+)
 #: Every metric that describes the pulse (all but the plain integral to the record end).
 PULSE_DEPENDENT = frozenset(METRIC_UNITS) - {"delta_v_record_end", "pulse_complete"}
 
@@ -119,44 +140,74 @@ def pulse_check(metrics: dict, *, v0: float, record_end_s: float) -> PulseCheck:
         found.append((rule, "".join(parts), undefined))
 
     if broken["no_deceleration"]:  # everything else would only repeat it
-        finding("no_deceleration", PULSE_DEPENDENT,
-                f"ΔV = {_speed(delta_v)}: the pulse never decelerates the vehicle (|ΔV| under ",
-                f"{MIN_DELTA_V_FRACTION:.0%} of v0 = {_speed(v0)}); the channel's sign or axis is likely ",
-                "wrong, or it is not the vehicle's longitudinal acceleration")
+        finding(
+            "no_deceleration",
+            PULSE_DEPENDENT,
+            f"ΔV = {_speed(delta_v)}: the pulse never decelerates the vehicle (|ΔV| under ",
+            f"{MIN_DELTA_V_FRACTION:.0%} of v0 = {_speed(v0)}); the channel's sign or axis is likely ",
+            "wrong, or it is not the vehicle's longitudinal acceleration",
+        )
         return _check(found)
     if metrics["t_end"] >= record_end_s:
-        finding("record_end", END_DEPENDENT,
-                "the record ends before the pulse does (the velocity still falls at its last sample, ",
-                f"{record_end_s * 1e3:.1f} ms): t_end, ΔV, C and ε are undefined (ΔV to the record end, ",
-                f"{_speed(delta_v)}, is a lower bound)")
+        finding(
+            "record_end",
+            END_DEPENDENT,
+            "the record ends before the pulse does (the velocity still falls at its last sample, ",
+            f"{record_end_s * 1e3:.1f} ms): t_end, ΔV, C and ε are undefined (ΔV to the record end, ",
+            f"{_speed(delta_v)}, is a lower bound)",
+        )
     if math.isnan(metrics["t_dynamic_crush"]):
-        finding("never_stops", STOP_DEPENDENT,
-                f"the velocity never reaches zero (its minimum is {_speed(metrics['rebound_velocity'])} ",
-                f"at {metrics['t_end'] * 1e3:.1f} ms): the vehicle does not stop, so t_X, X, t_C, C and ε ",
-                "are undefined; the impact speed may be too high, or this is not a barrier pulse")
+        finding(
+            "never_stops",
+            STOP_DEPENDENT,
+            f"the velocity never reaches zero (its minimum is {_speed(metrics['rebound_velocity'])} ",
+            f"at {metrics['t_end'] * 1e3:.1f} ms): the vehicle does not stop, so t_X, X, t_C, C and ε ",
+            "are undefined; the impact speed may be too high, or this is not a barrier pulse",
+        )
     if broken["restitution"]:
-        finding("restitution", SPEED_DEPENDENT,
-                f"restitution ε = {eps:.4g} is outside [0, 1] (ΔV = {_speed(delta_v)} against v0 = ",
-                f"{_speed(v0)}): ",
-                "a rebound faster than the impact is impossible; " if eps > 1 else
-                "the vehicle still moves forward after the pulse; ", impact)
+        finding(
+            "restitution",
+            SPEED_DEPENDENT,
+            f"restitution ε = {eps:.4g} is outside [0, 1] (ΔV = {_speed(delta_v)} against v0 = ",
+            f"{_speed(v0)}): ",
+            "a rebound faster than the impact is impossible; "
+            if eps > 1
+            else "the vehicle still moves forward after the pulse; ",
+            impact,
+        )
     elif broken["delta_v"]:  # with ε defined, the same fact as ε > 1
-        finding("delta_v", SPEED_DEPENDENT,
-                f"|ΔV| = {_speed(-delta_v)} exceeds 2·v0 = {_speed(2 * v0)}, more than any rebound ",
-                f"allows: {impact}, or the channel (its unit or range) is")
+        finding(
+            "delta_v",
+            SPEED_DEPENDENT,
+            f"|ΔV| = {_speed(-delta_v)} exceeds 2·v0 = {_speed(2 * v0)}, more than any rebound ",
+            f"allows: {impact}, or the channel (its unit or range) is",
+        )
     if broken["residual_crush"]:
-        finding("residual_crush", frozenset({"residual_crush"}),
-                f"residual crush C = {metrics['residual_crush'] * 1e3:.0f} mm is negative (dynamic crush ",
-                f"X = {metrics['dynamic_crush'] * 1e3:.0f} mm): the vehicle would leave the barrier ",
-                f"longer than it met it; {impact}, or the time zero, or the velocity minimum (at ",
-                f"{metrics['t_end'] * 1e3:.1f} ms) is noise long after the end of contact")
+        finding(
+            "residual_crush",
+            frozenset({"residual_crush"}),
+            f"residual crush C = {metrics['residual_crush'] * 1e3:.0f} mm is negative (dynamic crush ",
+            f"X = {metrics['dynamic_crush'] * 1e3:.0f} mm): the vehicle would leave the barrier ",
+            f"longer than it met it; {impact}, or the time zero, or the velocity minimum (at ",
+            f"{metrics['t_end'] * 1e3:.1f} ms) is noise long after the end of contact",
+        )
     return _check(found)
 
 
 def _check(found) -> PulseCheck:
-    return PulseCheck(findings=tuple(text for _, text, _ in found), rules=tuple(rule for rule, _, _ in found),
-                      undefined=frozenset().union(*(keys for _, _, keys in found)))
+    return PulseCheck(
+        findings=tuple(text for _, text, _ in found),
+        rules=tuple(rule for rule, _, _ in found),
+        undefined=frozenset().union(*(keys for _, _, keys in found)),
+    )
 
 
-__all__ = ["CRUSH_TOLERANCE", "INCONSISTENT", "MIN_DELTA_V_FRACTION", "RESTITUTION_TOLERANCE",
-           "PulseCheck", "pulse_check", "violations"]
+__all__ = [
+    "CRUSH_TOLERANCE",
+    "INCONSISTENT",
+    "MIN_DELTA_V_FRACTION",
+    "RESTITUTION_TOLERANCE",
+    "PulseCheck",
+    "pulse_check",
+    "violations",
+]

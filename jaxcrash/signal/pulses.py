@@ -25,8 +25,7 @@ from .filters import cfc_filter, minimum_samples, remove_bias
 from .metrics import detect_time_zero, kinematics, pulse_metrics
 from .plausibility import PulseCheck, pulse_check
 
-__all__ = ["BarrierForce", "Pulse", "barrier_force", "combine_traces", "condition",
-           "force_crush"]
+__all__ = ["BarrierForce", "Pulse", "barrier_force", "combine_traces", "condition", "force_crush"]
 
 #: Pre-impact window whose mean is removed as the channel's bias, s.
 BIAS_WINDOW = (-0.010, 0.0)
@@ -87,24 +86,36 @@ def combine_traces(traces: Sequence[Trace]) -> Trace:
     first = traces[0]
     for other in traces[1:]:
         if other.vehicle_number != first.vehicle_number:
-            raise DataError(_name(other), f"curve {other.channel} belongs to vehicle "
-                            f"{other.vehicle_number}, curve {first.channel} to vehicle "
-                            f"{first.vehicle_number}: they cannot be combined")
+            raise DataError(
+                _name(other),
+                f"curve {other.channel} belongs to vehicle "
+                f"{other.vehicle_number}, curve {first.channel} to vehicle "
+                f"{first.vehicle_number}: they cannot be combined",
+            )
         if other.quantity != first.quantity:
-            raise DataError(_name(other), f"curve {other.channel} measures {other.quantity}, "
-                            f"curve {first.channel} {first.quantity}: they cannot be combined")
+            raise DataError(
+                _name(other),
+                f"curve {other.channel} measures {other.quantity}, "
+                f"curve {first.channel} {first.quantity}: they cannot be combined",
+            )
     n = min(trace.time_s.size for trace in traces)
     for other in traces[1:]:
         if not np.allclose(other.time_s[:n], first.time_s[:n], rtol=0, atol=1e-9):
-            raise DataError(_name(other), f"curve {other.channel} is not sampled on the clock "
-                            f"of curve {first.channel}; resample before combining")
+            raise DataError(
+                _name(other),
+                f"curve {other.channel} is not sampled on the clock "
+                f"of curve {first.channel}; resample before combining",
+            )
     if len(traces) == 1:
         return first
     values = np.mean([trace.values[:n] for trace in traces], axis=0)
     return dataclasses.replace(
-        first, time_s=first.time_s[:n], values=values,
+        first,
+        time_s=first.time_s[:n],
+        values=values,
         name="mean of " + ", ".join(trace.name or f"curve {trace.channel}" for trace in traces),
-        valid_until_s=None)
+        valid_until_s=None,
+    )
 
 
 def _valid_part(trace: Trace) -> Trace:
@@ -113,8 +124,9 @@ def _valid_part(trace: Trace) -> Trace:
         raise DataError(_name(trace), f"curve {trace.channel} has no valid data")
     if mask.all():
         return trace
-    return dataclasses.replace(trace, time_s=trace.time_s[mask], values=trace.values[mask],
-                               valid_until_s=None)
+    return dataclasses.replace(
+        trace, time_s=trace.time_s[mask], values=trace.values[mask], valid_until_s=None
+    )
 
 
 def _filtered(trace: Trace, values: np.ndarray, cfc: int | None, standard: str) -> np.ndarray:
@@ -125,14 +137,24 @@ def _filtered(trace: Trace, values: np.ndarray, cfc: int | None, standard: str) 
     except ValueError as error:
         raise DataError(_name(trace), str(error)) from None
     if values.size < shortest:
-        raise DataError(_name(trace), f"record too short for CFC {cfc}: {values.size} valid "
-                        f"samples at {trace.sample_rate_hz:g} Hz, need at least {shortest}")
+        raise DataError(
+            _name(trace),
+            f"record too short for CFC {cfc}: {values.size} valid "
+            f"samples at {trace.sample_rate_hz:g} Hz, need at least {shortest}",
+        )
     return np.asarray(cfc_filter(values, trace.sample_rate_hz, cfc, standard=standard))
 
 
-def condition(traces: Trace | Sequence[Trace], *, cfc: int | None = 60, standard: str = "j211",
-              remove_pre_impact_bias: bool = True, time_zero: str = "record",
-              impact_speed_mps: float | None = None, mass_kg: float | None = None) -> Pulse:
+def condition(
+    traces: Trace | Sequence[Trace],
+    *,
+    cfc: int | None = 60,
+    standard: str = "j211",
+    remove_pre_impact_bias: bool = True,
+    time_zero: str = "record",
+    impact_speed_mps: float | None = None,
+    mass_kg: float | None = None,
+) -> Pulse:
     """Conditions one acceleration channel, or the mean of several, into a :class:`Pulse`.
 
     Steps: keep the valid part of each record; combine; remove the mean of the 10 ms before
@@ -146,22 +168,34 @@ def condition(traces: Trace | Sequence[Trace], *, cfc: int | None = 60, standard
     combined = combine_traces(traces)
     name = _name(combined)
     if combined.quantity != "acceleration":
-        raise DataError(name, f"curve {combined.channel} measures {combined.quantity} "
-                        f"({combined.original_unit}), not acceleration")
+        raise DataError(
+            name,
+            f"curve {combined.channel} measures {combined.quantity} "
+            f"({combined.original_unit}), not acceleration",
+        )
     if time_zero not in ("record", "detect"):
         raise ValueError(f"time_zero must be 'record' or 'detect', got {time_zero!r}")
     v0 = impact_speed_mps if impact_speed_mps is not None else combined.impact_speed_mps
     if v0 is None or not v0 > 0:  # a struck vehicle at rest has 0
-        raise DataError(name, f"no positive impact speed for vehicle {combined.vehicle_number} "
-                        f"(got {v0!r}); give it explicitly")
+        raise DataError(
+            name,
+            f"no positive impact speed for vehicle {combined.vehicle_number} "
+            f"(got {v0!r}); give it explicitly",
+        )
     if out_of_range(v0, SPEED_RANGE_MPS):
         low, high = (to_kmh(limit) for limit in SPEED_RANGE_MPS)
-        raise DataError(name, f"impact speed {v0:g} m/s ({to_kmh(v0):g} km/h) is outside the accepted "
-                        f"range, {low:g} to {high:g} km/h")
+        raise DataError(
+            name,
+            f"impact speed {v0:g} m/s ({to_kmh(v0):g} km/h) is outside the accepted "
+            f"range, {low:g} to {high:g} km/h",
+        )
     mass = mass_kg if mass_kg is not None else combined.vehicle_mass_kg
     if mass is not None and out_of_range(mass, MASS_RANGE_KG):
-        raise DataError(name, f"vehicle mass {mass:g} kg is outside the accepted range, "
-                        f"{MASS_RANGE_KG[0]:g} to {MASS_RANGE_KG[1]:g} kg")
+        raise DataError(
+            name,
+            f"vehicle mass {mass:g} kg is outside the accepted range, "
+            f"{MASS_RANGE_KG[0]:g} to {MASS_RANGE_KG[1]:g} kg",
+        )
 
     t = np.asarray(combined.time_s, float)
     raw = np.asarray(combined.values, float)
@@ -182,17 +216,35 @@ def condition(traces: Trace | Sequence[Trace], *, cfc: int | None = 60, standard
     # Finite samples may still overflow here (the bias sum, the filter, the integrals): never
     # pass inf or NaN on as a metric.
     if not (math.isfinite(bias) and np.all(np.isfinite(filtered)) and np.all(np.isfinite(displacement))):
-        raise DataError(name, f"curve {combined.channel}: the conditioned signal overflows (samples up to "
-                        f"{np.max(np.abs(raw)):g} {combined.unit}); check the channel's unit")
-    metrics = {key: (bool(value) if key == "pulse_complete" else float(value))
-               for key, value in pulse_metrics(t, filtered, v0=v0).items()}
+        raise DataError(
+            name,
+            f"curve {combined.channel}: the conditioned signal overflows (samples up to "
+            f"{np.max(np.abs(raw)):g} {combined.unit}); check the channel's unit",
+        )
+    metrics = {
+        key: (bool(value) if key == "pulse_complete" else float(value))
+        for key, value in pulse_metrics(t, filtered, v0=v0).items()
+    }
     return Pulse(
-        test_id=combined.test_id, channels=tuple(trace.channel for trace in traces),
-        names=tuple(trace.name for trace in traces), sources=tuple(trace.source for trace in traces),
-        vehicle_number=combined.vehicle_number, mass_kg=mass, impact_speed_mps=float(v0),
-        sample_rate_hz=combined.sample_rate_hz, cfc=cfc, standard=standard, time_zero_s=shift,
-        bias_mps2=bias, time_s=t, raw_accel_mps2=biased, accel_mps2=filtered,
-        velocity_mps=velocity, displacement_m=displacement, metrics=metrics)
+        test_id=combined.test_id,
+        channels=tuple(trace.channel for trace in traces),
+        names=tuple(trace.name for trace in traces),
+        sources=tuple(trace.source for trace in traces),
+        vehicle_number=combined.vehicle_number,
+        mass_kg=mass,
+        impact_speed_mps=float(v0),
+        sample_rate_hz=combined.sample_rate_hz,
+        cfc=cfc,
+        standard=standard,
+        time_zero_s=shift,
+        bias_mps2=bias,
+        time_s=t,
+        raw_accel_mps2=biased,
+        accel_mps2=filtered,
+        velocity_mps=velocity,
+        displacement_m=displacement,
+        metrics=metrics,
+    )
 
 
 @dataclass(frozen=True)
@@ -231,8 +283,7 @@ class BarrierForce:
 def barrier_force(test: Test, *, cfc: int | None = 60, standard: str = "j211") -> BarrierForce | None:
     """F(t) of a load-cell barrier test, or ``None`` when the test has no barrier force
     channels with data."""
-    cells = [ch for ch in test.select(vehicle=0, axis="XG", available=True)
-             if ch.sensor_type.upper() == "LC"]
+    cells = [ch for ch in test.select(vehicle=0, axis="XG", available=True) if ch.sensor_type.upper() == "LC"]
     traces = [_valid_part(test.trace(ch.curve)) for ch in cells]
     traces = [trace for trace in traces if trace.quantity == "force"]
     if not traces:
@@ -242,17 +293,23 @@ def barrier_force(test: Test, *, cfc: int | None = 60, standard: str = "j211") -
     total = np.zeros(n)
     for trace in traces:
         if not np.allclose(trace.time_s[:n], t, rtol=0, atol=1e-9):
-            raise DataError(_name(trace), f"load cell curve {trace.channel} is not sampled on "
-                            f"the clock of curve {traces[0].channel}")
+            raise DataError(
+                _name(trace),
+                f"load cell curve {trace.channel} is not sampled on the clock of curve {traces[0].channel}",
+            )
         values = np.asarray(trace.values[:n], float)
         if np.any((t >= BIAS_WINDOW[0]) & (t < BIAS_WINDOW[1])):
             values = np.asarray(remove_bias(t, values, BIAS_WINDOW))
         total += values
     filtered = _filtered(traces[0], total, cfc, standard)
     sign = -1.0 if np.sum(filtered[t >= 0.0]) < 0 else 1.0
-    return BarrierForce(time_s=np.asarray(t, float), force_n=sign * filtered,
-                        channels=tuple(trace.channel for trace in traces), cfc=cfc,
-                        recorded_sign=sign)
+    return BarrierForce(
+        time_s=np.asarray(t, float),
+        force_n=sign * filtered,
+        channels=tuple(trace.channel for trace in traces),
+        cfc=cfc,
+        recorded_sign=sign,
+    )
 
 
 def force_crush(pulse: Pulse, barrier: BarrierForce) -> tuple[np.ndarray, np.ndarray]:
