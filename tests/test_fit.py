@@ -119,9 +119,11 @@ def one_line(error) -> str:
 # --------------------------------------------------------------------------- 1. recovery
 
 
-def test_fittable_models_are_those_with_a_start():
-    expected = {name for name, module in jaxcrash.MODELS.items() if hasattr(module, "initial_params")}
-    assert set(fittable_models()) == expected == set(TRUTH)
+def test_fittable_models_are_those_the_registry_declares():
+    assert set(fittable_models()) == jaxcrash.models.FITTABLE == set(TRUTH)
+    for name in fittable_models():
+        module = jaxcrash.MODELS[name]
+        assert set(module.BOUNDS) == set(module.Params._fields) and callable(module.initial_params)
     assert "mchenry" not in fittable_models()
 
 

@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 from cli_contract import run
 
+from jaxcrash import models
 from jaxcrash.models import MODELS
 from jaxcrash.models._protocol import extend_beyond_contact
 from jaxcrash.models._pulse import pulse_characteristics
@@ -80,8 +81,21 @@ DECAY = types.SimpleNamespace(
 
 
 @pytest.fixture
-def registered(monkeypatch):
-    monkeypatch.setitem(MODELS, "decay", DECAY)
+def registered():
+    # The one registry line a new model needs, undone after the test.
+    models.register(DECAY, fittable=True)
+    yield
+    del MODELS["decay"]
+    models.FITTABLE.discard("decay")
+
+
+def test_register_checks_the_protocol():
+    incomplete = types.SimpleNamespace(**{k: v for k, v in vars(DECAY).items() if k != "initial_params"})
+    with pytest.raises(TypeError, match="initial_params"):
+        models.register(incomplete, fittable=True)
+    wrong_bounds = types.SimpleNamespace(**{**vars(DECAY), "BOUNDS": {"P": (0.0, 1.0)}})
+    with pytest.raises(TypeError, match="BOUNDS"):
+        models.register(wrong_bounds, fittable=True)
 
 
 def test_compare_takes_up_a_new_model(capsys, tmp_path, registered):

@@ -22,7 +22,7 @@ import numpy as np
 
 from ..io import Trace
 from ..limits import MASS_RANGE_KG, SPEED_RANGE_MPS, out_of_range
-from ..models import MODELS
+from ..models import fittable_models
 from ..models import get as get_model
 from ..progress import progress_bar
 from ..signal import Pulse, cfc_filter, condition, kinematics, pulse_check, pulse_metrics, violations
@@ -66,7 +66,7 @@ class FitError(ValueError):
 def _check_options(model_name: str, loss: str | Loss, solver: str | Solver):
     """Returns: (the model module, the Loss, the Solver); FitError for an unknown one."""
     model = get_model(model_name)  # ValueError naming the known models
-    if not hasattr(model, "initial_params"):
+    if model_name not in fittable_models():
         fittable = ", ".join(fittable_models())
         raise FitError(
             f"the {model_name} model has no fitting start (initial_params); fittable models: {fittable}"
@@ -85,11 +85,6 @@ def _named(value, base: type, by_name: dict, what: str):
     if isinstance(value, str) and value in by_name:
         return by_name[value]
     raise FitError(f"unknown {what} {value!r}; choose one of {', '.join(by_name)} or pass a {base.__name__}")
-
-
-def fittable_models() -> list[str]:
-    """Names of the models :func:`fit` accepts (those with ``initial_params`` and ``BOUNDS``)."""
-    return [name for name, module in MODELS.items() if hasattr(module, "initial_params")]
 
 
 def _bounds(model_name: str, bounds: Mapping[str, tuple[float, float]] | None):

@@ -67,6 +67,14 @@ class Model(Protocol):
     def barrier_params(self, *, v0: float, mass: float, restitution: float) -> Any: ...
 
 
+class FittableModel(Model, Protocol):
+    """A model the registry declares fittable: the protocol plus its fitting parts."""
+
+    BOUNDS: dict[str, tuple[float, float]]
+
+    def initial_params(self, measured: dict[str, Any], *, v0: Any, mass: Any = None) -> Any: ...
+
+
 def require_mass(model_name: str, mass: Any) -> Array:
     """The mass as an array, or a clear error when a model that needs it did not get it."""
     if mass is None:
