@@ -1,7 +1,7 @@
 """The package's own import graph keeps its layers (docs/ARCHITECTURE.md): models ← io ←
 signal ← fit ← contour ← app, each importing only its own layer and those below, the leaves
-(units, limits, progress, errors, batching) from anywhere; the library never imports the app or matplotlib, and
-``import jaxcrash`` loads neither."""
+(units, limits, progress, errors, batching) from anywhere; the library never imports the app or
+matplotlib, and ``import jaxcrash`` loads neither."""
 
 from __future__ import annotations
 

@@ -53,7 +53,7 @@ MAX_SOLVER_STEPS = 100_000
 class _Parser(argparse.ArgumentParser):
     """Usage errors as one line (the usage itself is on ``--help``), exit status 2."""
 
-    def error(self, message: str):  # type: ignore[override]
+    def error(self, message: str):
         self.exit(
             USAGE_ERROR, f"jaxcrash: error: {self.prog}: {_one_line(message)} (see '{self.prog} --help')\n"
         )
@@ -312,7 +312,7 @@ def _command(target: str) -> Callable[[argparse.Namespace], int]:
     return getattr(importlib.import_module(f".{module}", __package__), name)
 
 
-def _one_line(text: str) -> str:
+def _one_line(text: object) -> str:
     return " ".join(str(text).split())
 
 

@@ -29,6 +29,10 @@ _PATH_MAX = 4096
 _HEADER_SUFFIXES = (".ev5", ".mme")
 
 
+#: Writes one output's bytes to an open binary stream (a PNG, a JSON document).
+Renderer = Callable[[IO[bytes]], object]
+
+
 class OutputPathError(Exception):
     """An output that cannot or must not be written; ``str()`` is ``"<path>: <problem>"``."""
 
@@ -140,7 +144,7 @@ def check_outputs(outputs: Iterable[Output], inputs: Iterable[Input]) -> None:
         seen[target] = output
 
 
-def write_outputs(files: Sequence[tuple[Output, Callable[[IO[bytes]], None]]]) -> None:
+def write_outputs(files: Sequence[tuple[Output, Renderer]]) -> None:
     """Writes each ``(output, render)``: ``render(stream)`` into a temporary file beside the
     target, for all of them, then renames them into place. On any failure no output (and no
     temporary) remains, and the error propagates (an OSError as OutputPathError)."""
@@ -155,7 +159,7 @@ def write_outputs(files: Sequence[tuple[Output, Callable[[IO[bytes]], None]]]) -
             with os.fdopen(descriptor, "wb") as stream:
                 render(stream)
             os.chmod(temporary, _default_file_mode())
-        for current, temporary, target in temporaries:
+        for _, temporary, target in temporaries:
             os.replace(temporary, target)
             placed.append(target)
     except BaseException as error:
@@ -195,10 +199,7 @@ def _finite(value: Any) -> Any:
 
 
 def _remove(path: Path) -> None:
-    try:
-        path.unlink()
-    except FileNotFoundError:
-        pass
+    path.unlink(missing_ok=True)
 
 
 def _default_file_mode() -> int:
@@ -216,20 +217,18 @@ def protected(*inputs: Input) -> list[Input]:
     return [*inputs, Input(data_root(), "the data root (JAXCRASH_DATA)")]
 
 
-def png(figure) -> Callable[[IO[bytes]], None]:
+def png(figure) -> Renderer:
     """A renderer of ``figure`` (matplotlib) as PNG, for :func:`write_outputs`."""
     return lambda stream: figure.savefig(stream, format="png")
 
 
-def json_content(document: dict) -> Callable[[IO[bytes]], None]:
+def json_content(document: dict) -> Renderer:
     """A renderer of ``document`` as strict JSON (:func:`json_text`)."""
     text = json_text(document)
     return lambda stream: stream.write(text.encode("utf-8"))
 
 
-def write_all(
-    files: Sequence[tuple[Output, Callable[[], Callable[[IO[bytes]], None]]]], notice: IO[str]
-) -> None:
+def write_all(files: Sequence[tuple[Output, Callable[[], Renderer]]], notice: IO[str]) -> None:
     """Renders and writes every output at once (none on failure), then says what was written."""
     write_outputs([(output, make()) for output, make in files])
     for output, _ in files:
