@@ -138,7 +138,7 @@ def test_generated_round_trip(spec, suffix):
         assert test == read_test(path, **options(spec), vehicle_mass_kg=1500.0, impact_speed_mps=15.6)
         nch = len(spec["names"])
         assert [ch.curve for ch in test.channels] == list(range(1, nch + 1))
-        assert test.total_curves == nch and test.title == "pulse"
+        assert len(test.channels) == nch and test.title == "pulse"  # a text file declares no count
         assert (test.vehicles[0].test_mass_kg, test.vehicles[0].speed_mps) == (1500.0, 15.6)
         if spec["comments"]:
             assert test.comment.startswith("generated crash pulse; second comment line")

@@ -37,18 +37,19 @@ def test_header_10146(camry):
     assert camry.test_id == 10146
     assert camry.title == "NCAP - 2018 TOYOTA CAMRY LE 4-DOOR SEDAN"
     assert camry.date.isoformat() == "2017-10-03"
-    assert (camry.test_type, camry.configuration) == ("NCA", "VTB")
+    src = camry.source
+    assert (src["test_type"], src["configuration"]) == ("NCA", "VTB")
     assert camry.closing_speed_mps == pytest.approx(57.09 / 3.6)
-    assert camry.impact_angle_deg == 0 and camry.offset_m == 0
-    assert camry.total_curves == 634 and len(camry.channels) == 634
+    assert camry.impact_angle_deg == 0 and src["offset_m"] == 0
+    assert src["total_curves"] == 634 and len(camry.channels) == 634
     (veh,) = camry.vehicles
-    assert veh.number == 1 and veh.year == 2018 and veh.vin == "JTNB11HK8J3028996"
-    assert veh.test_mass_kg == 1719 and veh.curb_mass_kg == 1514
+    assert veh.number == 1 and veh.source["year"] == 2018 and veh.source["vin"] == "JTNB11HK8J3028996"
+    assert veh.test_mass_kg == 1719 and veh.source["curb_mass_kg"] == 1514
     assert veh.speed_mps == pytest.approx(57.09 / 3.6)
     assert (veh.wheelbase_m, veh.length_m, veh.width_m) == pytest.approx((2.825, 4.896, 1.837))
-    assert veh.crush_distance_m == pytest.approx(0.518)
-    assert camry.barrier.rigidity == "R" and camry.barrier.shape == "LCB"
-    assert len(camry.occupants) == 2 and len(camry.restraints) == 6
+    assert veh.source["crush_distance_m"] == pytest.approx(0.518)
+    assert src["barrier"].rigidity == "R" and src["barrier"].shape == "LCB"
+    assert len(src["occupants"]) == 2 and len(src["restraints"]) == 6
     rates = {ch.sample_rate_hz for ch in camry.channels}
     assert all(r == pytest.approx(10_000.0) for r in rates)
     assert sum(ch.file is not None for ch in camry.channels) == 183
@@ -68,7 +69,7 @@ def test_curve_93(camry):
     assert tr.initial_velocity_mps == pytest.approx(57.09 / 3.6)
     assert (tr.location, tr.attachment, tr.axis) == ("NA", "FLLR", "XG")
     assert tr.name == "LEFT REAR SEAT CROSSMEMBER X" and tr.valid_until_s is None
-    assert camry.channel(93).primary and camry.channel(99).redundant
+    assert camry.channel(93).source["chstat"] == "P" and camry.channel(99).source["chstat"] == "R"
 
 
 def test_curve_96_shortened(camry):
@@ -125,7 +126,7 @@ def _moving_average(x, n):
 
 def test_barrier_force_matches_mass_times_acceleration(camry):
     """Sanity: peak of ΣFx over the barrier ≈ m · peak of the mean of curves 93/94 (10 %)."""
-    cells = camry.select(vehicle=0, sensor_type="LC", axis="XG", y_unit="NWT")
+    cells = camry.select(vehicle=0, sensor_type="LC", axis="XG", original_unit="NWT")
     assert len(cells) == 176
     cells = [ch for ch in cells if ch.has_valid_data]  # two cells: "No valid data"
     force = sum(camry.trace(ch.curve).values for ch in cells)
@@ -326,7 +327,7 @@ def test_generated_round_trip(spec, crlf, trailing, blank):
         assert test == read_ev5(header)
         assert test.test_id == spec["test"]
         assert len(test.vehicles) == len(spec["vehicles"])
-        assert (test.barrier is not None) == spec["barrier"]
+        assert (test.source["barrier"] is not None) == spec["barrier"]
         for v, sv in zip(test.vehicles, spec["vehicles"]):
             assert v.test_mass_kg == sv["mass"]
             assert v.speed_mps == pytest.approx(sv["speed_kmh"] * KMH)
@@ -434,7 +435,7 @@ def test_two_vehicles_struck_at_rest_no_barrier(tmp_path):
     spec = make_spec(n_vehicles=2, rate=12_500.0, nfp=-100, barrier=False)
     write_ev5(tmp_path / "gen", spec, crlf=True, trailing=True, blank_lines=True)
     test = read_ev5(tmp_path / "gen")
-    assert test.barrier is None and test.configuration == "VTV"
+    assert test.source["barrier"] is None and test.source["configuration"] == "VTV"
     bullet, struck = test.vehicles
     assert struck.number == 2 and struck.speed_mps == 0.0
     tr = test.trace(2)

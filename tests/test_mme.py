@@ -204,13 +204,13 @@ def test_generated_round_trip(spec, crlf):
         by_zip = read_mme(archive)
         assert test == by_header == by_zip  # file locations are not compared
         assert test.test_id == 4711 and test.title == "Generated frontal test"
-        assert test.date.isoformat() == "2024-03-05" and test.performer == "Generated Lab"
-        assert (test.test_type, test.configuration) == ("Frontal", "FRB")
+        assert test.date.isoformat() == "2024-03-05" and test.source["performer"] == "Generated Lab"
+        assert (test.source["test_type"], test.source["configuration"]) == ("Frontal", "FRB")
         assert test.comment == "first comment"
-        assert test.total_curves == len(spec["channels"]) == len(test.channels)
+        assert test.source["total_curves"] == len(spec["channels"]) == len(test.channels)
         assert len(test.vehicles) == len(spec["objects"])
         for v, o in zip(test.vehicles, spec["objects"]):
-            assert v.number == o["number"] and v.model == o["name"]
+            assert v.number == o["number"] and v.source["model"] == o["name"]
             assert v.test_mass_kg == o["mass"]
             assert v.speed_mps == pytest.approx(o["speed_kmh"] * KMH, rel=1e-12, abs=1e-12)
         assert test.closing_speed_mps == pytest.approx(spec["objects"][0]["speed_kmh"] * KMH)
@@ -218,7 +218,7 @@ def test_generated_round_trip(spec, crlf):
             factor, si, dim = UNITS[c["unit"]]
             ch = test.channel(c["number"])
             assert ch.sample_rate_hz == pytest.approx(c["rate"]) and ch.n_samples == c["n"]
-            assert (ch.y_unit, ch.sensor_type) == (c["unit"], dim)
+            assert (ch.original_unit, ch.sensor_type) == (c["unit"], dim)
             assert (ch.axis, ch.location) == (c["axis"], c["loc"])
             traces = [t.trace(c["number"]) for t in (test, by_header, by_zip)]
             assert traces[0] == traces[1] == traces[2]
@@ -490,7 +490,7 @@ def test_broken_channel_does_not_block_the_others(tmp_path):
     bad.write_text("\n".join(bad.read_text().splitlines()[:4]) + "\n")  # header cut short
     test = read_mme(folder)
     ch = test.channel(2)
-    assert ch.status == "ER" and math.isnan(ch.delt_s)
+    assert ch.status == "ER" and math.isnan(ch.sample_rate_hz)
     assert test.trace(1).channel == 1 and test.trace(3).channel == 3
     with pytest.raises(DataError, match=r"^T0815\.002:4: truncated header: no 'Number of samples' line$"):
         test.trace(2)

@@ -20,7 +20,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from .. import __version__
-from ..io import Test, read_test
+from ..io import Channel, Test, read_test
 from ..signal import BarrierForce, Pulse, force_crush
 from ..units import STANDARD_GRAVITY, from_kmh, to_g, to_kmh
 from .outputs import (
@@ -46,47 +46,63 @@ def _text(value: Any, fmt: str = "{:.1f}") -> str:
 # ----------------------------------------------------------------------------------- info
 
 
+def _barrier(test: Test) -> Any:
+    """The test's barrier record (EV5 BARRIER, in its ``source``), ``None`` where it has none."""
+    return test.source.get("barrier")
+
+
+def _primary(channel: Channel) -> bool:
+    """Whether a channel is its sensor's primary record (EV5 CHSTAT ``P``)."""
+    return str(channel.source.get("chstat", "")).upper() == "P"
+
+
 def info_document(test: Test) -> dict[str, Any]:
-    """The header of ``test`` and its channel table, SI with units in the keys."""
+    """The header of ``test`` and its channel table, SI with units in the keys.
+
+    What only some formats have (performer, test type, barrier, a vehicle's make and model
+    codes, a channel's CHSTAT) comes from the records' ``source`` and is empty or ``None``
+    where the format has none.
+    """
+    source, barrier = test.source, _barrier(test)
     return {
         "jaxcrash_version": __version__,
         "test": test.test_id,
         "title": test.title,
         "date": test.date.isoformat() if test.date else None,
-        "performer": test.performer,
-        "test_type": test.test_type,
-        "configuration": test.configuration,
+        "performer": source.get("performer", ""),
+        "test_type": source.get("test_type", ""),
+        "configuration": source.get("configuration", ""),
         "closing_speed_mps": json_number(test.closing_speed_mps),
         "closing_speed_kmh": json_number(
             None if test.closing_speed_mps is None else to_kmh(test.closing_speed_mps)
         ),
         "impact_angle_deg": json_number(test.impact_angle_deg),
-        "offset_m": json_number(test.offset_m),
-        "total_curves": test.total_curves,
+        "offset_m": json_number(source.get("offset_m")),
+        "total_curves": source.get("total_curves", len(test.channels)),
         "barrier": None
-        if test.barrier is None
+        if barrier is None
         else {
-            "rigidity": test.barrier.rigidity,
-            "shape": test.barrier.shape,
-            "angle_deg": json_number(test.barrier.angle_deg),
-            "comment": test.barrier.comment,
+            "rigidity": barrier.rigidity,
+            "shape": barrier.shape,
+            "angle_deg": json_number(barrier.angle_deg),
+            "comment": barrier.comment,
         },
         "vehicles": [
             {
                 "number": v.number,
-                "year": v.year,
-                "make_code": v.make,
-                "model_code": v.model,
-                "body": v.body,
-                "vin": v.vin,
+                "year": v.source.get("year"),
+                "make_code": v.source.get("make", ""),
+                "model_code": v.source.get("model", ""),
+                "body": v.source.get("body", ""),
+                "vin": v.source.get("vin", ""),
                 "test_mass_kg": json_number(v.test_mass_kg),
-                "curb_mass_kg": json_number(v.curb_mass_kg),
+                "curb_mass_kg": json_number(v.source.get("curb_mass_kg")),
                 "speed_mps": json_number(v.speed_mps),
                 "speed_kmh": json_number(None if v.speed_mps is None else to_kmh(v.speed_mps)),
                 "wheelbase_m": json_number(v.wheelbase_m),
                 "length_m": json_number(v.length_m),
                 "width_m": json_number(v.width_m),
-                "crush_distance_m": json_number(v.crush_distance_m),
+                "crush_distance_m": json_number(v.source.get("crush_distance_m")),
             }
             for v in test.vehicles
         ],
@@ -98,12 +114,12 @@ def info_document(test: Test) -> dict[str, Any]:
                 "location": ch.location,
                 "attachment": ch.attachment,
                 "axis": ch.axis,
-                "unit": ch.y_unit,
+                "unit": ch.original_unit,
                 "sample_rate_hz": ch.sample_rate_hz,
                 "samples": ch.n_samples,
                 "t_start_s": ch.t_start_s,
                 "status": ch.status,
-                "primary": ch.primary,
+                "primary": _primary(ch),
                 "valid_until_s": json_number(ch.valid_until_s),
                 "has_file": ch.file is not None,
                 "name": ch.name,
@@ -116,11 +132,13 @@ def info_document(test: Test) -> dict[str, Any]:
 def info_text(test: Test) -> str:
     """A readable summary of ``test``: test, vehicles (mass, speed), channel table."""
     lines = [f"Test {test.test_id}: {test.title}"]
+    source, barrier = test.source, _barrier(test)
+    test_type, configuration = source.get("test_type", ""), source.get("configuration", "")
     details = [
         test.date.isoformat() if test.date else None,
-        test.performer,
-        f"type {test.test_type}" if test.test_type else None,
-        f"configuration {test.configuration}" if test.configuration else None,
+        source.get("performer", ""),
+        f"type {test_type}" if test_type else None,
+        f"configuration {configuration}" if configuration else None,
     ]
     lines.append("  " + ", ".join(d for d in details if d))
     if test.closing_speed_mps is not None:
@@ -128,14 +146,13 @@ def info_text(test: Test) -> str:
             f"  closing speed {to_kmh(test.closing_speed_mps):.2f} km/h, "
             f"impact angle {_text(test.impact_angle_deg, '{:g}')} deg"
         )
-    if test.barrier is not None:
-        lines.append(
-            f"  barrier: {test.barrier.rigidity} {test.barrier.shape} {test.barrier.comment}".rstrip()
-        )
+    if barrier is not None:
+        lines.append(f"  barrier: {barrier.rigidity} {barrier.shape} {barrier.comment}".rstrip())
     for v in test.vehicles:
         speed = "—" if v.speed_mps is None else f"{to_kmh(v.speed_mps):.2f} km/h"
+        year, make, model, body = (v.source.get(k) for k in ("year", "make", "model", "body"))
         lines.append(
-            f"Vehicle {v.number}: {v.year or ''} make {v.make} model {v.model} {v.body}, "
+            f"Vehicle {v.number}: {year or ''} make {make or ''} model {model or ''} {body or ''}, "
             f"test mass {_text(v.test_mass_kg, '{:.0f}')} kg, speed {speed}"
         )
     with_files = sum(ch.file is not None for ch in test.channels)
@@ -153,7 +170,7 @@ def info_text(test: Test) -> str:
         )
         lines.append(
             f"{ch.curve:>5}  {ch.vehicle_number:>3}  {ch.sensor_type:<6}  {ch.location:<8}  "
-            f"{ch.axis:<4}  {ch.y_unit:<5}  {ch.sample_rate_hz:>7.0f}  {ch.n_samples:>7}  "
+            f"{ch.axis:<4}  {ch.original_unit:<5}  {ch.sample_rate_hz:>7.0f}  {ch.n_samples:>7}  "
             f"{status:<6}  {'yes' if ch.file else 'no':<4}  {ch.name}"
         )
     return "\n".join(lines)
@@ -275,13 +292,25 @@ def pulse_text(pulse: Pulse, barrier: BarrierForce | None = None) -> str:
         ),
         f"  impact speed {to_kmh(pulse.impact_speed_mps):.2f} km/h, mass {_text(pulse.mass_kg, '{:.0f}')} kg",
         f"  peak acceleration   {g('peak_accel'):>8} g    at {cell('t_peak')} ms",
-        f"  delta-V             {kmh('delta_v'):>8} km/h (to t_end; {kmh('delta_v_record_end')} km/h to the record end)",
+        (
+            f"  delta-V             {kmh('delta_v'):>8} km/h "
+            f"(to t_end; {kmh('delta_v_record_end')} km/h to the record end)"
+        ),
         f"  dynamic crush X     {cell('dynamic_crush'):>8} mm   at t_X = {cell('t_dynamic_crush')} ms",
         f"  end of pulse t_end  {cell('t_end'):>8} ms   rebound {kmh('rebound_velocity')} km/h",
-        f"  residual crush C    {cell('residual_crush'):>8} mm   restitution {_text(m['restitution'], '{:.3f}')}",
-        f"  centroid time t_C   {cell('centroid_time'):>8} ms   t_C/t_X = {_text(m['centroid_ratio'], '{:.3f}')}",
+        (
+            f"  residual crush C    {cell('residual_crush'):>8} mm   "
+            f"restitution {_text(m['restitution'], '{:.3f}')}"
+        ),
+        (
+            f"  centroid time t_C   {cell('centroid_time'):>8} ms   "
+            f"t_C/t_X = {_text(m['centroid_ratio'], '{:.3f}')}"
+        ),
         f"  mean acceleration   {g('mean_accel'):>8} g",
-        f"  OLC                 {g('olc'):>8} g    (t1 {cell('t_olc_free_flight')} ms, t2 {cell('t_olc_end')} ms)",
+        (
+            f"  OLC                 {g('olc'):>8} g    "
+            f"(t1 {cell('t_olc_free_flight')} ms, t2 {cell('t_olc_end')} ms)"
+        ),
     ]
     lines += [f"  warning: {finding}" for finding in check.findings]
     if check.undefined:
@@ -304,7 +333,8 @@ def pulse_text(pulse: Pulse, barrier: BarrierForce | None = None) -> str:
                 None if doc["mass_times_peak_accel_n"] is None else doc["mass_times_peak_accel_n"] / 1e3
             )
             lines.append(
-                f"           impulse/mass {over_mass} km/h (vs |ΔV| {_text(-to_kmh(m['delta_v']), '{:.2f}')}), "
+                f"           impulse/mass {over_mass} km/h "
+                f"(vs |ΔV| {_text(-to_kmh(m['delta_v']), '{:.2f}')}), "
                 f"m·|peak a| {force} kN"
             )
     return "\n".join(lines)
@@ -467,7 +497,7 @@ def run_pulse(args: argparse.Namespace) -> int:
         mass_kg=args.mass_kg,
     )
     # The barrier's load cells belong to a barrier test's vehicle; skip them for a struck car.
-    barrier = barrier_force(test, cfc=cfc, standard=args.standard) if test.barrier is not None else None
+    barrier = barrier_force(test, cfc=cfc, standard=args.standard) if _barrier(test) is not None else None
     show(json_text(pulse_document(pulse, barrier)) if args.json else pulse_text(pulse, barrier))
     if plot is not None:
         write_all([(plot, lambda: png(plot_pulse(pulse, barrier)))], sys.stderr if args.json else sys.stdout)

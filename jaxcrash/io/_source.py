@@ -1,17 +1,15 @@
-"""I/O layer: helpers shared by the readers — where the files are (a folder or a .zip read in
-memory, nothing extracted), how their text is decoded, and what a unit spelled in a text file
-means in SI.
+"""I/O layer: what the readers' text means — how it is decoded, what a unit code or a unit
+spelled in a text file means in SI (:data:`UNITS`, :data:`TEXT_UNITS`), how a header's number
+is parsed, and the checks every reader applies to what it read (finite in SI, a plausible mass
+and speed). Where the files are is :mod:`jaxcrash.io.archive`'s business.
 
-Plain Python (no JAX). Every problem raises :class:`~jaxcrash.io.errors.DataError`.
+Plain Python and NumPy (no JAX); imports nothing of the readers. Every problem raises
+:class:`~jaxcrash.io.errors.DataError`.
 """
 
 from __future__ import annotations
 
-import contextlib
 import math
-import zipfile
-from collections.abc import Iterator
-from pathlib import Path
 
 import numpy as np
 
@@ -19,126 +17,24 @@ from ..limits import MASS_RANGE_KG, SPEED_RANGE_MPS, out_of_range
 from ..units import KMH as _KMH
 from ..units import STANDARD_GRAVITY as _G
 from ..units import to_kmh
-from .errors import DataError
-from .trace import Vehicle
+from .errors import DataError, DataKind
 
 __all__ = [
-    "Folder",
-    "Zip",
+    "TEXT_UNITS",
+    "UNITS",
     "checked_mass",
     "checked_speed",
     "decode",
-    "locate",
-    "plain_vehicle",
+    "numeric_table",
+    "parse_integer",
+    "parse_number",
+    "quantity_of",
+    "si_unit",
     "text_unit",
     "to_si",
 ]
 
 DEG = math.pi / 180.0
-
-
-# --------------------------------------------------------------------------- sources
-
-
-def display_name(path: Path) -> str:
-    """A path's name for a message: its base name, shortened in the middle when it is longer
-    than any real file name (a name the file system refuses is still named, on one line)."""
-    name = path.name or str(path)
-    return name if len(name) <= 100 else f"{name[:60]}…{name[-30:]}"
-
-
-def locate(path) -> tuple[Path, str]:
-    """``(path, kind)``, kind ``"dir"``, ``"file"`` or ``"missing"``. Any OSError while looking
-    (a name longer than the file system allows, a parent that cannot be searched) is a
-    :class:`DataError` naming the path: ``Path.is_dir`` lets those through."""
-    p = Path(path)
-    try:
-        if p.is_dir():
-            return p, "dir"
-        if p.is_file():
-            return p, "file"
-    except OSError as exc:
-        raise DataError(display_name(p), f"cannot open: {exc.strerror or exc}") from None
-    return p, "missing"
-
-
-class Folder:
-    """The files directly inside one folder, found by case-insensitive name."""
-
-    def __init__(self, folder: Path):
-        self.folder = folder
-        try:
-            self._names = {p.name.lower(): p for p in folder.iterdir() if p.is_file()}
-        except OSError as exc:
-            raise DataError(folder.name or str(folder), f"cannot list folder: {exc.strerror}") from None
-
-    def find(self, name: str) -> str | None:
-        p = self._names.get(name.lower())
-        return None if p is None else str(p)
-
-    def headers(self, suffix: str) -> list[str]:
-        """The files whose name ends in ``suffix`` (case-insensitive, e.g. ``".ev5"``)."""
-        return sorted(str(p) for n, p in self._names.items() if n.endswith(suffix.lower()))
-
-    def read(self, ref: str) -> bytes:
-        try:
-            return Path(ref).read_bytes()
-        except OSError as exc:
-            raise DataError(Path(ref).name, f"cannot read file: {exc.strerror}") from None
-
-    @contextlib.contextmanager
-    def lines(self, ref: str) -> Iterator[Iterator[bytes]]:
-        """The file's lines (bytes, line ends kept), read lazily: for peeking at a header."""
-        try:
-            with open(ref, "rb") as fh:
-                yield iter(fh)
-        except OSError as exc:
-            raise DataError(Path(ref).name, f"cannot read file: {exc.strerror}") from None
-
-    def display(self, ref: str) -> str:
-        return Path(ref).name
-
-
-class Zip:
-    """The members of a .zip, found by case-insensitive base name (the first one wins)."""
-
-    def __init__(self, path: Path):
-        self.path = path
-        try:
-            with zipfile.ZipFile(path) as zf:
-                members = [i.filename for i in zf.infolist() if not i.is_dir()]
-        except (OSError, zipfile.BadZipFile) as exc:
-            raise DataError(path.name, f"cannot open zip archive: {exc}") from None
-        self._names: dict[str, str] = {}
-        for m in members:
-            self._names.setdefault(m.rsplit("/", 1)[-1].lower(), m)
-
-    def find(self, name: str) -> str | None:
-        m = self._names.get(name.lower())
-        return None if m is None else f"{self.path}!{m}"
-
-    def headers(self, suffix: str) -> list[str]:
-        return sorted(f"{self.path}!{m}" for n, m in self._names.items() if n.endswith(suffix.lower()))
-
-    def read(self, ref: str) -> bytes:
-        member = ref.rsplit("!", 1)[1]
-        try:
-            with zipfile.ZipFile(self.path) as zf:
-                return zf.read(member)
-        except (OSError, KeyError, zipfile.BadZipFile) as exc:
-            raise DataError(self.display(ref), f"cannot read zip member: {exc}") from None
-
-    @contextlib.contextmanager
-    def lines(self, ref: str) -> Iterator[Iterator[bytes]]:
-        member = ref.rsplit("!", 1)[1]
-        try:
-            with zipfile.ZipFile(self.path) as zf, zf.open(member) as fh:
-                yield iter(fh)
-        except (OSError, KeyError, zipfile.BadZipFile) as exc:
-            raise DataError(self.display(ref), f"cannot read zip member: {exc}") from None
-
-    def display(self, ref: str) -> str:
-        return f"{self.path.name}!{ref.rsplit('!', 1)[1].rsplit('/', 1)[-1]}"
 
 
 def decode(data: bytes) -> str:
@@ -151,10 +47,66 @@ def decode(data: bytes) -> str:
 
 # --------------------------------------------------------------------------- units
 
+#: NHTSA YUNITS code → (quantity, SI unit, factor to SI). G'S, NWT, NWM, DPS and MM occur in
+#: test 10146; the others are the NHTSA code list's usual spellings (with a few aliases).
+UNITS: dict[str, tuple[str, str, float]] = {
+    "G'S": ("acceleration", "m/s^2", _G),
+    "G": ("acceleration", "m/s^2", _G),
+    "GS": ("acceleration", "m/s^2", _G),
+    "MS2": ("acceleration", "m/s^2", 1.0),
+    "NWT": ("force", "N", 1.0),
+    "KNT": ("force", "N", 1e3),
+    "KN": ("force", "N", 1e3),
+    "NWM": ("moment", "N*m", 1.0),
+    "MM": ("displacement", "m", 1e-3),
+    "CM": ("displacement", "m", 1e-2),
+    "MET": ("displacement", "m", 1.0),
+    "M": ("displacement", "m", 1.0),
+    "DEG": ("angle", "rad", DEG),
+    "RAD": ("angle", "rad", 1.0),
+    "DPS": ("angular velocity", "rad/s", DEG),
+    "RPS": ("angular velocity", "rad/s", 1.0),
+    "RDS": ("angular velocity", "rad/s", 1.0),
+    "DS2": ("angular acceleration", "rad/s^2", DEG),
+    "DPS2": ("angular acceleration", "rad/s^2", DEG),
+    "RS2": ("angular acceleration", "rad/s^2", 1.0),
+    "RPS2": ("angular acceleration", "rad/s^2", 1.0),
+    "KPH": ("velocity", "m/s", _KMH),
+    "KMH": ("velocity", "m/s", _KMH),
+    "MPS": ("velocity", "m/s", 1.0),
+    "MMS": ("velocity", "m/s", 1e-3),
+    "KPA": ("pressure", "Pa", 1e3),
+    "PA": ("pressure", "Pa", 1.0),
+    "PSI": ("pressure", "Pa", 6894.757293168),
+    "VOL": ("voltage", "V", 1.0),
+    "VLT": ("voltage", "V", 1.0),
+    "V": ("voltage", "V", 1.0),
+    "SEC": ("time", "s", 1.0),
+    "MSC": ("time", "s", 1e-3),
+    "NOU": ("dimensionless", "1", 1.0),
+    "NON": ("dimensionless", "1", 1.0),
+}
+
+
+def si_unit(code: str) -> tuple[str, str, float]:
+    """What an NHTSA YUNITS code means in SI.
+
+    Args:
+        code: the code as written (``"G'S"``, ``"NWT"``; case and surrounding blanks ignored).
+
+    Returns:
+        ``(quantity, SI unit, factor to SI)``.
+
+    Raises:
+        KeyError: an unknown code.
+    """
+    return UNITS[code.strip().upper()]
+
+
 #: Units as written in ISO-MME channel files and text-file headers (matched after
 #: :func:`_normalise`: lower case, no spaces, ``**``/``²`` → ``^``, ``°`` → ``deg``) →
 #: (quantity, SI unit, factor to SI). ``g`` is standard gravity (9.80665 m/s²), never gram;
-#: ``nm`` is newton-metre, never nanometre. The NHTSA codes of :data:`ev5.UNITS` are accepted
+#: ``nm`` is newton-metre, never nanometre. The NHTSA codes of :data:`UNITS` are accepted
 #: too (``G'S``, ``NWT``, ``KPH``, …).
 TEXT_UNITS: dict[str, tuple[str, str, float]] = {}
 
@@ -226,14 +178,39 @@ def _normalise(spelling: str) -> str:
 
 
 def text_unit(spelling: str) -> tuple[str, str, float]:
-    """(quantity, SI unit, factor to SI) of a unit as spelled in a text file; KeyError if
-    unknown. Tries :data:`TEXT_UNITS`, then the NHTSA codes (:func:`ev5.si_unit`)."""
+    """What a unit spelled in a text file (or an ISO-MME channel file) means in SI.
+
+    Args:
+        spelling: the unit as written (``"g"``, ``"m/s**2"``, ``"[kN]"``, ``"G'S"``).
+
+    Returns:
+        ``(quantity, SI unit, factor to SI)``: from :data:`TEXT_UNITS`, else the NHTSA codes
+        (:func:`si_unit`).
+
+    Raises:
+        KeyError: an unknown unit.
+    """
     key = _normalise(spelling)
     if key in TEXT_UNITS:
         return TEXT_UNITS[key]
-    from .ev5 import si_unit  # ev5 imports this module: import late
-
     return si_unit(spelling)
+
+
+def quantity_of(spelling: str, *, nhtsa: bool = False) -> tuple[str, str]:
+    """The SI quantity and unit of a unit as written, ``("", "")`` when it is not known.
+
+    Args:
+        spelling: the unit as written.
+        nhtsa: read it as an NHTSA YUNITS code only (:func:`si_unit`), not a text spelling.
+
+    Returns:
+        ``(quantity, SI unit)``.
+    """
+    try:
+        quantity, unit, _ = si_unit(spelling) if nhtsa else text_unit(spelling)
+    except KeyError:
+        return "", ""
+    return quantity, unit
 
 
 def to_si(
@@ -245,9 +222,24 @@ def to_si(
     si_unit: str,
     linenos: list[int] | None = None,
 ) -> np.ndarray:
-    """``values`` (as read, in ``unit``) × ``factor``: the conversion to SI of every reader's
-    samples, and the check that they stay finite there (a finite 1e308 g is inf in m/s²); a
-    sample that does not raises :class:`DataError` naming the file, the channel and its line."""
+    """The conversion to SI of every reader's samples, checked finite there.
+
+    Args:
+        values: the samples as read, in ``unit``.
+        factor: the factor to SI.
+        fname: the file, for messages.
+        channel: the channel, for messages (``"curve 93"``).
+        unit: the unit as written.
+        si_unit: the SI unit.
+        linenos: each sample's line in the file, if known.
+
+    Returns:
+        ``values * factor``.
+
+    Raises:
+        DataError: a sample not finite in SI (a finite 1e308 g is inf in m/s²), IMPLAUSIBLE,
+            naming the file, the channel and the sample's line.
+    """
     with np.errstate(over="ignore", invalid="ignore"):
         si = values * factor
     bad = ~np.isfinite(si)
@@ -257,6 +249,7 @@ def to_si(
             fname,
             f"{channel}: sample {values[k]:g} {unit} is not finite in SI ({si_unit})",
             None if linenos is None else linenos[k],
+            DataKind.IMPLAUSIBLE,
         )
     return si
 
@@ -264,21 +257,95 @@ def to_si(
 # --------------------------------------------------------------------------- header values
 
 
+def parse_number(text: str, label: str, fname: str, line: int | None) -> float:
+    """A header's number, as written.
+
+    Args:
+        text: the value as written (stripped).
+        label: the field, for messages.
+        fname: the file, for messages.
+        line: its line.
+
+    Returns:
+        The number.
+
+    Raises:
+        DataError: not a number or not finite, MALFORMED.
+    """
+    try:
+        x = float(text)
+    except ValueError:
+        raise DataError(fname, f"{label} is not a number: {text!r}", line, DataKind.MALFORMED) from None
+    if not math.isfinite(x):
+        raise DataError(fname, f"{label} is not finite: {text!r}", line, DataKind.MALFORMED)
+    return x
+
+
+def parse_integer(text: str, label: str, fname: str, line: int | None) -> int:
+    """A header's whole number, as written (``"12"``, ``"12.0"``).
+
+    Args:
+        text: the value as written (stripped).
+        label: the field, for messages.
+        fname: the file, for messages.
+        line: its line.
+
+    Returns:
+        The number.
+
+    Raises:
+        DataError: not a number, not finite or not whole, MALFORMED.
+    """
+    x = parse_number(text, label, fname, line)
+    if x != int(x):
+        raise DataError(fname, f"{label} is not an integer: {text!r}", line, DataKind.MALFORMED)
+    return int(x)
+
+
 def checked_mass(mass_kg: float | None, fname: str, label: str, line: int | None = None) -> float | None:
-    """A vehicle mass from a header (kg): ``None`` (not given) stays ``None``; one outside
-    :data:`~jaxcrash.limits.MASS_RANGE_KG` (0, negative, 1e300) raises :class:`DataError`."""
+    """A vehicle mass from a header, checked against the accepted range.
+
+    Args:
+        mass_kg: the mass (kg), ``None`` when not given.
+        fname: the file, for messages.
+        label: the field, for messages.
+        line: its line, if known.
+
+    Returns:
+        ``mass_kg`` (``None`` stays ``None``).
+
+    Raises:
+        DataError: a mass outside :data:`~jaxcrash.limits.MASS_RANGE_KG` (0, negative, 1e300),
+            IMPLAUSIBLE.
+    """
     if mass_kg is not None and out_of_range(mass_kg, MASS_RANGE_KG):
         low, high = MASS_RANGE_KG
         raise DataError(
-            fname, f"{label} = {mass_kg:g} kg is not a vehicle mass (accepted: {low:g} to {high:g} kg)", line
+            fname,
+            f"{label} = {mass_kg:g} kg is not a vehicle mass (accepted: {low:g} to {high:g} kg)",
+            line,
+            DataKind.IMPLAUSIBLE,
         )
     return mass_kg
 
 
 def checked_speed(speed_mps: float | None, fname: str, label: str, line: int | None = None) -> float | None:
-    """A vehicle's (or the closing) speed from a header (m/s): ``None`` stays ``None`` and 0 is
-    kept (a struck vehicle at rest; the analysis refuses it as an impact speed); any other value
-    outside :data:`~jaxcrash.limits.SPEED_RANGE_MPS` raises :class:`DataError`."""
+    """A vehicle's (or the closing) speed from a header, checked against the accepted range.
+
+    Args:
+        speed_mps: the speed (m/s), ``None`` when not given; 0 is kept (a struck vehicle at
+            rest; the analysis refuses it as an impact speed).
+        fname: the file, for messages.
+        label: the field, for messages.
+        line: its line, if known.
+
+    Returns:
+        ``speed_mps``.
+
+    Raises:
+        DataError: a non-zero speed outside :data:`~jaxcrash.limits.SPEED_RANGE_MPS`,
+            IMPLAUSIBLE.
+    """
     if speed_mps is not None and speed_mps != 0.0 and out_of_range(speed_mps, SPEED_RANGE_MPS):
         low, high = (to_kmh(v) for v in SPEED_RANGE_MPS)
         raise DataError(
@@ -286,56 +353,29 @@ def checked_speed(speed_mps: float | None, fname: str, label: str, line: int | N
             f"{label} = {to_kmh(speed_mps):g} km/h is not an impact speed "
             f"(accepted: 0 for a vehicle at rest, or {low:g} to {high:g} km/h)",
             line,
+            DataKind.IMPLAUSIBLE,
         )
     return speed_mps
-
-
-# --------------------------------------------------------------------------- records
-
-
-def plain_vehicle(
-    number: int,
-    mass_kg: float | None,
-    speed_mps: float | None,
-    *,
-    model: str = "",
-    body: str = "",
-    vin: str = "",
-    comment: str = "",
-    fields: tuple[str, ...] = (),
-) -> Vehicle:
-    """A :class:`Vehicle` that knows only its number, mass and speed (and a few strings)."""
-    return Vehicle(
-        number=number,
-        make="",
-        model=model,
-        year=None,
-        nhtsa_number="",
-        body=body,
-        vin=vin,
-        engine="",
-        test_mass_kg=mass_kg,
-        curb_mass_kg=None,
-        wheelbase_m=None,
-        length_m=None,
-        width_m=None,
-        cg_m=None,
-        speed_mps=speed_mps,
-        crab_angle_deg=None,
-        pdof_deg=None,
-        vdi="",
-        crush_distance_m=None,
-        comment=comment,
-        fields=fields,
-    )
 
 
 def numeric_table(
     rows: list[list[str]], linenos: list[int], fname: str, names: list[str] | None = None
 ) -> np.ndarray:
-    """The cells of ``rows`` (one list per data line, found on ``linenos``) as a float64 array.
-    An empty, non-numeric, NaN or infinite cell raises :class:`DataError` naming the file, the
-    line and, when ``names`` (one per column) are given, the column."""
+    """The cells of a table of samples as a float64 array.
+
+    Args:
+        rows: one list of cells per data line.
+        linenos: the line of each row.
+        fname: the file, for messages.
+        names: one name per column, for messages.
+
+    Returns:
+        The ``(rows, columns)`` array.
+
+    Raises:
+        DataError: an empty, non-numeric, NaN or infinite cell, MALFORMED, naming the file, the
+            line and (with ``names``) the column.
+    """
 
     def column(c: int) -> str:
         return "" if names is None else f" in column {c + 1} ({names[c]})"
@@ -349,12 +389,12 @@ def numeric_table(
                     float(cell)
                 except ValueError:
                     what = "empty sample" if cell == "" else f"non-numeric sample {cell[:40]!r}"
-                    raise DataError(fname, what + column(c), lineno) from None
+                    raise DataError(fname, what + column(c), lineno, DataKind.MALFORMED) from None
         raise  # pragma: no cover - numpy and float() disagree on no cell
     bad = ~np.isfinite(table)
     if bad.any():
         r = int(np.argmax(bad.any(axis=1)))
         c = int(np.argmax(bad[r]))
         what = "NaN" if math.isnan(table[r, c]) else "infinite"
-        raise DataError(fname, f"{what} sample" + column(c), linenos[r])
+        raise DataError(fname, f"{what} sample" + column(c), linenos[r], DataKind.MALFORMED)
     return table

@@ -1,12 +1,28 @@
 """I/O layer: reader for NHTSA's "EV5 ASCII X-Y" crash-test downloads.
 
 ``read_ev5(path)`` takes the download's folder, the ``.zip`` as downloaded (members are read
-in memory, nothing is extracted) or the ``vNNNNN.EV5`` header itself, parses the header
-(sections EV5, TEST, VEHICLE ×1–2, BARRIER (optional), OCCUPANT, RESTRAINT, INSTRUMENTATION,
-END; positional ``|`` fields, NHTSA Test Reference Guide v5 Vol. I) and returns a
-:class:`~jaxcrash.io.trace.Test` whose :meth:`~jaxcrash.io.trace.Test.trace` loads a channel
-file ``vNNNNN.CCC`` (two TAB-separated columns, time [s] and value [YUNITS]) on demand,
-checked and converted to SI. Every problem raises :class:`~jaxcrash.io.errors.DataError`.
+in memory, nothing is extracted) or the ``vNNNNN.EV5`` header itself (all three through
+:func:`~jaxcrash.io.archive.open_archive`), parses the header (sections EV5, TEST, VEHICLE ×1–2,
+BARRIER (optional), OCCUPANT, RESTRAINT, INSTRUMENTATION, END; positional ``|`` fields, NHTSA
+Test Reference Guide v5 Vol. I) and returns a :class:`~jaxcrash.io.trace.Test` whose
+:meth:`~jaxcrash.io.trace.Test.trace` loads a channel file ``vNNNNN.CCC`` (two TAB-separated
+columns, time [s] and value [YUNITS]) on demand, checked and converted to SI. Every problem
+raises :class:`~jaxcrash.io.errors.DataError`.
+
+The common fields come from TEST (TITLE, TSTDAT, TSTCOM, CLSSPD, IMPANG), VEHICLE (VEHNO,
+VEHTWT, VEHSPD, VEHLEN, VEHWID, WHLBAS, VEHCG) and INSTRUMENTATION (CURNO, VEHNO, SENTYP, SENLOC,
+SENATT, AXIS, YUNITS, DELT, NFP, NLP, DASTAT and an INSCOM note "No valid data after NN ms");
+the rest of each record is in its ``source`` (SI where a unit applies):
+
+- ``Test.source``: ``version``, ``objective``, ``performer``, ``contract``, ``reference``,
+  ``test_type``, ``configuration``, ``offset_m``, ``impact_point``, ``total_curves`` (TOTCRV),
+  ``barrier`` (a :class:`Barrier` or ``None``), ``occupants`` and ``restraints`` (tuples of
+  :class:`Occupant`, :class:`Restraint`).
+- ``Vehicle.source``: ``make``, ``model`` (NHTSA codes as written, e.g. ``"16"``), ``year``,
+  ``nhtsa_number``, ``body``, ``vin``, ``engine``, ``curb_mass_kg``, ``crab_angle_deg``,
+  ``pdof_deg``, ``vdi``, ``crush_distance_m``, ``comment``, and ``fields`` (all fields raw).
+- ``Channel.source``: ``nfp``, ``nlp``, ``delt_s``, ``x_unit``, ``prefilter_hz``,
+  ``initial_velocity_mps`` (INIVEL) and ``chstat`` (``P`` primary, ``R`` redundant).
 """
 
 from __future__ import annotations
@@ -15,67 +31,31 @@ import dataclasses
 import datetime as _dt
 import math
 import re
-import zipfile
+from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
 from ..units import KMH as _KMH
-from ..units import STANDARD_GRAVITY as _G
 from ._source import (
-    Folder,
-    Zip,
+    UNITS,
     checked_mass,
     checked_speed,
-    locate,
     numeric_table,
+    parse_integer,
+    parse_number,
+    quantity_of,
+    si_unit,
     to_si,
 )
-from .errors import DataError
-from .trace import Barrier, Channel, Occupant, Restraint, Test, Trace, Vehicle
+from .archive import Archive, Layout, open_archive
+from .errors import DataError, DataKind
+from .trace import Channel, Source, Test, Trace, Vehicle, make_trace
 
-__all__ = ["UNITS", "read_ev5", "si_unit"]
+__all__ = ["LAYOUT", "UNITS", "Barrier", "Occupant", "Restraint", "read_ev5", "si_unit"]
 
-_DEG = math.pi / 180.0
-
-#: NHTSA YUNITS code → (quantity, SI unit, factor to SI). G'S, NWT, NWM, DPS and MM occur in
-#: test 10146; the others are the NHTSA code list's usual spellings (with a few aliases).
-UNITS: dict[str, tuple[str, str, float]] = {
-    "G'S": ("acceleration", "m/s^2", _G),
-    "G": ("acceleration", "m/s^2", _G),
-    "GS": ("acceleration", "m/s^2", _G),
-    "MS2": ("acceleration", "m/s^2", 1.0),
-    "NWT": ("force", "N", 1.0),
-    "KNT": ("force", "N", 1e3),
-    "KN": ("force", "N", 1e3),
-    "NWM": ("moment", "N*m", 1.0),
-    "MM": ("displacement", "m", 1e-3),
-    "CM": ("displacement", "m", 1e-2),
-    "MET": ("displacement", "m", 1.0),
-    "M": ("displacement", "m", 1.0),
-    "DEG": ("angle", "rad", _DEG),
-    "RAD": ("angle", "rad", 1.0),
-    "DPS": ("angular velocity", "rad/s", _DEG),
-    "RPS": ("angular velocity", "rad/s", 1.0),
-    "RDS": ("angular velocity", "rad/s", 1.0),
-    "DS2": ("angular acceleration", "rad/s^2", _DEG),
-    "DPS2": ("angular acceleration", "rad/s^2", _DEG),
-    "RS2": ("angular acceleration", "rad/s^2", 1.0),
-    "RPS2": ("angular acceleration", "rad/s^2", 1.0),
-    "KPH": ("velocity", "m/s", _KMH),
-    "KMH": ("velocity", "m/s", _KMH),
-    "MPS": ("velocity", "m/s", 1.0),
-    "MMS": ("velocity", "m/s", 1e-3),
-    "KPA": ("pressure", "Pa", 1e3),
-    "PA": ("pressure", "Pa", 1.0),
-    "PSI": ("pressure", "Pa", 6894.757293168),
-    "VOL": ("voltage", "V", 1.0),
-    "VLT": ("voltage", "V", 1.0),
-    "V": ("voltage", "V", 1.0),
-    "SEC": ("time", "s", 1.0),
-    "MSC": ("time", "s", 1e-3),
-    "NOU": ("dimensionless", "1", 1.0),
-    "NON": ("dimensionless", "1", 1.0),
-}
+#: An EV5 download: one ``.EV5`` header beside its channel files.
+LAYOUT = Layout(suffixes=(".ev5",), what="an EV5 header (.EV5)", header=".EV5 header", headers=".EV5 headers")
 
 _X_UNITS = {"SEC": 1.0, "S": 1.0, "MSC": 1e-3, "MS": 1e-3}
 
@@ -93,98 +73,105 @@ _MONTHS = {
 }
 
 
-def si_unit(code: str) -> tuple[str, str, float]:
-    """(quantity, SI unit, factor) of a YUNITS code; KeyError if unknown."""
-    return UNITS[code.strip().upper()]
+# --------------------------------------------------------------------------- EV5 records
 
 
-# --------------------------------------------------------------------------- sources
+@dataclass(frozen=True)
+class Barrier:
+    """The BARRIER record (in ``Test.source["barrier"]``): rigidity (``R`` rigid / ``D``
+    deformable), shape code, angle (deg), diameter (m, pole barriers) and comment."""
+
+    rigidity: str
+    shape: str
+    angle_deg: float | None
+    diameter_m: float | None
+    comment: str
 
 
-# Folder and Zip live in _source.py, shared with the other readers.
+@dataclass(frozen=True)
+class Occupant:
+    """An OCCUPANT record (in ``Test.source["occupants"]``): the first fields decoded, all
+    fields kept raw in ``fields``."""
+
+    vehicle_number: int | None
+    location: str
+    occupant_type: str
+    fields: tuple[str, ...] = field(repr=False, default=())
 
 
-def _open_source(path) -> tuple[Folder | Zip, str]:
-    p, kind = locate(path)
-    if kind == "dir":
-        src = Folder(p)
-    elif kind == "file" and zipfile.is_zipfile(p):
-        src = Zip(p)
-    elif kind == "file":
-        if p.suffix.lower() != ".ev5":
-            raise DataError(p.name, "not an EV5 header (.EV5), a folder or a .zip")
-        return Folder(p.parent), str(p)
-    else:
-        raise DataError(p.name or str(p), "no such file or folder")
-    hdrs = src.headers(".ev5")
-    if not hdrs:
-        raise DataError(p.name, "no .EV5 header found")
-    if len(hdrs) > 1:
-        names = ", ".join(src.display(h) for h in hdrs)
-        raise DataError(p.name, f"several .EV5 headers ({names}); pass the one to read")
-    return src, hdrs[0]
+@dataclass(frozen=True)
+class Restraint:
+    """A RESTRAINT record (in ``Test.source["restraints"]``): VEHNO, OCCLOC, RSTNO, RSTTYP,
+    RSTMNT, DEPLOY, RSTCOM."""
+
+    vehicle_number: int | None
+    occupant_location: str
+    number: int | None
+    restraint_type: str
+    mount: str
+    deployment: str
+    comment: str
 
 
 # --------------------------------------------------------------------------- header
 
 
-class _Fields:
-    """Positional fields of one header record, with converters that raise DataError."""
+class _Record:
+    """The positional ``|`` fields of one header record, with converters that raise DataError."""
 
     def __init__(self, fname: str, lineno: int, section: str, raw: list[str]):
         self.fname, self.lineno, self.section, self.raw = fname, lineno, section, raw
 
-    def err(self, problem: str) -> DataError:
-        return DataError(self.fname, f"{self.section}: {problem}", self.lineno)
+    def err(self, problem: str, kind: DataKind = DataKind.MALFORMED) -> DataError:
+        return DataError(self.fname, f"{self.section}: {problem}", self.lineno, kind)
 
     def s(self, i: int) -> str:
         return self.raw[i].strip() if i < len(self.raw) else ""
 
-    def f(self, i: int, name: str, scale: float = 1.0, required: bool = False) -> float | None:
+    def label(self, i: int, name: str) -> str:
+        return f"{self.section}: {name} (field {i + 1})"
+
+    def f(self, i: int, name: str, scale: float = 1.0) -> float | None:
+        """A number field (times ``scale``), ``None`` when left blank or NA."""
+        if self.s(i).upper() in _MISSING:
+            return None
+        return self.need(i, name, scale)
+
+    def need(self, i: int, name: str, scale: float = 1.0) -> float:
+        """A required number field (times ``scale``)."""
         text = self.s(i)
         if text.upper() in _MISSING:
-            if required:
-                raise self.err(f"{name} (field {i + 1}) is missing")
-            return None
-        try:
-            x = float(text)
-        except ValueError:
-            raise self.err(f"{name} (field {i + 1}) is not a number: {text!r}") from None
-        if not math.isfinite(x):
-            raise self.err(f"{name} (field {i + 1}) is not finite: {text!r}")
-        return x * scale
+            raise self.err(f"{name} (field {i + 1}) is missing", DataKind.MISSING)
+        return parse_number(text, self.label(i, name), self.fname, self.lineno) * scale
 
     def mass(self, i: int, name: str) -> float | None:
         """A mass field (kg), checked against the accepted range."""
-        return checked_mass(
-            self.f(i, name), self.fname, f"{self.section}: {name} (field {i + 1})", self.lineno
-        )
+        return checked_mass(self.f(i, name), self.fname, self.label(i, name), self.lineno)
 
     def speed(self, i: int, name: str) -> float | None:
         """A speed field (km/h in the header, m/s returned), checked against the accepted range."""
-        return checked_speed(
-            self.f(i, name, _KMH), self.fname, f"{self.section}: {name} (field {i + 1})", self.lineno
-        )
+        return checked_speed(self.f(i, name, _KMH), self.fname, self.label(i, name), self.lineno)
 
-    def i(self, i: int, name: str, required: bool = False) -> int | None:
-        x = self.f(i, name, required=required)
-        if x is None:
+    def i(self, i: int, name: str) -> int | None:
+        if self.s(i).upper() in _MISSING:
             return None
-        if x != int(x):
-            raise self.err(f"{name} (field {i + 1}) is not an integer: {self.s(i)!r}")
-        return int(x)
+        return parse_integer(self.s(i), self.label(i, name), self.fname, self.lineno)
+
+    def need_i(self, i: int, name: str) -> int:
+        """A required integer field."""
+        if self.s(i).upper() in _MISSING:
+            raise self.err(f"{name} (field {i + 1}) is missing", DataKind.MISSING)
+        return parse_integer(self.s(i), self.label(i, name), self.fname, self.lineno)
 
 
-def _split(fname: str, lineno: int, section: str, line: str) -> _Fields:
+def _split(fname: str, lineno: int, section: str, line: str) -> _Record:
     raw = line.split("|")
     n = _NFIELDS[section]
     while len(raw) > n and raw[-1].strip() == "":
         raw.pop()  # trailing '|'
-    if len(raw) > n:
-        raise DataError(fname, f"{section}: {len(raw)} fields, expected {n}", lineno)
-    if len(raw) < n - 1:  # only the trailing free-text field may be left off
-        raise DataError(fname, f"{section}: {len(raw)} fields, expected {n}", lineno)
-    return _Fields(fname, lineno, section, raw)
+    if len(raw) > n or len(raw) < n - 1:  # only the trailing free-text field may be left off
+        raise DataError(fname, f"{section}: {len(raw)} fields, expected {n}", lineno, DataKind.MALFORMED)
+    return _Record(fname, lineno, section, raw)
 
 
 def _date(text: str) -> _dt.date | None:
@@ -207,7 +194,8 @@ def _valid_until(text: str) -> float | None:
     return float(m.group(1)) * (1.0 if unit == "s" else 1e-3)
 
 
-def _parse_header(text: str, fname: str) -> dict:
+def _parse_header(text: str, fname: str) -> tuple[dict[str, list[tuple[int, str]]], int | None]:
+    """The records of each section (line number, text) and the test number of a ``#`` comment."""
     lines = text.splitlines()
     sections: dict[str, list[tuple[int, str]]] = {}
     current = None
@@ -226,9 +214,9 @@ def _parse_header(text: str, fname: str) -> dict:
         if m:
             name = m.group(1).strip().upper()
             if name not in _SECTIONS:
-                raise DataError(fname, f"unknown section {name!r}", lineno)
+                raise DataError(fname, f"unknown section {name!r}", lineno, DataKind.MALFORMED)
             if name in sections or (name == "END" and seen_end):
-                raise DataError(fname, f"duplicate section {name}", lineno)
+                raise DataError(fname, f"duplicate section {name}", lineno, DataKind.MALFORMED)
             if name == "END":
                 seen_end = True
                 current = "END"
@@ -237,69 +225,130 @@ def _parse_header(text: str, fname: str) -> dict:
             sections[name] = []
             continue
         if current is None:
-            raise DataError(fname, "record before the first ----- SECTION ----- marker", lineno)
+            raise DataError(
+                fname, "record before the first ----- SECTION ----- marker", lineno, DataKind.MALFORMED
+            )
         if current == "END":
-            raise DataError(fname, "text after ----- END -----", lineno)
+            raise DataError(fname, "text after ----- END -----", lineno, DataKind.MALFORMED)
         sections[current].append((lineno, stripped))
     if not seen_end:
-        raise DataError(fname, "truncated header: no ----- END ----- marker", max(len(lines), 1))
+        raise DataError(
+            fname, "truncated header: no ----- END ----- marker", max(len(lines), 1), DataKind.MISSING
+        )
     for req in ("TEST", "VEHICLE", "INSTRUMENTATION"):
         if req not in sections:
-            raise DataError(fname, f"no ----- {req} ----- section")
-    return {"sections": sections, "test_id": test_id}
+            raise DataError(fname, f"no ----- {req} ----- section", kind=DataKind.MISSING)
+    return sections, test_id
 
 
-def _build_test(text: str, fname: str, stem: str) -> tuple[Test, list[Channel]]:
-    parsed = _parse_header(text, fname)
-    sec = parsed["sections"]
-    test_id = parsed["test_id"]
+def _vehicle(v: _Record) -> Vehicle:
+    # fields converted in record order, so the first bad one is the one reported
+    number, year = v.need_i(0, "VEHNO"), v.i(3, "YEAR")
+    mass, curb = v.mass(10, "VEHTWT"), v.f(11, "CURBWT")
+    wheelbase, length, width, cg = (
+        v.f(k, n, 1e-3) for k, n in ((12, "WHLBAS"), (13, "VEHLEN"), (14, "VEHWID"), (15, "VEHCG"))
+    )
+    speed, crab, pdof = v.speed(41, "VEHSPD"), v.f(42, "CRBANG"), v.f(43, "PDOF")
+    crush = v.f(56, "CRHDST", 1e-3)
+    return Vehicle(
+        number=number,
+        test_mass_kg=mass,
+        speed_mps=speed,
+        length_m=length,
+        width_m=width,
+        wheelbase_m=wheelbase,
+        cg_m=cg,
+        source=Source(
+            make=v.s(1),
+            model=v.s(2),
+            year=year,
+            nhtsa_number=v.s(4),
+            body=v.s(5),
+            vin=v.s(6),
+            engine=v.s(7),
+            curb_mass_kg=curb,
+            crab_angle_deg=crab,
+            pdof_deg=pdof,
+            vdi=v.s(53),
+            crush_distance_m=crush,
+            comment=v.s(80),
+            fields=tuple(x.strip() for x in v.raw),
+        ),
+    )
+
+
+def _channel(c: _Record, curve: int) -> Channel:
+    nfp = c.need_i(14, "NFP")
+    nlp = c.need_i(15, "NLP")
+    delt = c.need(16, "DELT", 1e-6)
+    if delt <= 0:
+        raise c.err(f"DELT must be positive, got {c.s(16)!r}")
+    if nlp < nfp:
+        raise c.err(f"NLP {nlp} < NFP {nfp}")
+    name = c.s(19)
+    status = c.s(17).upper()
+    valid_until = _valid_until(name)
+    y_unit = c.s(7)
+    quantity, unit = quantity_of(y_unit, nhtsa=True)
+    vehicle_number, prefilter, inivel = c.need_i(0, "VEHNO"), c.f(8, "PREFIL"), c.f(13, "INIVEL", _KMH)
+    return Channel(
+        curve=curve,
+        vehicle_number=vehicle_number,
+        name=name,
+        quantity=quantity,
+        unit=unit,
+        original_unit=y_unit,
+        sensor_type=c.s(2),
+        location=c.s(3),
+        attachment=c.s(4),
+        axis=c.s(5),
+        sample_rate_hz=1.0 / delt,
+        t_start_s=nfp * delt,
+        n_samples=nlp - nfp + 1,
+        status=status,
+        installed=status != "NO",
+        flagged=status == "CF" or valid_until is not None,
+        valid_until_s=valid_until,
+        header_line=c.lineno,
+        source=Source(
+            nfp=nfp,
+            nlp=nlp,
+            delt_s=delt,
+            x_unit=c.s(6),
+            prefilter_hz=prefilter,
+            initial_velocity_mps=inivel,
+            chstat=c.s(18).upper(),
+        ),
+    )
+
+
+def _build_test(text: str, fname: str, stem: str) -> Test:
+    """The header's :class:`Test` (no channel files located yet, no loader)."""
+    sec, test_id = _parse_header(text, fname)
     if test_id is None:
         m = re.fullmatch(r"v?(\d+)", stem, re.IGNORECASE)
         test_id = int(m.group(1)) if m else None
 
     if len(sec["TEST"]) != 1:
         ln = sec["TEST"][1][0] if sec["TEST"] else None
-        raise DataError(fname, f"TEST: {len(sec['TEST'])} records, expected 1", ln)
+        raise DataError(fname, f"TEST: {len(sec['TEST'])} records, expected 1", ln, DataKind.MALFORMED)
     t = _split(fname, sec["TEST"][0][0], "TEST", sec["TEST"][0][1])
 
-    vehicles = []
     if not 1 <= len(sec["VEHICLE"]) <= 2:
-        raise DataError(fname, f"VEHICLE: {len(sec['VEHICLE'])} records, expected 1 or 2")
-    for lineno, line in sec["VEHICLE"]:
-        v = _split(fname, lineno, "VEHICLE", line)
-        vehicles.append(
-            Vehicle(
-                number=v.i(0, "VEHNO", required=True),
-                make=v.s(1),
-                model=v.s(2),
-                year=v.i(3, "YEAR"),
-                nhtsa_number=v.s(4),
-                body=v.s(5),
-                vin=v.s(6),
-                engine=v.s(7),
-                test_mass_kg=v.mass(10, "VEHTWT"),
-                curb_mass_kg=v.f(11, "CURBWT"),
-                wheelbase_m=v.f(12, "WHLBAS", 1e-3),
-                length_m=v.f(13, "VEHLEN", 1e-3),
-                width_m=v.f(14, "VEHWID", 1e-3),
-                cg_m=v.f(15, "VEHCG", 1e-3),
-                speed_mps=v.speed(41, "VEHSPD"),
-                crab_angle_deg=v.f(42, "CRBANG"),
-                pdof_deg=v.f(43, "PDOF"),
-                vdi=v.s(53),
-                crush_distance_m=v.f(56, "CRHDST", 1e-3),
-                comment=v.s(80),
-                fields=tuple(x.strip() for x in v.raw),
-            )
+        raise DataError(
+            fname, f"VEHICLE: {len(sec['VEHICLE'])} records, expected 1 or 2", kind=DataKind.MALFORMED
         )
+    vehicles = [_vehicle(_split(fname, lineno, "VEHICLE", line)) for lineno, line in sec["VEHICLE"]]
     numbers = [v.number for v in vehicles]
     if len(set(numbers)) != len(numbers):
-        raise DataError(fname, f"VEHICLE: duplicate vehicle number {numbers[0]}", sec["VEHICLE"][1][0])
+        raise DataError(
+            fname, f"VEHICLE: duplicate vehicle number {numbers[0]}", sec["VEHICLE"][1][0], DataKind.MALFORMED
+        )
 
     barrier = None
     if sec.get("BARRIER"):
         if len(sec["BARRIER"]) != 1:
-            raise DataError(fname, "BARRIER: more than one record", sec["BARRIER"][1][0])
+            raise DataError(fname, "BARRIER: more than one record", sec["BARRIER"][1][0], DataKind.MALFORMED)
         b = _split(fname, sec["BARRIER"][0][0], "BARRIER", sec["BARRIER"][0][1])
         barrier = Barrier(
             rigidity=b.s(0),
@@ -311,14 +360,13 @@ def _build_test(text: str, fname: str, stem: str) -> tuple[Test, list[Channel]]:
 
     occupants = []
     for lineno, line in sec.get("OCCUPANT", []):
-        raw = line.split("|")
-        o = _Fields(fname, lineno, "OCCUPANT", raw)
+        o = _Record(fname, lineno, "OCCUPANT", line.split("|"))
         occupants.append(
             Occupant(
                 vehicle_number=o.i(0, "VEHNO"),
                 location=o.s(1),
                 occupant_type=o.s(2),
-                fields=tuple(x.strip() for x in raw),
+                fields=tuple(x.strip() for x in o.raw),
             )
         )
     restraints = []
@@ -337,69 +385,45 @@ def _build_test(text: str, fname: str, stem: str) -> tuple[Test, list[Channel]]:
         )
 
     channels = []
-    seen = {}
+    seen: dict[int, int] = {}
     for lineno, line in sec["INSTRUMENTATION"]:
         c = _split(fname, lineno, "INSTRUMENTATION", line)
-        curve = c.i(1, "CURNO", required=True)
+        curve = c.need_i(1, "CURNO")
         if curve in seen:
             raise DataError(
-                fname, f"INSTRUMENTATION: curve {curve} listed twice (first at line {seen[curve]})", lineno
+                fname,
+                f"INSTRUMENTATION: curve {curve} listed twice (first at line {seen[curve]})",
+                lineno,
+                DataKind.MALFORMED,
             )
         seen[curve] = lineno
-        nfp = c.i(14, "NFP", required=True)
-        nlp = c.i(15, "NLP", required=True)
-        delt = c.f(16, "DELT", 1e-6, required=True)
-        if delt <= 0:
-            raise c.err(f"DELT must be positive, got {c.s(16)!r}")
-        if nlp < nfp:
-            raise c.err(f"NLP {nlp} < NFP {nfp}")
-        name = c.s(19)
-        channels.append(
-            Channel(
-                curve=curve,
-                vehicle_number=c.i(0, "VEHNO", required=True),
-                sensor_type=c.s(2),
-                location=c.s(3),
-                attachment=c.s(4),
-                axis=c.s(5),
-                x_unit=c.s(6),
-                y_unit=c.s(7),
-                prefilter_hz=c.f(8, "PREFIL"),
-                initial_velocity_mps=c.f(13, "INIVEL", _KMH),
-                nfp=nfp,
-                nlp=nlp,
-                delt_s=delt,
-                status=c.s(17).upper(),
-                chstat=c.s(18).upper(),
-                name=name,
-                valid_until_s=_valid_until(name),
-                header_line=lineno,
-            )
-        )
+        channels.append(_channel(c, curve))
 
-    test = {
-        "test_id": test_id,
-        "version": t.s(0),
-        "title": t.s(1),
-        "objective": t.s(2),
-        "date": _date(t.s(3)),
-        "performer": t.s(4),
-        "contract": t.s(5),
-        "reference": t.s(6),
-        "test_type": t.s(7),
-        "configuration": t.s(8),
-        "closing_speed_mps": t.speed(14, "CLSSPD"),
-        "impact_angle_deg": t.f(15, "IMPANG"),
-        "offset_m": t.f(16, "OFFSET", 1e-3),
-        "impact_point": t.s(17),
-        "total_curves": t.i(18, "TOTCRV"),
-        "comment": t.s(19),
-        "vehicles": tuple(vehicles),
-        "barrier": barrier,
-        "occupants": tuple(occupants),
-        "restraints": tuple(restraints),
-    }
-    return test, channels
+    return Test(
+        test_id=test_id,
+        title=t.s(1),
+        date=_date(t.s(3)),
+        comment=t.s(19),
+        closing_speed_mps=t.speed(14, "CLSSPD"),
+        impact_angle_deg=t.f(15, "IMPANG"),
+        vehicles=tuple(vehicles),
+        channels=tuple(channels),
+        source=Source(
+            version=t.s(0),
+            objective=t.s(2),
+            performer=t.s(4),
+            contract=t.s(5),
+            reference=t.s(6),
+            test_type=t.s(7),
+            configuration=t.s(8),
+            offset_m=t.f(16, "OFFSET", 1e-3),
+            impact_point=t.s(17),
+            total_curves=t.i(18, "TOTCRV"),
+            barrier=barrier,
+            occupants=tuple(occupants),
+            restraints=tuple(restraints),
+        ),
+    )
 
 
 # --------------------------------------------------------------------------- channel files
@@ -408,124 +432,138 @@ def _build_test(text: str, fname: str, stem: str) -> tuple[Test, list[Channel]]:
 def _parse_channel(data: bytes, fname: str) -> tuple[np.ndarray, np.ndarray, list[int]]:
     """Two numeric columns; returns time, value and each row's 1-based line number."""
     if not data.strip():
-        raise DataError(fname, "empty channel file")
+        raise DataError(fname, "empty channel file", kind=DataKind.MISSING)
     try:
         text = data.decode("ascii")
     except UnicodeDecodeError as exc:
-        raise DataError(fname, f"not ASCII text (byte {exc.start})") from None
+        raise DataError(fname, f"not ASCII text (byte {exc.start})", kind=DataKind.MALFORMED) from None
     rows, linenos = [], []
     for lineno, line in enumerate(text.splitlines(), 1):
         parts = line.replace(",", " ").split()
         if not parts:
             continue
         if len(parts) != 2:
-            raise DataError(fname, f"{len(parts)} columns, expected 2 (time, value)", lineno)
+            raise DataError(
+                fname, f"{len(parts)} columns, expected 2 (time, value)", lineno, DataKind.MALFORMED
+            )
         rows.append(parts)
         linenos.append(lineno)
     arr = numeric_table(rows, linenos, fname) if rows else np.zeros((0, 2))
     return arr[:, 0], arr[:, 1], linenos
 
 
-def _load(src, test: Test, ch: Channel, header_name: str) -> Trace:
-    if not ch.installed:
-        raise DataError(
-            header_name, f"curve {ch.curve} ({ch.name}) is not installed (DASTAT=NO)", ch.header_line
+@dataclass(frozen=True)
+class _Loader:
+    """Reads an EV5 download's channel files (:class:`~jaxcrash.io.trace.ChannelLoader`)."""
+
+    archive: Archive
+    header_name: str
+
+    def load(self, test: Test, channel: Channel) -> Trace:
+        """Read ``channel``'s file ``vNNNNN.CCC`` (see :class:`~jaxcrash.io.trace.ChannelLoader`)."""
+        ch, header = channel, self.header_name
+        if not ch.installed:
+            raise DataError(
+                header,
+                f"curve {ch.curve} ({ch.name}) is not installed (DASTAT=NO)",
+                ch.header_line,
+                DataKind.UNUSABLE,
+            )
+        if ch.file is None:
+            raise DataError(
+                header,
+                f"curve {ch.curve} ({ch.name}) is listed but its channel file is absent",
+                ch.header_line,
+                DataKind.MISSING,
+            )
+        try:
+            quantity, unit, factor = si_unit(ch.original_unit)
+        except KeyError:
+            raise DataError(
+                header,
+                f"curve {ch.curve}: unknown unit YUNITS={ch.original_unit!r}",
+                ch.header_line,
+                DataKind.UNITS,
+            ) from None
+        x_unit = ch.source["x_unit"]
+        xfac = _X_UNITS.get(x_unit.strip().upper() or "SEC")
+        if xfac is None:
+            raise DataError(
+                header,
+                f"curve {ch.curve}: unknown time unit XUNITS={x_unit!r}",
+                ch.header_line,
+                DataKind.UNITS,
+            )
+        nfp, delt = ch.source["nfp"], ch.source["delt_s"]
+        fname = self.archive.display(ch.file)
+        t, y, linenos = _parse_channel(self.archive.read(ch.file), fname)
+        t = t * xfac
+        dt = np.diff(t)
+        if (dt <= 0).any():
+            k = int(np.argmax(dt <= 0)) + 1
+            raise DataError(
+                fname, f"time not increasing ({t[k - 1]:g} s then {t[k]:g} s)", linenos[k], DataKind.MALFORMED
+            )
+        # each time on the NFP..NLP grid, within a quarter step plus the files' 1 µs rounding
+        tol = 0.25 * delt + 0.6e-6
+        grid = (nfp + np.arange(len(t))) * delt
+        off = np.abs(t - grid) > tol
+        if off.any():
+            k = int(np.argmax(off))
+            what = "start time" if k == 0 else "irregular time"
+            raise DataError(
+                fname,
+                f"{what} {t[k]:.7g} s, expected {grid[k]:.7g} s (NFP={nfp}, DELT={delt * 1e6:g} us)",
+                linenos[k],
+                DataKind.MALFORMED,
+            )
+        if len(t) != ch.n_samples and not (ch.flagged and len(t) < ch.n_samples):
+            raise DataError(
+                fname, f"{len(t)} rows, expected NLP-NFP+1 = {ch.n_samples}", kind=DataKind.MALFORMED
+            )
+        valid_until = ch.valid_until_s
+        if ch.flagged and valid_until is None:
+            valid_until = float(t[-1])
+        return make_trace(
+            test,
+            ch,
+            t,
+            to_si(y, factor, fname, f"curve {ch.curve}", ch.original_unit, unit, linenos),
+            quantity=quantity,
+            unit=unit,
+            original_unit=ch.original_unit,
+            sample_rate_hz=ch.sample_rate_hz,
+            initial_velocity_mps=ch.source["initial_velocity_mps"],
+            valid_until_s=valid_until,
+            source=ch.file,
         )
-    if ch.file is None:
-        raise DataError(
-            header_name,
-            f"curve {ch.curve} ({ch.name}) is listed but its channel file is absent",
-            ch.header_line,
-        )
-    try:
-        quantity, unit, factor = si_unit(ch.y_unit)
-    except KeyError:
-        raise DataError(
-            header_name, f"curve {ch.curve}: unknown unit YUNITS={ch.y_unit!r}", ch.header_line
-        ) from None
-    xfac = _X_UNITS.get(ch.x_unit.strip().upper() or "SEC")
-    if xfac is None:
-        raise DataError(
-            header_name, f"curve {ch.curve}: unknown time unit XUNITS={ch.x_unit!r}", ch.header_line
-        )
-    fname = src.display(ch.file)
-    t, y, linenos = _parse_channel(src.read(ch.file), fname)
-    t = t * xfac
-    n_expected = ch.n_samples
-    dt = np.diff(t)
-    if (dt <= 0).any():
-        k = int(np.argmax(dt <= 0)) + 1
-        raise DataError(fname, f"time not increasing ({t[k - 1]:g} s then {t[k]:g} s)", linenos[k])
-    # each time on the NFP..NLP grid, within a quarter step plus the files' 1 µs rounding
-    tol = 0.25 * ch.delt_s + 0.6e-6
-    grid = (ch.nfp + np.arange(len(t))) * ch.delt_s
-    off = np.abs(t - grid) > tol
-    if off.any():
-        k = int(np.argmax(off))
-        what = "start time" if k == 0 else "irregular time"
-        raise DataError(
-            fname,
-            f"{what} {t[k]:.7g} s, expected {grid[k]:.7g} s (NFP={ch.nfp}, DELT={ch.delt_s * 1e6:g} us)",
-            linenos[k],
-        )
-    if len(t) != n_expected and not (ch.flagged and len(t) < n_expected):
-        raise DataError(fname, f"{len(t)} rows, expected NLP-NFP+1 = {n_expected}")
-    valid_until = ch.valid_until_s
-    if ch.flagged:
-        last = float(t[-1])
-        valid_until = last if valid_until is None else valid_until
-    mass, speed = test.mass_and_speed(ch.vehicle_number)
-    return Trace(
-        time_s=t,
-        values=to_si(y, factor, fname, f"curve {ch.curve}", ch.y_unit, unit, linenos),
-        quantity=quantity,
-        unit=unit,
-        test_id=test.test_id,
-        vehicle_number=ch.vehicle_number,
-        vehicle_mass_kg=mass,
-        impact_speed_mps=speed,
-        initial_velocity_mps=ch.initial_velocity_mps,
-        channel=ch.curve,
-        name=ch.name,
-        location=ch.location,
-        attachment=ch.attachment,
-        sensor_type=ch.sensor_type,
-        axis=ch.axis,
-        original_unit=ch.y_unit,
-        sample_rate_hz=ch.sample_rate_hz,
-        status=ch.status,
-        valid_until_s=valid_until,
-        source=ch.file,
-    )
 
 
 # --------------------------------------------------------------------------- entry point
 
 
-def read_ev5(path) -> Test:
-    """Read an NHTSA EV5 download: a folder, a ``.zip`` or the ``.EV5`` header path.
+def read_ev5(path: str | Path) -> Test:
+    """Read an NHTSA EV5 download.
 
     The header is parsed at once; channel files are only located here and are read by
-    ``Test.trace(curve)``. Raises :class:`DataError` on any malformed input.
+    ``Test.trace(curve)``.
+
+    Args:
+        path: the download's folder, its ``.zip`` or the ``.EV5`` header.
+
+    Returns:
+        The test (``source`` keys as the module docstring lists).
+
+    Raises:
+        DataError: a missing, unreadable or malformed download.
     """
-    src, header_ref = _open_source(path)
-    fname = src.display(header_ref)
-    data = src.read(header_ref)
-    try:
-        text = data.decode("latin-1")
-    except UnicodeDecodeError:  # pragma: no cover - latin-1 decodes anything
-        raise DataError(fname, "header is not text") from None
+    archive, header_ref = open_archive(path, LAYOUT)
+    fname = archive.display(header_ref)
+    text = archive.read(header_ref).decode("latin-1")  # latin-1 decodes any byte
     stem = fname.rsplit("!", 1)[-1].rsplit(".", 1)[0]
-    fields_, channels = _build_test(text, fname, stem)
-    located = []
-    for ch in channels:
-        ref = src.find(f"{stem}.{ch.curve:03d}") if ch.installed else None
-        located.append(dataclasses.replace(ch, file=ref))
-    holder: list[Test] = []
-
-    def loader(ch: Channel) -> Trace:
-        return _load(src, holder[0], ch, fname)
-
-    test = Test(**fields_, channels=tuple(located), path=str(header_ref), _loader=loader)
-    holder.append(test)
-    return test
+    test = _build_test(text, fname, stem)
+    channels = tuple(
+        dataclasses.replace(ch, file=archive.find(f"{stem}.{ch.curve:03d}") if ch.installed else None)
+        for ch in test.channels
+    )
+    return dataclasses.replace(test, channels=channels, path=str(header_ref), loader=_Loader(archive, fname))

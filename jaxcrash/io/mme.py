@@ -32,9 +32,23 @@ is taken as m/s, the SI unit ISO/TS 13499 headers use (its sample header gives a
 barrier at ``:13.92``, i.e. 50 km/h) — change that with ``velocity_unit="km/h"`` — and a bare
 mass as kg.
 
-Every problem raises :class:`~jaxcrash.io.errors.DataError` naming the file and line; a channel
-whose file is absent or broken is listed (``file`` ``None``, or ``status`` ``"ER"`` with
-``delt_s`` NaN) and raises only when it is asked for.
+The folder, zip and header are opened by :func:`~jaxcrash.io.archive.open_archive` (files are
+looked for in ``Channel/`` first, then beside the header). Every problem raises
+:class:`~jaxcrash.io.errors.DataError` naming the file and line; a channel whose file is absent
+or broken is listed (``file`` ``None``, or ``status`` ``"ER"`` with ``sample_rate_hz`` NaN) and
+raises only when it is asked for.
+
+What the common records have no field for is in their ``source``:
+
+- ``Test.source``: ``version``, ``regulation``, ``performer`` (Laboratory name),
+  ``laboratory_test_ref``, ``customer_test_ref``, ``test_type`` (Type of the test),
+  ``configuration`` (Subtype of the test), ``total_curves`` (the ``.chn``'s Number of channels,
+  when there is a ``.chn``), and ``fields`` (every header line, ``name:value``).
+- ``Vehicle.source``: ``model`` (Name of test object n), ``body`` (Class of test object n),
+  ``vin`` (Ref. number of test object n), ``comment`` (Type of test object n), and ``fields``
+  (the test object's lines).
+- ``Channel.source``: ``code`` (the channel code), ``cut_off_frequency_hz``, and ``fields``
+  (the channel file's header lines; empty when it has no file).
 """
 
 from __future__ import annotations
@@ -43,27 +57,38 @@ import dataclasses
 import datetime as _dt
 import math
 import re
-import zipfile
+from collections.abc import Iterable
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from ._source import (
-    Folder,
-    Zip,
     checked_mass,
     checked_speed,
     decode,
-    locate,
     numeric_table,
-    plain_vehicle,
+    parse_integer,
+    parse_number,
+    quantity_of,
     text_unit,
     to_si,
 )
-from .errors import DataError
-from .trace import Channel, Test, Trace
+from .archive import Archive, Layout, open_archive
+from .errors import DataError, DataKind
+from .trace import Channel, Source, Test, Trace, Vehicle, make_trace
 
-__all__ = ["read_mme"]
+__all__ = ["LAYOUT", "read_mme"]
+
+#: An ISO-MME test: one ``.mme`` header, its channel files beside it or in ``Channel/``.
+LAYOUT = Layout(
+    suffixes=(".mme",),
+    what="an ISO-MME header (.mme)",
+    header=".mme header",
+    headers=".mme headers",
+    subfolders=("channel",),
+)
+_CHANNEL = "channel"
 
 _NOVALUE = {"", "NOVALUE"}
 _LINE = re.compile(r"^\s*([^:]*?)\s*:(.*)$")
@@ -83,7 +108,7 @@ def _key(name: str) -> str:
     return " ".join(name.lower().split())
 
 
-class _Fields:
+class _Header:
     """The ``name :value`` lines of one file: key (lower case) → [(line, value, unit in name)]."""
 
     def __init__(self, fname: str):
@@ -120,42 +145,58 @@ class _Fields:
     def all(self, key: str) -> list[str]:
         return [v for _, v, _ in self.items.get(key, []) if v.upper() not in _NOVALUE]
 
-    def f(self, key: str, *, required: bool = False, strict: bool = True) -> float | None:
+    def raw(self) -> tuple[str, ...]:
+        """Every line as written, ``name:value``."""
+        return tuple(f"{written}:{value}" for _, _, value, written in self.order)
+
+    def f(self, key: str, *, strict: bool = True) -> float | None:
+        """A number, ``None`` if absent or NOVALUE (or, not ``strict``, if it does not parse)."""
         e = self.entry(key)
         if e is None or e[1] is None:
-            if required:
-                self.missing(key)
             return None
-        lineno, text, _ = e
         try:
-            x = float(text)
-        except ValueError:
-            if not strict:
-                return None
-            raise DataError(self.fname, f"{self.label(key)} is not a number: {text!r}", lineno) from None
-        if not math.isfinite(x):
-            if not strict:
-                return None
-            raise DataError(self.fname, f"{self.label(key)} is not finite: {text!r}", lineno)
+            return parse_number(e[1], self.label(key), self.fname, e[0])
+        except DataError:
+            if strict:
+                raise
+            return None
+
+    def i(self, key: str, *, strict: bool = True) -> int | None:
+        """A whole number, ``None`` if absent or NOVALUE (or, not ``strict``, if it is no integer)."""
+        e = self.entry(key)
+        if e is None or e[1] is None:
+            return None
+        try:
+            return parse_integer(e[1], self.label(key), self.fname, e[0])
+        except DataError:
+            if strict:
+                raise
+            return None
+
+    def need(self, key: str) -> float:
+        """A required number."""
+        x = self.f(key)
+        if x is None:
+            raise self.missing(key)
         return x
 
-    def i(self, key: str, *, required: bool = False, strict: bool = True) -> int | None:
-        x = self.f(key, required=required, strict=strict)
+    def need_i(self, key: str) -> int:
+        """A required whole number."""
+        x = self.i(key)
         if x is None:
-            return None
-        if x != int(x):
-            if not strict:
-                return None
-            raise DataError(
-                self.fname, f"{self.label(key)} is not an integer: {self.s(key)!r}", self.line(key)
-            )
-        return int(x)
+            raise self.missing(key)
+        return x
 
-    def missing(self, key: str):
+    def missing(self, key: str) -> DataError:
         e = self.entry(key)
         if e is not None:  # present but NOVALUE
-            raise DataError(self.fname, f"{self.label(key)} is NOVALUE", e[0])
-        raise DataError(self.fname, f"truncated header: no '{self.label(key)}' line", self.last_line or None)
+            return DataError(self.fname, f"{self.label(key)} is NOVALUE", e[0], DataKind.MISSING)
+        return DataError(
+            self.fname,
+            f"truncated header: no '{self.label(key)}' line",
+            self.last_line or None,
+            DataKind.MISSING,
+        )
 
     def label(self, key: str) -> str:
         for k, _, _, written in self.order:
@@ -169,30 +210,36 @@ class _Fields:
         e = self.entry(key)
         if e is None or e[1] is None:
             return None
-        lineno, text, name_unit = e
+        lineno, text, name_unit = e[0], e[1], e[2]
         m = _VALUE_UNIT.match(text)
         if not m:
-            raise DataError(self.fname, f"{self.label(key)} is not a number: {text!r}", lineno)
+            raise DataError(
+                self.fname, f"{self.label(key)} is not a number: {text!r}", lineno, DataKind.MALFORMED
+            )
         x = float(m.group(1))
         unit = m.group(2).strip() or name_unit or default_unit
         if quantity == "mass":
             factor = _MASS_UNITS.get(unit.strip().lower())
             if factor is None:
-                raise DataError(self.fname, f"{self.label(key)}: unknown mass unit {unit!r}", lineno)
+                raise DataError(
+                    self.fname, f"{self.label(key)}: unknown mass unit {unit!r}", lineno, DataKind.UNITS
+                )
             return checked_mass(x * factor, self.fname, self.label(key), lineno)
         try:
             q, _, factor = text_unit(unit)
         except KeyError:
             q, factor = None, 0.0
         if q != quantity:
-            raise DataError(self.fname, f"{self.label(key)}: unknown {quantity} unit {unit!r}", lineno)
+            raise DataError(
+                self.fname, f"{self.label(key)}: unknown {quantity} unit {unit!r}", lineno, DataKind.UNITS
+            )
         return checked_speed(x * factor, self.fname, self.label(key), lineno)
 
 
-def _parse_fields(lines, fname: str, *, data_follows: bool) -> tuple[_Fields, int | None]:
+def _parse_fields(lines: Iterable[str], fname: str, *, data_follows: bool) -> tuple[_Header, int | None]:
     """Parse ``name :value`` lines. With ``data_follows`` the header ends at the first
     non-blank line without a colon, whose 0-based index is returned (``None``: no data)."""
-    fields = _Fields(fname)
+    fields = _Header(fname)
     for idx, line in enumerate(lines):
         if not line.strip():
             continue
@@ -200,65 +247,11 @@ def _parse_fields(lines, fname: str, *, data_follows: bool) -> tuple[_Fields, in
         if m is None or not m.group(1):
             if data_follows and m is None:
                 return fields, idx
-            raise DataError(fname, f"not a 'name :value' line: {line.strip()[:40]!r}", idx + 1)
+            raise DataError(
+                fname, f"not a 'name :value' line: {line.strip()[:40]!r}", idx + 1, DataKind.MALFORMED
+            )
         fields.add(idx + 1, m.group(1), m.group(2))
     return fields, None
-
-
-# --------------------------------------------------------------------------- sources
-
-
-class _Source:
-    """The test's files: the header's folder (or zip) and its ``Channel`` subfolder."""
-
-    def __init__(self, main, channel=None):
-        self.main, self.channel = main, channel or main
-
-    def find_channel(self, name: str) -> str | None:
-        return self.channel.find(name) or self.main.find(name)
-
-    def channel_refs(self) -> list[str]:
-        refs = self.channel.headers("")
-        return refs if self.channel is self.main else refs + self.main.headers("")
-
-    def read(self, ref):
-        return self.main.read(ref)
-
-    def lines(self, ref):
-        return self.main.lines(ref)
-
-    def display(self, ref):
-        return self.main.display(ref)
-
-
-def _channel_dir(folder: Path) -> Folder | None:
-    try:
-        subs = [p for p in folder.iterdir() if p.is_dir() and p.name.lower() == "channel"]
-    except OSError:
-        return None
-    return Folder(subs[0]) if subs else None
-
-
-def _open_source(path) -> tuple[_Source, str]:
-    p, kind = locate(path)
-    if kind == "dir":
-        main = Folder(p)
-        src = _Source(main, _channel_dir(p))
-    elif kind == "file" and zipfile.is_zipfile(p):
-        src = _Source(Zip(p))
-    elif kind == "file":
-        if p.suffix.lower() != ".mme":
-            raise DataError(p.name, "not an ISO-MME header (.mme), a folder or a .zip")
-        return _Source(Folder(p.parent), _channel_dir(p.parent)), str(p)
-    else:
-        raise DataError(p.name or str(p), "no such file or folder")
-    hdrs = src.main.headers(".mme")
-    if not hdrs:
-        raise DataError(p.name, "no .mme header found")
-    if len(hdrs) > 1:
-        names = ", ".join(src.display(h) for h in hdrs)
-        raise DataError(p.name, f"several .mme headers ({names}); pass the one to read")
-    return src, hdrs[0]
 
 
 # --------------------------------------------------------------------------- header
@@ -274,7 +267,7 @@ def _date(text: str) -> _dt.date | None:
     return None
 
 
-def _test_objects(h: _Fields, fname: str, velocity_unit: str) -> list:
+def _test_objects(h: _Header, fname: str, velocity_unit: str) -> list[Vehicle]:
     objects: dict[int, list[tuple[str, int, str, str]]] = {}
     for key, lineno, value, written in h.order:
         m = _OBJECT.match(key)
@@ -285,12 +278,18 @@ def _test_objects(h: _Fields, fname: str, velocity_unit: str) -> list:
         declared = max(objects, default=0)
     elif declared < 0:
         raise DataError(
-            fname, f"Number of test objects is negative: {declared}", h.line("number of test objects")
+            fname,
+            f"Number of test objects is negative: {declared}",
+            h.line("number of test objects"),
+            DataKind.MALFORMED,
         )
     for n, entries in sorted(objects.items()):
         if not 1 <= n <= declared:
             raise DataError(
-                fname, f"test object {n} listed but Number of test objects is {declared}", entries[0][1]
+                fname,
+                f"test object {n} listed but Number of test objects is {declared}",
+                entries[0][1],
+                DataKind.MALFORMED,
             )
     vehicles = []
     for n in range(1, declared + 1):
@@ -299,26 +298,30 @@ def _test_objects(h: _Fields, fname: str, velocity_unit: str) -> list:
                 fname,
                 f"truncated header: no fields of test object {n} (Number of test objects is {declared})",
                 h.last_line or None,
+                DataKind.MISSING,
             )
         suffix = f" test object {n}"
         vehicles.append(
-            plain_vehicle(
-                n,
-                h.physical("mass" + suffix, "mass", "kg"),
-                h.physical("velocity" + suffix, "velocity", velocity_unit),
-                model=h.s("name of" + suffix),
-                body=h.s("class of" + suffix),
-                vin=h.s("ref. number of" + suffix),
-                comment=h.s("type of" + suffix),
-                fields=tuple(f"{w}:{v}" for _, _, v, w in objects[n]),
+            Vehicle(
+                number=n,
+                test_mass_kg=h.physical("mass" + suffix, "mass", "kg"),
+                speed_mps=h.physical("velocity" + suffix, "velocity", velocity_unit),
+                source=Source(
+                    model=h.s("name of" + suffix),
+                    body=h.s("class of" + suffix),
+                    vin=h.s("ref. number of" + suffix),
+                    comment=h.s("type of" + suffix),
+                    fields=tuple(f"{w}:{v}" for _, _, v, w in objects[n]),
+                ),
             )
         )
     return vehicles
 
 
-def _parse_mme(text: str, fname: str, velocity_unit: str) -> dict:
+def _parse_mme(text: str, fname: str, velocity_unit: str) -> Test:
+    """The header's :class:`Test` (no channels yet)."""
     if not text.strip():
-        raise DataError(fname, "empty header file")
+        raise DataError(fname, "empty header file", kind=DataKind.MISSING)
     h, _ = _parse_fields(text.splitlines(), fname, data_follows=False)
     vehicles = _test_objects(h, fname, velocity_unit)
     closing = h.physical("impact velocity", "velocity", velocity_unit)
@@ -326,40 +329,42 @@ def _parse_mme(text: str, fname: str, velocity_unit: str) -> dict:
         moving = [v.speed_mps for v in vehicles if v.speed_mps]
         closing = moving[0] if len(moving) == 1 else None
     ref = h.s("laboratory test ref. number")
-    return {
-        "test_id": int(ref) if ref.isdigit() else None,
-        "version": h.s("version"),
-        "title": h.s("title"),
-        "objective": h.s("regulation"),
-        "date": _date(h.s("date of the test")),
-        "performer": h.s("laboratory name"),
-        "contract": h.s("customer test ref. number"),
-        "reference": ref,
-        "test_type": h.s("type of the test"),
-        "configuration": h.s("subtype of the test"),
-        "closing_speed_mps": closing,
-        "impact_angle_deg": h.f("impact angle", strict=False),
-        "offset_m": None,
-        "impact_point": "",
-        "comment": "; ".join(h.all("comments") + h.all("comment")),
-        "vehicles": tuple(vehicles),
-        "barrier": None,
-        "occupants": (),
-        "restraints": (),
-    }
+    return Test(
+        test_id=int(ref) if ref.isdigit() else None,
+        title=h.s("title"),
+        date=_date(h.s("date of the test")),
+        comment="; ".join(h.all("comments") + h.all("comment")),
+        closing_speed_mps=closing,
+        impact_angle_deg=h.f("impact angle", strict=False),
+        vehicles=tuple(vehicles),
+        channels=(),
+        source=Source(
+            version=h.s("version"),
+            regulation=h.s("regulation"),
+            performer=h.s("laboratory name"),
+            laboratory_test_ref=ref,
+            customer_test_ref=h.s("customer test ref. number"),
+            test_type=h.s("type of the test"),
+            configuration=h.s("subtype of the test"),
+            fields=h.raw(),
+        ),
+    )
 
 
-def _parse_chn(text: str, fname: str) -> tuple[list[tuple[int, str, str, int]], int | None]:
+def _parse_chn(text: str, fname: str) -> tuple[list[tuple[int, str, str, int | None]], int | None]:
     """[(number, code, name, line)] and the declared number of channels."""
     h, _ = _parse_fields(text.splitlines(), fname, data_follows=False)
-    out, seen = [], {}
+    out: list[tuple[int, str, str, int | None]] = []
+    seen: dict[int, int] = {}
     for key, lineno, value, _ in h.order:
         m = _CHANNEL_NAME.match(key)
         if not m:
             continue
         n = int(m.group(1))
         if n in seen:
-            raise DataError(fname, f"channel {n} listed twice (first at line {seen[n]})", lineno)
+            raise DataError(
+                fname, f"channel {n} listed twice (first at line {seen[n]})", lineno, DataKind.MALFORMED
+            )
         seen[n] = lineno
         value = "" if value.upper() in _NOVALUE else value
         c = _CODE.match(value)
@@ -372,6 +377,7 @@ def _parse_chn(text: str, fname: str) -> tuple[list[tuple[int, str, str, int]], 
             fname,
             f"{what}Number of channels is {declared} but {len(out)} are listed",
             h.last_line if declared > len(out) else h.line("number of channels"),
+            DataKind.MISSING if declared > len(out) else DataKind.MALFORMED,
         )
     return out, declared
 
@@ -379,7 +385,7 @@ def _parse_chn(text: str, fname: str) -> tuple[list[tuple[int, str, str, int]], 
 # --------------------------------------------------------------------------- channel files
 
 
-def _split_code(code: str) -> dict:
+def _split_code(code: str) -> dict[str, str]:
     """Parts of an ISO channel code; read from both ends so 14-character codes work too."""
     code = code.strip()
     if len(code) < 10:
@@ -393,32 +399,50 @@ def _split_code(code: str) -> dict:
     }
 
 
-def _channel_meta(h: _Fields, fname: str) -> dict:
+@dataclass(frozen=True)
+class _Grid:
+    """A channel file's time grid and unit."""
+
+    n: int
+    dt: float
+    t0: float
+    unit: str
+
+
+def _channel_meta(h: _Header, fname: str) -> _Grid:
     """The time grid and unit a channel-file header gives; DataError if it is unusable."""
     for label in _REQUIRED:
         e = h.entry(_key(label))
         if e is None:
-            raise DataError(fname, f"truncated header: no '{label}' line", h.last_line or None)
+            raise DataError(
+                fname, f"truncated header: no '{label}' line", h.last_line or None, DataKind.MISSING
+            )
         if e[1] is None:
-            raise DataError(fname, f"{label} is NOVALUE", e[0])
-    n = h.i("number of samples", required=True)
-    dt = h.f("sampling interval", required=True)
-    t0 = h.f("time of first sample", required=True)
+            raise DataError(fname, f"{label} is NOVALUE", e[0], DataKind.MISSING)
+    n = h.need_i("number of samples")
+    dt = h.need("sampling interval")
+    t0 = h.need("time of first sample")
     if n < 1:
-        raise DataError(fname, f"Number of samples must be positive, got {n}", h.line("number of samples"))
+        raise DataError(
+            fname,
+            f"Number of samples must be positive, got {n}",
+            h.line("number of samples"),
+            DataKind.MALFORMED,
+        )
     if dt <= 0:
         raise DataError(
             fname,
             f"Sampling interval must be positive, got {h.s('sampling interval')!r}",
             h.line("sampling interval"),
+            DataKind.MALFORMED,
         )
-    return {"n": n, "dt": dt, "t0": t0, "unit": h.s("unit")}
+    return _Grid(n=n, dt=dt, t0=t0, unit=h.s("unit"))
 
 
-def _peek(src: _Source, ref: str) -> _Fields:
-    fname = src.display(ref)
+def _peek(archive: Archive, ref: str) -> _Header:
+    fname = archive.display(ref)
     lines = []
-    with src.lines(ref) as it:
+    with archive.lines(ref) as it:
         for raw in it:
             line = decode(raw).rstrip("\r\n")
             if line.strip() and ":" not in line:
@@ -429,14 +453,14 @@ def _peek(src: _Source, ref: str) -> _Fields:
 
 
 def _describe(
-    number: int, code: str, name: str, ref: str | None, chn_line: int | None, h: _Fields | None, fname: str
+    number: int, code: str, name: str, ref: str | None, chn_line: int | None, h: _Header | None
 ) -> Channel:
     """The Channel record of one listed channel, from the .chn entry and its file's header."""
-    meta = None
+    grid = None
     status = ""
     if h is not None:
         try:
-            meta = _channel_meta(h, fname)
+            grid = _channel_meta(h, h.fname)
             status = h.s("data status")
         except DataError:
             status = "ER"
@@ -448,30 +472,33 @@ def _describe(
         obj = int(parts["obj"]) if parts["obj"].isdigit() else 0
     dimension = (h.s("dimension") if h is not None else "") or parts["dimension"]
     direction = (h.s("direction") if h is not None else "") or parts["direction"]
-    if meta is None:
-        nfp, nlp, dt, unit = 0, -1, math.nan, h.s("unit") if h is not None else ""
+    if grid is None:  # no file, or a header without a usable grid
+        nfp, n, dt, unit = 0, 0, math.nan, h.s("unit") if h is not None else ""
     else:
-        nfp = round(meta["t0"] / meta["dt"])
-        nlp, dt, unit = nfp + meta["n"] - 1, meta["dt"], meta["unit"]
+        nfp, n, dt, unit = round(grid.t0 / grid.dt), grid.n, grid.dt, grid.unit
+    quantity, si = quantity_of(unit)
     return Channel(
         curve=number,
         vehicle_number=obj,
+        name=name or code,
+        quantity=quantity,
+        unit=si,
+        original_unit=unit,
         sensor_type=dimension,
         location=parts["location"],
         attachment=parts["fine"],
         axis=direction,
-        x_unit="s",
-        y_unit=unit,
-        prefilter_hz=h.f("cut off frequency", strict=False) if h is not None else None,
-        initial_velocity_mps=None,
-        nfp=nfp,
-        nlp=nlp,
-        delt_s=dt,
+        sample_rate_hz=1.0 / dt,
+        t_start_s=nfp * dt,
+        n_samples=n,
         status=status,
-        chstat="",
-        name=name or code,
         file=ref,
         header_line=chn_line,
+        source=Source(
+            code=code,
+            cut_off_frequency_hz=h.f("cut off frequency", strict=False) if h is not None else None,
+            fields=h.raw() if h is not None else (),
+        ),
     )
 
 
@@ -485,7 +512,10 @@ def _samples(lines: list[str], start: int | None, fname: str) -> tuple[np.ndarra
                 continue
             if len(text.split()) != 1:
                 raise DataError(
-                    fname, f"{len(text.split())} values on one line, expected one sample per line", idx + 1
+                    fname,
+                    f"{len(text.split())} values on one line, expected one sample per line",
+                    idx + 1,
+                    DataKind.MALFORMED,
                 )
             rows.append(text)
             linenos.append(idx + 1)
@@ -493,76 +523,92 @@ def _samples(lines: list[str], start: int | None, fname: str) -> tuple[np.ndarra
     return y, linenos
 
 
-def _load(src: _Source, test: Test, ch: Channel, chn_name: str) -> Trace:
-    if ch.file is None:
-        raise DataError(
-            chn_name,
-            f"channel {ch.curve} ({ch.name}) is listed but its channel file is absent",
-            ch.header_line,
+@dataclass(frozen=True)
+class _Loader:
+    """Reads an ISO-MME test's channel files (:class:`~jaxcrash.io.trace.ChannelLoader`)."""
+
+    archive: Archive
+    chn_name: str
+
+    def load(self, test: Test, channel: Channel) -> Trace:
+        """Read ``channel``'s file ``<name>.00n`` (see :class:`~jaxcrash.io.trace.ChannelLoader`)."""
+        ch = channel
+        if ch.file is None:
+            raise DataError(
+                self.chn_name,
+                f"channel {ch.curve} ({ch.name}) is listed but its channel file is absent",
+                ch.header_line,
+                DataKind.MISSING,
+            )
+        fname = self.archive.display(ch.file)
+        data = self.archive.read(ch.file)
+        if not data.strip():
+            raise DataError(fname, "empty channel file", kind=DataKind.MISSING)
+        lines = decode(data).splitlines()
+        h, start = _parse_fields(lines, fname, data_follows=True)
+        grid = _channel_meta(h, fname)
+        try:
+            quantity, unit, factor = text_unit(grid.unit)
+        except KeyError:
+            raise DataError(fname, f"unknown unit {grid.unit!r}", h.line("unit"), DataKind.UNITS) from None
+        y, linenos = _samples(lines, start, fname)
+        if len(y) != grid.n:
+            raise DataError(
+                fname,
+                f"{len(y)} samples, but Number of samples is {grid.n}",
+                h.line("number of samples"),
+                DataKind.MALFORMED,
+            )
+        t = grid.t0 + grid.dt * np.arange(grid.n, dtype=np.float64)
+        if not np.isfinite(t[-1]):
+            raise DataError(
+                fname,
+                f"time of the last sample overflows: Sampling interval {grid.dt:g} s "
+                f"x Number of samples {grid.n}",
+                h.line("sampling interval"),
+                DataKind.IMPLAUSIBLE,
+            )
+        vehicle = test.vehicle(ch.vehicle_number)
+        return make_trace(
+            test,
+            ch,
+            t,
+            to_si(y, factor, fname, f"channel {ch.curve}", grid.unit, unit, linenos),
+            quantity=quantity,
+            unit=unit,
+            original_unit=grid.unit,
+            sample_rate_hz=1.0 / grid.dt,
+            initial_velocity_mps=None if vehicle is None else vehicle.speed_mps,
+            valid_until_s=None,
+            source=ch.file,
         )
-    fname = src.display(ch.file)
-    data = src.read(ch.file)
-    if not data.strip():
-        raise DataError(fname, "empty channel file")
-    lines = decode(data).splitlines()
-    h, start = _parse_fields(lines, fname, data_follows=True)
-    meta = _channel_meta(h, fname)
-    try:
-        quantity, unit, factor = text_unit(meta["unit"])
-    except KeyError:
-        raise DataError(fname, f"unknown unit {meta['unit']!r}", h.line("unit")) from None
-    y, linenos = _samples(lines, start, fname)
-    if len(y) != meta["n"]:
-        raise DataError(
-            fname, f"{len(y)} samples, but Number of samples is {meta['n']}", h.line("number of samples")
-        )
-    t = meta["t0"] + meta["dt"] * np.arange(meta["n"], dtype=np.float64)
-    if not np.isfinite(t[-1]):
-        raise DataError(
-            fname,
-            f"time of the last sample overflows: Sampling interval {meta['dt']:g} s "
-            f"x Number of samples {meta['n']}",
-            h.line("sampling interval"),
-        )
-    mass, speed = test.mass_and_speed(ch.vehicle_number)
-    return Trace(
-        time_s=t,
-        values=to_si(y, factor, fname, f"channel {ch.curve}", meta["unit"], unit, linenos),
-        quantity=quantity,
-        unit=unit,
-        test_id=test.test_id,
-        vehicle_number=ch.vehicle_number,
-        vehicle_mass_kg=mass,
-        impact_speed_mps=speed,
-        initial_velocity_mps=speed if test.vehicle(ch.vehicle_number) is not None else None,
-        channel=ch.curve,
-        name=ch.name,
-        location=ch.location,
-        attachment=ch.attachment,
-        sensor_type=ch.sensor_type,
-        axis=ch.axis,
-        original_unit=meta["unit"],
-        sample_rate_hz=1.0 / meta["dt"],
-        status=ch.status,
-        valid_until_s=None,
-        source=ch.file,
-    )
 
 
 # --------------------------------------------------------------------------- entry point
 
 
-def _channel_file(src: _Source, stem: str, number: int) -> str | None:
-    return src.find_channel(f"{stem}.{number:03d}") or src.find_channel(f"{stem}.{number}")
+def _channel_file(archive: Archive, stem: str, number: int) -> str | None:
+    return archive.find(f"{stem}.{number:03d}", under=_CHANNEL) or archive.find(
+        f"{stem}.{number}", under=_CHANNEL
+    )
 
 
-def read_mme(path, *, velocity_unit: str = "m/s") -> Test:
-    """Read an ISO-MME test: its folder, a ``.zip`` of it or the ``.mme`` header path.
+def read_mme(path: str | Path, *, velocity_unit: str = "m/s") -> Test:
+    """Read an ISO-MME test.
 
     The header and channel list are parsed at once and each channel file's header is peeked
-    at; samples are read by ``Test.trace(n)`` (``n``: the channel file number). A bare
-    ``Velocity test object n`` value is in ``velocity_unit`` (default m/s). Raises
-    :class:`DataError` on malformed input.
+    at; samples are read by ``Test.trace(n)`` (``n``: the channel file number).
+
+    Args:
+        path: the test's folder, a ``.zip`` of it or the ``.mme`` header.
+        velocity_unit: the unit of a bare ``Velocity test object n`` value (default m/s).
+
+    Returns:
+        The test (``source`` keys as the module docstring lists).
+
+    Raises:
+        ValueError: ``velocity_unit`` is not a speed unit.
+        DataError: a missing, unreadable or malformed test.
     """
     try:
         vq = text_unit(velocity_unit)[0]
@@ -570,57 +616,52 @@ def read_mme(path, *, velocity_unit: str = "m/s") -> Test:
         vq = None
     if vq != "velocity":
         raise ValueError(f"velocity_unit must be a speed unit such as 'km/h' or 'm/s', got {velocity_unit!r}")
-    src, header_ref = _open_source(path)
-    fname = src.display(header_ref)
-    fields_ = _parse_mme(decode(src.read(header_ref)), fname, velocity_unit)
+    archive, header_ref = open_archive(path, LAYOUT)
+    fname = archive.display(header_ref)
+    test = _parse_mme(decode(archive.read(header_ref)), fname, velocity_unit)
     stem = fname.rsplit("!", 1)[-1].rsplit(".", 1)[0]
 
-    chn_ref = src.find_channel(f"{stem}.chn")
+    chn_ref = archive.find(f"{stem}.chn", under=_CHANNEL)
     if chn_ref is None:
-        chns = [r for r in src.channel_refs() if r.lower().endswith(".chn")]
+        chns = [r for r in archive.files(".chn", under=_CHANNEL)]
         if len(chns) > 1:
-            names = ", ".join(src.display(r) for r in chns)
-            raise DataError(fname, f"no {stem}.chn and several channel lists ({names})")
+            names = ", ".join(archive.display(r) for r in chns)
+            raise DataError(
+                fname, f"no {stem}.chn and several channel lists ({names})", kind=DataKind.AMBIGUOUS
+            )
         chn_ref = chns[0] if chns else None
+    listed: list[tuple[int, str, str, int | None]]
     if chn_ref is not None:
-        chn_name = src.display(chn_ref)
+        chn_name = archive.display(chn_ref)
         chn_stem = chn_name.rsplit("!", 1)[-1].rsplit(".", 1)[0]
-        listed, declared = _parse_chn(decode(src.read(chn_ref)), chn_name)
+        listed, declared = _parse_chn(decode(archive.read(chn_ref)), chn_name)
     else:  # no channel list: the channel files present, in number order
         chn_name, chn_stem, declared = fname, stem, None
         pattern = re.compile(rf"^{re.escape(stem)}\.(\d{{3,4}})$", re.IGNORECASE)
         numbers = set()
-        for r in src.channel_refs():
-            m = pattern.match(src.display(r).rsplit("!", 1)[-1])
+        for r in archive.files(under=_CHANNEL):
+            m = pattern.match(archive.display(r).rsplit("!", 1)[-1])
             if m:
                 numbers.add(int(m.group(1)))
         listed = [(n, "", "", None) for n in sorted(numbers)]
 
-    speeds = {v.number: v.speed_mps for v in fields_["vehicles"]}
     channels = []
     for number, code, name, chn_line in listed:
-        ref = _channel_file(src, chn_stem, number)
+        ref = _channel_file(archive, chn_stem, number)
         h = None
         if ref is not None:
             try:
-                h = _peek(src, ref)
+                h = _peek(archive, ref)
             except DataError:
-                h = _Fields(src.display(ref))
-        ch = _describe(
-            number, code, name, ref, chn_line, h, src.display(ref) if ref is not None else chn_name
-        )
-        channels.append(dataclasses.replace(ch, initial_velocity_mps=speeds.get(ch.vehicle_number)))
-    holder: list[Test] = []
-
-    def loader(ch: Channel) -> Trace:
-        return _load(src, holder[0], ch, chn_name)
-
-    test = Test(
-        **fields_,
-        total_curves=declared if declared is not None else len(channels),
+                h = _Header(archive.display(ref))
+        channels.append(_describe(number, code, name, ref, chn_line, h))
+    source = dict(test.source)
+    if declared is not None:
+        source["total_curves"] = declared
+    return dataclasses.replace(
+        test,
         channels=tuple(channels),
         path=str(header_ref),
-        _loader=loader,
+        source=Source(source),
+        loader=_Loader(archive, chn_name),
     )
-    holder.append(test)
-    return test

@@ -2,7 +2,9 @@
 
 ``read_csv(path)`` reads one time column followed by one or more channel columns into a
 :class:`~jaxcrash.io.trace.Test`; ``Test.trace(n)`` gives channel ``n`` (1 = the first column
-after time, in column order) as a :class:`~jaxcrash.io.trace.Trace` in SI units.
+after time, in column order) as a :class:`~jaxcrash.io.trace.Trace` in SI units. ``path`` is
+the file (any name), or a folder or ``.zip`` holding one ``.csv``/``.txt``/``.tsv``/``.dat``
+file (opened by :func:`~jaxcrash.io.archive.open_archive`, as the other readers' tests are).
 
 The layout it accepts:
 
@@ -33,6 +35,9 @@ from __future__ import annotations
 
 import csv
 import re
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -40,17 +45,24 @@ from ._source import (
     checked_mass,
     checked_speed,
     decode,
-    display_name,
-    locate,
     numeric_table,
-    plain_vehicle,
     text_unit,
     to_si,
 )
-from .errors import DataError
-from .trace import Channel, Test, Trace
+from .archive import Layout, display_name, open_archive
+from .errors import DataError, DataKind
+from .trace import Channel, Source, Test, Trace, Vehicle, make_trace
 
-__all__ = ["read_csv"]
+__all__ = ["LAYOUT", "read_csv"]
+
+#: A text time series: one file (any name), or the one text file in a folder or ``.zip``.
+LAYOUT = Layout(
+    suffixes=(".csv", ".txt", ".tsv", ".dat"),
+    what="a text file (.csv .txt .tsv .dat)",
+    header="text file (.csv .txt .tsv .dat)",
+    headers="text files",
+    any_file=True,
+)
 
 _BRACKET = re.compile(r"^(.*?)\s*[\(\[\{]\s*([^\)\]\}]*?)\s*[\)\]\}]\s*$")
 _TIME_SUFFIX = re.compile(r"^(.*?)[\s_]+(s|sec|ms|msec|us)$", re.IGNORECASE)
@@ -87,7 +99,7 @@ def _known_unit(cell: str) -> bool:
     return True
 
 
-def _splitter(first_line: str, delimiter: str | None):
+def _splitter(first_line: str, delimiter: str | None) -> Callable[[str], list[str]] | None:
     if delimiter is None:
         delimiter = next((d for d in (",", ";", "\t") if d in first_line), " ")
     if delimiter in (" ", "whitespace") or (delimiter.strip() == "" and delimiter != "\t"):
@@ -136,39 +148,51 @@ def _resolution(cell: str) -> float:
     return 10.0 ** (int(m.group(3) or 0) - len(m.group(2) or ""))
 
 
-def _user_units(units, names: list[str], fname: str) -> dict[int, str]:
+def _user_units(
+    units: str | Mapping[str | int, str] | Sequence[str | None] | None, names: list[str], fname: str
+) -> dict[int, str]:
     """Channel index (0-based) → unit given by the caller."""
     n = len(names)
     if units is None:
         return {}
     if isinstance(units, str):
         return {i: units for i in range(n)}
-    if isinstance(units, dict):
-        out = {}
+    if isinstance(units, Mapping):
+        out: dict[int, str] = {}
         lowered = [nm.lower() for nm in names]
         for key, unit in units.items():
             if isinstance(key, int) and not isinstance(key, bool):
                 if not 1 <= key <= n:
-                    raise DataError(fname, f"units: no channel {key} (channels 1..{n})")
+                    raise DataError(
+                        fname, f"units: no channel {key} (channels 1..{n})", kind=DataKind.MISSING
+                    )
                 out[key - 1] = unit
                 continue
             hits = [i for i, nm in enumerate(lowered) if nm == str(key).strip().lower()]
             if not hits:
-                raise DataError(fname, f"units: no column named {key!r} (columns: {', '.join(names)})")
+                raise DataError(
+                    fname,
+                    f"units: no column named {key!r} (columns: {', '.join(names)})",
+                    kind=DataKind.MISSING,
+                )
             if len(hits) > 1:
-                raise DataError(fname, f"units: several columns are named {key!r}; use channel numbers")
+                raise DataError(
+                    fname,
+                    f"units: several columns are named {key!r}; use channel numbers",
+                    kind=DataKind.AMBIGUOUS,
+                )
             out[hits[0]] = unit
         return out
-    units = list(units)
-    if len(units) != n:
-        raise DataError(fname, f"units: {len(units)} given for {n} channel columns")
-    return {i: u for i, u in enumerate(units) if u is not None}
+    listed = list(units)
+    if len(listed) != n:
+        raise DataError(fname, f"units: {len(listed)} given for {n} channel columns", kind=DataKind.UNITS)
+    return {i: u for i, u in enumerate(listed) if u is not None}
 
 
 def read_csv(
-    path,
+    path: str | Path,
     *,
-    units=None,
+    units: str | Mapping[str | int, str] | Sequence[str | None] | None = None,
     time_unit: str | None = None,
     delimiter: str | None = None,
     vehicle_mass_kg: float | None = None,
@@ -176,23 +200,36 @@ def read_csv(
 ) -> Test:
     """Read a delimited text time series (time column, then channel columns).
 
-    ``units``: a dict (column name or 1-based channel number → unit), a list (one unit per
-    channel) or one unit for all channels; ``time_unit`` the time column's unit; both override
-    the header. ``delimiter``: ``None`` detects ``,`` ``;`` TAB or whitespace. Raises
-    :class:`DataError` on malformed input.
+    Args:
+        path: the text file, or a folder or ``.zip`` holding one (``.csv .txt .tsv .dat``).
+        units: the channels' units, overriding the header: a mapping (column name or 1-based
+            channel number → unit), a sequence (one unit per channel) or one unit for all.
+        time_unit: the time column's unit, overriding the header.
+        delimiter: ``None`` detects ``,`` ``;`` TAB or whitespace.
+        vehicle_mass_kg: the mass of the vehicle the channels are on (vehicle 1).
+        impact_speed_mps: its impact speed.
+
+    Returns:
+        The test: no id, ``title`` the file's stem, ``comment`` its ``#`` lines, one
+        :class:`~jaxcrash.io.trace.Vehicle` when a mass or speed is given; ``source`` holds
+        ``columns`` (the column names, time first) and ``time_unit``, each channel's ``source``
+        its ``column`` (1-based, time is column 1).
+
+    Raises:
+        DataError: a missing, unreadable or malformed file, or a missing or unknown unit.
     """
-    p, kind = locate(path)
-    fname = display_name(p)
-    mass = checked_mass(_number(vehicle_mass_kg, fname, "vehicle_mass_kg"), fname, "vehicle_mass_kg")
-    speed = checked_speed(_number(impact_speed_mps, fname, "impact_speed_mps"), fname, "impact_speed_mps")
-    if kind != "file":
-        raise DataError(fname, "no such file" if kind == "missing" else "not a file")
-    try:
-        data = p.read_bytes()
-    except OSError as exc:
-        raise DataError(fname, f"cannot read file: {exc.strerror}") from None
+    given_name = display_name(Path(path))
+    mass = checked_mass(
+        _number(vehicle_mass_kg, given_name, "vehicle_mass_kg"), given_name, "vehicle_mass_kg"
+    )
+    speed = checked_speed(
+        _number(impact_speed_mps, given_name, "impact_speed_mps"), given_name, "impact_speed_mps"
+    )
+    archive, ref = open_archive(path, LAYOUT)
+    fname = archive.display(ref)
+    data = archive.read(ref)
     if not data.strip():
-        raise DataError(fname, "empty file")
+        raise DataError(fname, "empty file", kind=DataKind.MISSING)
     lines = decode(data).splitlines()
 
     comments, content = [], []
@@ -205,7 +242,7 @@ def read_csv(
             continue
         content.append((lineno, line))
     if not content:
-        raise DataError(fname, "no data rows (only comments)", len(lines))
+        raise DataError(fname, "no data rows (only comments)", len(lines), DataKind.MISSING)
     split = _splitter(content[0][1], delimiter)
 
     def cells_of(line: str, header: bool = False) -> list[str]:
@@ -244,6 +281,7 @@ def read_csv(
             fname,
             f"{ncols} column: need a time column and at least one channel",
             header_line or content[0][0],
+            DataKind.MALFORMED,
         )
     nch = ncols - 1
 
@@ -256,13 +294,16 @@ def read_csv(
             f"no unit for the time column {names[0]!r}: write it in the header "
             f"(e.g. 'time (s)') or pass time_unit=",
             header_line,
+            DataKind.UNITS,
         )
     try:
         tq, _, t_factor = text_unit(t_unit)
     except KeyError:
         tq, t_factor = None, 0.0
     if tq != "time":
-        raise DataError(fname, f"unknown time unit {t_unit!r} of column 1 ({names[0]})", header_line)
+        raise DataError(
+            fname, f"unknown time unit {t_unit!r} of column 1 ({names[0]})", header_line, DataKind.UNITS
+        )
     ch_units = []
     for i in range(nch):
         u = given.get(i, header_units[i + 1])
@@ -272,26 +313,29 @@ def read_csv(
                 fname,
                 f"no unit for {col}: write it in the header (e.g. '{names[i + 1]} (g)') or pass units=",
                 header_line,
+                DataKind.UNITS,
             )
         try:
             ch_units.append((u, *text_unit(u)))
         except KeyError:
-            raise DataError(fname, f"unknown unit {u!r} of {col}", header_line) from None
+            raise DataError(fname, f"unknown unit {u!r} of {col}", header_line, DataKind.UNITS) from None
 
     # data rows
     if not rows:
-        raise DataError(fname, "no data rows", content[-1][0])
+        raise DataError(fname, "no data rows", content[-1][0], DataKind.MISSING)
     table, linenos = [], []
     for lineno, line in rows:
         cells = cells_of(line)
         if len(cells) != ncols:
-            raise DataError(fname, f"{len(cells)} columns, expected {ncols}", lineno)
+            raise DataError(fname, f"{len(cells)} columns, expected {ncols}", lineno, DataKind.MALFORMED)
         table.append(cells)
         linenos.append(lineno)
     arr = numeric_table(table, linenos, fname, names)
     n = len(arr)
     if n < 2:
-        raise DataError(fname, "only one data row: no time step to get the sample rate", linenos[0])
+        raise DataError(
+            fname, "only one data row: no time step to get the sample rate", linenos[0], DataKind.MALFORMED
+        )
 
     # time: increasing, constant step
     t = arr[:, 0]
@@ -299,7 +343,10 @@ def read_csv(
     if (dt <= 0).any():
         k = int(np.argmax(dt <= 0))
         raise DataError(
-            fname, f"time not increasing: {t[k + 1]:.9g} after {t[k]:.9g} {t_unit}", linenos[k + 1]
+            fname,
+            f"time not increasing: {t[k + 1]:.9g} after {t[k]:.9g} {t_unit}",
+            linenos[k + 1],
+            DataKind.MALFORMED,
         )
     step = float((t[-1] - t[0]) / (n - 1))
     res = np.array([_resolution(cells[0]) for cells in table])
@@ -315,90 +362,86 @@ def read_csv(
             f"irregular time: step {dt[k]:.9g} {t_unit} from {t[k]:.9g} to "
             f"{t[k + 1]:.9g}, expected {step:.9g} {t_unit}",
             linenos[k + 1],
+            DataKind.MALFORMED,
         )
 
     t_s = t * t_factor
     step_s = step * t_factor
     nfp = round(t_s[0] / step_s)
-    channels = []
-    for i, (u, quantity, _, _) in enumerate(ch_units):
-        channels.append(
-            Channel(
-                curve=i + 1,
-                vehicle_number=1,
-                sensor_type=_SENSOR.get(quantity, ""),
-                location="",
-                attachment="",
-                axis="",
-                x_unit=t_unit,
-                y_unit=u,
-                prefilter_hz=None,
-                initial_velocity_mps=speed,
-                nfp=nfp,
-                nlp=nfp + n - 1,
-                delt_s=step_s,
-                status="",
-                chstat="",
-                name=names[i + 1],
-                file=str(p),
-                header_line=header_line,
-            )
-        )
-    vehicles = (plain_vehicle(1, mass, speed),) if (mass is not None or speed is not None) else ()
-
-    def loader(ch: Channel) -> Trace:
-        unit, quantity, si, factor = ch_units[ch.curve - 1]
-        values = to_si(
-            arr[:, ch.curve], factor, fname, f"column {ch.curve + 1} ({ch.name})", unit, si, linenos
-        )
-        return Trace(
-            time_s=t_s.copy(),
-            values=values,
+    channels = tuple(
+        Channel(
+            curve=i + 1,
+            vehicle_number=1,
+            name=names[i + 1],
             quantity=quantity,
             unit=si,
-            test_id=None,
-            vehicle_number=1,
-            vehicle_mass_kg=mass,
-            impact_speed_mps=speed,
-            initial_velocity_mps=speed,
-            channel=ch.curve,
-            name=ch.name,
+            original_unit=u,
+            sensor_type=_SENSOR.get(quantity, ""),
             location="",
             attachment="",
-            sensor_type=ch.sensor_type,
             axis="",
-            original_unit=ch.y_unit,
             sample_rate_hz=1.0 / step_s,
-            status="",
-            valid_until_s=None,
-            source=str(p),
+            t_start_s=nfp * step_s,
+            n_samples=n,
+            file=ref,
+            header_line=header_line,
+            source=Source(column=i + 2),
         )
-
+        for i, (u, quantity, si, _) in enumerate(ch_units)
+    )
+    vehicles = (Vehicle(1, mass, speed),) if (mass is not None or speed is not None) else ()
+    loader = _Loader(arr, t_s, tuple(factor for *_, factor in ch_units), tuple(linenos), fname, 1.0 / step_s)
     return Test(
         test_id=None,
-        version="",
-        title=p.stem,
-        objective="",
+        title=Path(ref.rsplit("!", 1)[-1]).stem,
         date=None,
-        performer="",
-        contract="",
-        reference=p.name,
-        test_type="",
-        configuration="",
+        comment="; ".join(c for c in comments if c),
         closing_speed_mps=speed,
         impact_angle_deg=None,
-        offset_m=None,
-        impact_point="",
-        total_curves=nch,
-        comment="; ".join(c for c in comments if c),
         vehicles=vehicles,
-        barrier=None,
-        occupants=(),
-        restraints=(),
-        channels=tuple(channels),
-        path=str(p),
-        _loader=loader,
+        channels=channels,
+        path=ref,
+        source=Source(columns=tuple(names), time_unit=t_unit),
+        loader=loader,
     )
+
+
+@dataclass(frozen=True, eq=False)
+class _Loader:
+    """Gives a text file's columns, parsed at once (:class:`~jaxcrash.io.trace.ChannelLoader`)."""
+
+    table: np.ndarray  # the file's numbers, time first
+    time_s: np.ndarray
+    factors: tuple[float, ...]  # to SI, one per channel
+    linenos: tuple[int, ...]
+    fname: str
+    sample_rate_hz: float
+
+    def load(self, test: Test, channel: Channel) -> Trace:
+        """Channel ``curve`` = column ``curve + 1`` (see :class:`~jaxcrash.io.trace.ChannelLoader`)."""
+        ch = channel
+        values = to_si(
+            self.table[:, ch.curve],
+            self.factors[ch.curve - 1],
+            self.fname,
+            f"column {ch.curve + 1} ({ch.name})",
+            ch.original_unit,
+            ch.unit,
+            list(self.linenos),
+        )
+        return make_trace(
+            test,
+            ch,
+            self.time_s.copy(),
+            values,
+            quantity=ch.quantity,
+            unit=ch.unit,
+            original_unit=ch.original_unit,
+            sample_rate_hz=self.sample_rate_hz,
+            initial_velocity_mps=test.mass_and_speed(ch.vehicle_number)[1],
+            valid_until_s=None,
+            source=ch.file or "",
+        )
 
 
 def _normalise_cell(cell: str) -> str | None:
@@ -415,4 +458,4 @@ def _number(x, fname: str, name: str) -> float | None:
     try:
         return float(x)
     except (TypeError, ValueError):
-        raise DataError(fname, f"{name} must be a number, got {x!r}") from None
+        raise DataError(fname, f"{name} must be a number, got {x!r}", kind=DataKind.MALFORMED) from None
