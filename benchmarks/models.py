@@ -115,18 +115,15 @@ def main():
             row.update(numpy_warm_s=numpy_s, speedup_vs_numpy=numpy_s / warm_s)
         rows.append(row)
 
-    print(
-        f"{args.variants} variants x {args.samples} samples, float64, {jax.devices()[0].device_kind}, {os.cpu_count()} CPUs"
-    )
-    print(
-        f"{'model':<11}{'compile [s]':>12}{'warm [ms]':>11}{'Msamples/s':>12}{'NumPy [ms]':>12}{'speed-up':>10}"
-    )
+    device = jax.devices()[0].device_kind
+    print(f"{args.variants} variants x {args.samples} samples, float64, {device}, {os.cpu_count()} CPUs")
+    header = f"{'model':<11}{'compile [s]':>12}{'warm [ms]':>11}{'Msamples/s':>12}"
+    print(header + f"{'NumPy [ms]':>12}{'speed-up':>10}")
     for row in rows:
         numpy_ms = f"{1e3 * row['numpy_warm_s']:12.1f}" if "numpy_warm_s" in row else f"{'-':>12}"
         speedup = f"{row['speedup_vs_numpy']:9.1f}x" if "speedup_vs_numpy" in row else f"{'-':>10}"
-        print(
-            f"{row['model']:<11}{row['compile_s']:12.2f}{1e3 * row['warm_s']:11.1f}{row['samples_per_s'] / 1e6:12.1f}{numpy_ms}{speedup}"
-        )
+        timing = f"{row['compile_s']:12.2f}{1e3 * row['warm_s']:11.1f}{row['samples_per_s'] / 1e6:12.1f}"
+        print(f"{row['model']:<11}{timing}{numpy_ms}{speedup}")
     RESULTS.parent.mkdir(parents=True, exist_ok=True)
     RESULTS.write_text(
         json.dumps(

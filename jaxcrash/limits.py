@@ -19,7 +19,15 @@ SPEED_RANGE_MPS = (from_kmh(1.0), from_kmh(500.0))
 
 
 def out_of_range(value: float, limits: tuple[float, float]) -> bool:
-    """Whether ``value`` is not a finite number within ``limits`` (inclusive)."""
+    """Whether ``value`` is not a finite number within ``limits`` (inclusive).
+
+    Args:
+        value: the value, in the unit of ``limits``.
+        limits: (low, high), inclusive.
+
+    Returns:
+        True when ``value`` is NaN, infinite or outside the range.
+    """
     return not (math.isfinite(value) and limits[0] <= value <= limits[1])
 
 

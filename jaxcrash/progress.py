@@ -2,9 +2,18 @@
 
 from __future__ import annotations
 
+from typing import TextIO
 
-def progress_bar(label: str, done: int, total: int, stream) -> None:
-    """Redraw ``label [####....] done/total`` on ``stream`` (a newline once done == total)."""
+
+def progress_bar(label: str, done: int, total: int, stream: TextIO) -> None:
+    """Redraw ``label [####....] done/total`` on ``stream`` (a newline once done == total).
+
+    Args:
+        label: the text before the bar.
+        done: items finished.
+        total: items in all (> 0).
+        stream: where to draw (a text stream, usually stderr).
+    """
     width = 30
     filled = int(width * done / total)
     stream.write(f"\r{label} [{'#' * filled}{'.' * (width - filled)}] {done}/{total}")

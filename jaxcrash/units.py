@@ -1,4 +1,15 @@
-"""Units at the edges: jaxcrash computes in SI; g and km/h appear only in input and output."""
+"""Units at the edges: jaxcrash computes in SI; g and km/h appear only in input and output.
+
+Each conversion is one multiplication or division, so it takes and returns whatever supports
+arithmetic with a float: a Python or NumPy number, a NumPy or JAX array (traced or not).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+#: What the conversions take and return: a number or an array (NumPy or JAX) of numbers.
+Quantity = Any
 
 #: Standard gravity, m/s² per g.
 STANDARD_GRAVITY = 9.80665
@@ -6,21 +17,49 @@ STANDARD_GRAVITY = 9.80665
 KMH = 1.0 / 3.6
 
 
-def to_g(acceleration_mps2):
-    """m/s² → g."""
+def to_g(acceleration_mps2: Quantity) -> Quantity:
+    """m/s² → g.
+
+    Args:
+        acceleration_mps2: acceleration in m/s².
+
+    Returns:
+        The acceleration in g (standard gravity).
+    """
     return acceleration_mps2 / STANDARD_GRAVITY
 
 
-def from_g(acceleration_g):
-    """g → m/s²."""
+def from_g(acceleration_g: Quantity) -> Quantity:
+    """g → m/s².
+
+    Args:
+        acceleration_g: acceleration in g.
+
+    Returns:
+        The acceleration in m/s².
+    """
     return acceleration_g * STANDARD_GRAVITY
 
 
-def to_kmh(speed_mps):
-    """m/s → km/h."""
+def to_kmh(speed_mps: Quantity) -> Quantity:
+    """m/s → km/h.
+
+    Args:
+        speed_mps: speed in m/s.
+
+    Returns:
+        The speed in km/h.
+    """
     return speed_mps / KMH
 
 
-def from_kmh(speed_kmh):
-    """km/h → m/s."""
+def from_kmh(speed_kmh: Quantity) -> Quantity:
+    """km/h → m/s.
+
+    Args:
+        speed_kmh: speed in km/h.
+
+    Returns:
+        The speed in m/s.
+    """
     return speed_kmh * KMH

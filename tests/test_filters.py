@@ -8,9 +8,12 @@ import numpy as np
 import pytest
 import scipy.integrate
 import scipy.signal
+from jax.experimental import checkify
 
 from jaxcrash.signal import (
     CFC_CLASSES,
+    SignalError,
+    SignalKind,
     cfc_coefficients,
     cfc_filter,
     cumulative_integral,
@@ -196,6 +199,43 @@ def test_remove_bias():
         remove_bias(t, x, window=(1.0, 2.0))
     traced = jax.jit(lambda tt, xx: remove_bias(tt, xx, window=(1.0, 2.0)))(t, x)
     assert np.all(np.isnan(np.asarray(traced)))
+
+
+def test_bad_input_is_a_signal_error_with_a_kind():
+    x = np.zeros(500)
+    cases = [
+        (lambda: cfc_filter(x, 10000, 100), SignalKind.SETTING),
+        (lambda: cfc_filter(x, 3000, 1000), SignalKind.SETTING),
+        (lambda: cfc_filter(x, 10000, 60, padding="mirror"), SignalKind.SETTING),
+        (lambda: cfc_filter(np.zeros(10), 10000, 60), SignalKind.SHAPE),
+        (lambda: remove_bias(np.arange(4.0), np.zeros(5)), SignalKind.SHAPE),
+        (lambda: remove_bias(np.arange(500) / 1e4, x, window=(1.0, 2.0)), SignalKind.WINDOW),
+        (lambda: resample(np.arange(500) / 1e4, x, -1.0), SignalKind.SETTING),
+    ]
+    for call, kind in cases:
+        with pytest.raises(SignalError) as raised:
+            call()
+        assert raised.value.kind is kind, raised.value
+        assert isinstance(raised.value, ValueError)
+
+
+def test_remove_bias_rejects_the_bad_member_of_a_vmapped_batch_with_the_same_message():
+    """Under vmap over t (and jit) no exception can be raised: the bad member's result is NaN,
+    and checkify reports the message a single eager call raises."""
+    fs = 10000
+    t = np.arange(-200, 800) / fs
+    times = np.stack([t, t + 0.05])  # the second record starts at 30 ms: no pre-impact sample
+    x = np.ones_like(times)
+    with pytest.raises(SignalError) as eager:
+        remove_bias(times[1], x[1])
+    batched = jax.jit(jax.vmap(remove_bias))
+    out = np.asarray(batched(times, x))
+    assert np.all(np.isfinite(out[0])) and np.all(np.isnan(out[1]))
+    error, checked = checkify.checkify(batched)(times, x)
+    np.testing.assert_array_equal(np.asarray(checked), out)
+    assert error.get() is not None and error.get().startswith(str(eager.value))
+    good, _ = checkify.checkify(batched)(times[:1], x[:1])
+    assert good.get() is None
 
 
 def test_resample_linear():

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from conftest import MASS, SPEED, kelvin_params
 
-from jaxcrash.models import kelvin
+from jaxcrash.models import ModelError, ModelKind, kelvin
 
 OMEGA = 25.0
 T = np.linspace(0.0, 0.2, 41)
@@ -151,6 +151,15 @@ def test_identification_near_the_undamped_edge():
 def test_identification_without_kelvin_solution_raises(ratio):
     with pytest.raises(ValueError, match="no Kelvin solution"):
         kelvin.identify(ratio * 0.07, 0.07, MASS)
+
+
+def test_no_kelvin_solution_is_a_model_error_with_a_kind():
+    with pytest.raises(ModelError, match="no Kelvin solution") as raised:
+        kelvin.identify(0.9 * 0.07, 0.07, MASS)
+    assert raised.value.kind is ModelKind.NO_SOLUTION
+    with pytest.raises(ModelError, match="no Kelvin solution") as raised:
+        kelvin.params_from_restitution(1.2, 0.1, MASS)
+    assert raised.value.kind is ModelKind.NO_SOLUTION
 
 
 def test_identify_traced_gives_nan_outside_the_range():

@@ -1,13 +1,21 @@
 """Model layer: the crash-pulse models of Chapter 3 as pure, jit-able JAX functions.
 
-Every module here follows one protocol (``jaxcrash.models._protocol``): a ``Params``
-NamedTuple in SI units, ``response(params, t, *, v0, mass=None) -> (x, v, a)`` and
-``characteristics(params, *, v0, mass=None) -> dict``. Nothing in this package does I/O or
-imports from the rest of jaxcrash; the rest of jaxcrash imports from here.
+Every module here follows one protocol (``jaxcrash.models._protocol``: :class:`Model`,
+:class:`FittableModel`): a ``Params`` NamedTuple in SI units,
+``response(params, t, *, v0, mass=None) -> (x, v, a)``,
+``characteristics(params, *, v0, mass=None) -> dict`` and ``barrier_params``. Nothing in this
+package does I/O or imports from the rest of jaxcrash but its leaves (``jaxcrash.errors``); the
+rest of jaxcrash imports from here. Bad input raises :class:`ModelError` (a ValueError) whose
+``kind`` is a :class:`ModelKind`.
 """
 
+from __future__ import annotations
+
+from typing import cast
+
 from . import campbell, halfsine, haversine, kelvin, macmillan, mchenry, triangular
-from ._protocol import CHARACTERISTIC_UNITS, FittableModel, Model
+from ._errors import ModelError, ModelKind
+from ._protocol import CHARACTERISTIC_UNITS, FittableModel, Model, ModelWithExtras
 
 #: Every model, by name, in the order the tools list them (filled by :func:`register`).
 MODELS: dict[str, Model] = {}
@@ -18,11 +26,13 @@ _PROTOCOL = ("NAME", "NEEDS_MASS", "Params", "PARAM_UNITS", "response", "charact
 _FITTING_PARTS = ("BOUNDS", "initial_params")
 
 
-def register(module: Model, *, fittable: bool) -> None:
-    """Adds a model module to the registry, checking it has the protocol's parts.
+def register(module: object, *, fittable: bool) -> None:
+    """Adds a model to the registry, checking it has the protocol's parts.
 
     Args:
-        module: the model (see ``jaxcrash.models._protocol``).
+        module: the model, a module (or any object) with the parts of :class:`Model`, typed
+            ``object`` because a module's own ``Params`` class is not ``type[NamedTuple]`` to a
+            static checker; this function checks the parts at run time.
         fittable: whether ``jaxcrash.fit`` fits it; it then needs ``BOUNDS`` (one (low, high)
             per ``Params`` field) and ``initial_params``.
 
@@ -33,26 +43,44 @@ def register(module: Model, *, fittable: bool) -> None:
     missing = [part for part in required if not hasattr(module, part)]
     if missing:
         raise TypeError(f"model {getattr(module, 'NAME', module)!r} lacks {', '.join(missing)}")
-    if fittable and set(module.BOUNDS) != set(module.Params._fields):  # type: ignore[attr-defined]
-        raise TypeError(f"model {module.NAME!r}: BOUNDS must name each of {module.Params._fields}")
-    MODELS[module.NAME] = module
+    model = cast(FittableModel, module)  # checked above: every part of the protocol is there
+    if fittable and set(model.BOUNDS) != set(model.Params._fields):
+        raise TypeError(f"model {model.NAME!r}: BOUNDS must name each of {model.Params._fields}")
+    MODELS[model.NAME] = model
     if fittable:
-        FITTABLE.add(module.NAME)
+        FITTABLE.add(model.NAME)
     else:
-        FITTABLE.discard(module.NAME)
+        FITTABLE.discard(model.NAME)
 
 
 def fittable_models() -> list[str]:
-    """Names of the models ``jaxcrash.fit`` fits, in registry order."""
+    """Names of the models ``jaxcrash.fit`` fits, in registry order.
+
+    Returns:
+        The names in ``MODELS`` that are in ``FITTABLE``.
+    """
     return [name for name in MODELS if name in FITTABLE]
 
 
 def get(name: str) -> Model:
-    """The model module called ``name``, or a ValueError listing the known names."""
+    """The model module called ``name``.
+
+    Args:
+        name: a registry name.
+
+    Returns:
+        The model.
+
+    Raises:
+        ModelError: an unknown name (``ModelKind.UNKNOWN_MODEL``, a ValueError); the message
+            lists the known names.
+    """
     try:
         return MODELS[name]
     except KeyError:
-        raise ValueError(f"unknown model {name!r}: choose one of {', '.join(MODELS)}") from None
+        raise ModelError(
+            f"unknown model {name!r}: choose one of {', '.join(MODELS)}", ModelKind.UNKNOWN_MODEL
+        ) from None
 
 
 # The registry: one line per model.
@@ -70,6 +98,9 @@ __all__ = [
     "MODELS",
     "FittableModel",
     "Model",
+    "ModelError",
+    "ModelKind",
+    "ModelWithExtras",
     "fittable_models",
     "get",
     "register",

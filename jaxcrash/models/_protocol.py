@@ -13,7 +13,19 @@ A model is a module with
   of that impact (``jaxcrash compare`` and the sensitivity examples evaluate every model on it);
 - to be fittable, ``BOUNDS`` (the (low, high) domain of each parameter) and
   ``initial_params(measured, *, v0, mass=None) -> Params`` (a physical start from a measured
-  pulse's characteristics); optionally ``extra_quantities``/``EXTRA_UNITS``.
+  pulse's characteristics, traced-safe);
+- optionally ``extra_quantities(params, *, v0, mass=None) -> dict`` and ``EXTRA_UNITS``: more
+  derived quantities the fitter reports with their errors (Kelvin ζ and f, Macmillan β0, K, K_r).
+
+:class:`Model`, :class:`FittableModel` and :class:`ModelWithExtras` are those parts as static
+types; ``jaxcrash.models.register`` checks them at run time and ``tests/test_model_contract.py``
+checks what every registered model computes.
+
+Value checks: a model that needs the mass and gets none raises :class:`ModelError`
+(``ModelKind.MISSING_MASS``) from :func:`require_mass`; ``mass is None`` is a Python fact, so
+the check runs the same under ``jit`` and ``vmap``. Checks of parameter values that need
+concrete numbers (``kelvin.identify``, ``kelvin.params_from_restitution``) run in Python at that
+one entry point, before anything is traced, and have traced twins that return NaN.
 
 Sign convention (the one place it is defined; docs/ARCHITECTURE.md repeats it):
 x is the crush, the vehicle's displacement into the barrier along its direction of travel, and
@@ -28,13 +40,17 @@ Pure JAX, no I/O, dtype follows the inputs (see docs/ARCHITECTURE.md, "dtype").
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from typing import Any, NamedTuple, Protocol
 
 import jax
 import jax.numpy as jnp
+from jax.typing import ArrayLike
+
+from ._errors import ModelError, ModelKind
 
 Array = jax.Array
+#: Crush x (m), velocity v (m/s) and acceleration a (m/s²), each shaped like the times.
 Kinematics = tuple[Array, Array, Array]
 
 #: Keys of ``characteristics`` and their units (SI throughout).
@@ -53,41 +69,151 @@ CHARACTERISTIC_UNITS: dict[str, str] = {
 
 
 class Model(Protocol):
-    """Static type of a model module (see the module docstring)."""
+    """Static type of a model module (see the module docstring for the contract).
+
+    Attributes:
+        NAME: the registry name.
+        NEEDS_MASS: whether ``response``/``characteristics`` need ``mass`` (kg).
+        Params: the NamedTuple class of the physical parameters (SI), a JAX pytree.
+        PARAM_UNITS: the unit of each ``Params`` field.
+    """
 
     NAME: str
     NEEDS_MASS: bool
     PARAM_UNITS: dict[str, str]
     Params: type[NamedTuple]
 
-    def response(self, params: Any, t: Any, *, v0: Any, mass: Any = None) -> Kinematics: ...
+    def response(
+        self, params: Any, t: ArrayLike, *, v0: ArrayLike, mass: ArrayLike | None = None
+    ) -> Kinematics:
+        """Crush, velocity and acceleration at the times ``t`` (s), before, during and after contact.
 
-    def characteristics(self, params: Any, *, v0: Any, mass: Any = None) -> dict[str, Array]: ...
+        Args:
+            params: the model's ``Params``.
+            t: times (s); contact starts at t = 0.
+            v0: impact speed (m/s, > 0).
+            mass: vehicle mass (kg), required when ``NEEDS_MASS``.
 
-    def barrier_params(self, *, v0: float, mass: float, restitution: float) -> Any: ...
+        Returns:
+            (x, v, a), each shaped like ``t`` (broadcast with the parameters), v(0) = v0.
+        """
+        ...
+
+    def characteristics(
+        self, params: Any, *, v0: ArrayLike, mass: ArrayLike | None = None
+    ) -> dict[str, Array]:
+        """The pulse quantities of ``CHARACTERISTIC_UNITS``, closed forms where they exist.
+
+        Args:
+            params: the model's ``Params``.
+            v0: impact speed (m/s, > 0).
+            mass: vehicle mass (kg), required when ``NEEDS_MASS``.
+
+        Returns:
+            One array per key of ``CHARACTERISTIC_UNITS``, with ΔV = −v0(1 + ε).
+        """
+        ...
+
+    def barrier_params(self, *, v0: float, mass: float, restitution: float) -> tuple[Any, ...]:
+        """A representative rigid-barrier pulse of this impact (``jaxcrash compare``).
+
+        Args:
+            v0: impact speed (m/s).
+            mass: vehicle mass (kg).
+            restitution: the restitution ε the pulse should have (a plastic model ignores it).
+
+        Returns:
+            The model's ``Params``.
+        """
+        ...
 
 
 class FittableModel(Model, Protocol):
-    """A model the registry declares fittable: the protocol plus its fitting parts."""
+    """A model the registry declares fittable: the protocol plus its fitting parts.
+
+    Attributes:
+        BOUNDS: the (low, high) domain of each ``Params`` field; the fitter reparametrises onto it.
+    """
 
     BOUNDS: dict[str, tuple[float, float]]
 
-    def initial_params(self, measured: dict[str, Any], *, v0: Any, mass: Any = None) -> Any: ...
+    def initial_params(
+        self, measured: Mapping[str, ArrayLike], *, v0: ArrayLike, mass: ArrayLike | None = None
+    ) -> tuple[Any, ...]:
+        """A physical start for fitting, traced-safe.
+
+        Args:
+            measured: a measured pulse's quantities (the keys of ``CHARACTERISTIC_UNITS``).
+            v0: impact speed (m/s).
+            mass: vehicle mass (kg), required when ``NEEDS_MASS``.
+
+        Returns:
+            The model's ``Params``.
+        """
+        ...
 
 
-def require_mass(model_name: str, mass: Any) -> Array:
-    """The mass as an array, or a clear error when a model that needs it did not get it."""
+class ModelWithExtras(Model, Protocol):
+    """A model that reports more derived quantities (the optional part of the protocol).
+
+    Attributes:
+        EXTRA_UNITS: the unit of each key of ``extra_quantities``.
+    """
+
+    EXTRA_UNITS: dict[str, str]
+
+    def extra_quantities(
+        self, params: Any, *, v0: ArrayLike, mass: ArrayLike | None = None
+    ) -> dict[str, Array]:
+        """Derived quantities of the parameters (the keys of ``EXTRA_UNITS``).
+
+        Args:
+            params: the model's ``Params``.
+            v0: impact speed (m/s).
+            mass: vehicle mass (kg).
+
+        Returns:
+            One array per key of ``EXTRA_UNITS``.
+        """
+        ...
+
+
+def require_mass(model_name: str, mass: ArrayLike | None) -> Array:
+    """The mass as an array, or a clear error when a model that needs it did not get it.
+
+    Args:
+        model_name: the model's ``NAME``, for the message.
+        mass: the vehicle mass (kg) or None.
+
+    Returns:
+        ``mass`` as a JAX array.
+
+    Raises:
+        ModelError: ``mass`` is None (``ModelKind.MISSING_MASS``).
+    """
     if mass is None:
-        raise ValueError(f"the {model_name} model needs the vehicle mass: pass mass=... in kg")
+        raise ModelError(
+            f"the {model_name} model needs the vehicle mass: pass mass=... in kg", ModelKind.MISSING_MASS
+        )
     return jnp.asarray(mass)
 
 
-def extend_beyond_contact(contact: Callable[[Array], Kinematics], t: Array, t_end: Array) -> Kinematics:
+def extend_beyond_contact(
+    contact: Callable[[Array], Kinematics], t: ArrayLike, t_end: ArrayLike
+) -> Kinematics:
     """Extends an in-contact solution on [0, t_end] to all times.
 
-    ``contact(tc)`` gives (x, v, a) for 0 ≤ tc ≤ t_end. Before contact the vehicle approaches
-    at v(0); after ``t_end`` it leaves at v(t_end) with a = 0. Evaluating the contact solution
-    only at clipped times keeps every branch finite (for values and gradients).
+    Before contact the vehicle approaches at v(0); after ``t_end`` it leaves at v(t_end) with
+    a = 0. Evaluating the contact solution only at clipped times keeps every branch finite (for
+    values and gradients).
+
+    Args:
+        contact: ``contact(tc)`` gives (x, v, a) for 0 ≤ tc ≤ t_end.
+        t: times (s).
+        t_end: end of contact (s).
+
+    Returns:
+        (x, v, a) at ``t``.
     """
     t = jnp.asarray(t)
     clipped = jnp.clip(t, 0.0, t_end)
@@ -98,31 +224,46 @@ def extend_beyond_contact(contact: Callable[[Array], Kinematics], t: Array, t_en
 
 def assemble_characteristics(
     *,
-    v0: Array,
-    t_dynamic_crush: Array,
-    dynamic_crush: Array,
-    t_end: Array,
-    residual_crush: Array,
-    restitution: Array,
-    peak_accel: Array,
-    t_peak: Array,
+    v0: ArrayLike,
+    t_dynamic_crush: ArrayLike,
+    dynamic_crush: ArrayLike,
+    t_end: ArrayLike,
+    residual_crush: ArrayLike,
+    restitution: ArrayLike,
+    peak_accel: ArrayLike,
+    t_peak: ArrayLike,
 ) -> dict[str, Array]:
     """The characteristics dict; the quantities that follow from the others are computed here.
 
-    Centroid time t_C = X/V (the time centroid of a(t) on [0, t_X]) and ΔV = −V(1 + ε).
+    Centroid time t_C = X/V (the time centroid of a(t) on [0, t_X], 3.71) and
+    ΔV = −V(1 + ε) (3.76).
+
+    Args:
+        v0: impact speed V (m/s).
+        t_dynamic_crush: t_X (s).
+        dynamic_crush: X (m).
+        t_end: end of contact (s).
+        residual_crush: C (m).
+        restitution: ε.
+        peak_accel: the extreme (negative) acceleration (m/s²).
+        t_peak: its time (s).
+
+    Returns:
+        One array per key of ``CHARACTERISTIC_UNITS``, all of one dtype.
     """
-    centroid_time = dynamic_crush / v0
+    v0, crush, t_x, eps = (jnp.asarray(value) for value in (v0, dynamic_crush, t_dynamic_crush, restitution))
+    centroid_time = crush / v0
     values = {
-        "t_dynamic_crush": t_dynamic_crush,
-        "dynamic_crush": dynamic_crush,
+        "t_dynamic_crush": t_x,
+        "dynamic_crush": crush,
         "t_end": t_end,
         "residual_crush": residual_crush,
-        "restitution": restitution,
+        "restitution": eps,
         "centroid_time": centroid_time,
-        "centroid_ratio": centroid_time / t_dynamic_crush,
+        "centroid_ratio": centroid_time / t_x,
         "peak_accel": peak_accel,
         "t_peak": t_peak,
-        "delta_v": -v0 * (1.0 + restitution),
+        "delta_v": -v0 * (1.0 + eps),
     }
     dtype = jnp.result_type(*values.values())
     return {key: jnp.asarray(value, dtype) for key, value in values.items()}

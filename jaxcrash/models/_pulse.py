@@ -17,7 +17,15 @@ from ._protocol import Kinematics, assemble_characteristics
 
 
 def stops_vehicle(speed_change: jax.Array, v0: jax.Array) -> jax.Array:
-    """Whether a pulse of velocity change magnitude |ΔV| brings the vehicle to rest (|ΔV| ≥ V)."""
+    """Whether a pulse of velocity change magnitude |ΔV| brings the vehicle to rest (|ΔV| ≥ V).
+
+    Args:
+        speed_change: |ΔV| (m/s).
+        v0: impact speed V (m/s).
+
+    Returns:
+        A boolean array.
+    """
     return speed_change >= v0
 
 
@@ -31,7 +39,21 @@ def pulse_characteristics(
     peak_accel: jax.Array,
     t_peak: jax.Array,
 ) -> dict[str, jax.Array]:
-    """Characteristics of a pulse of duration T and velocity change magnitude |ΔV| = speed_change."""
+    """Characteristics of a pulse of duration T and velocity change magnitude |ΔV| = speed_change.
+
+    Args:
+        contact: (x, v, a) of the in-contact solution at times 0 ≤ tc ≤ T.
+        v0: impact speed V (m/s).
+        duration: pulse duration T (s).
+        speed_change: |ΔV| (m/s).
+        t_dynamic_crush: t_X (s), where the pulse stops the vehicle.
+        peak_accel: the extreme (negative) acceleration (m/s²).
+        t_peak: its time (s).
+
+    Returns:
+        The characteristics (keys of ``CHARACTERISTIC_UNITS``), with ε = |ΔV|/V − 1; t_X, X, C
+        and t_C NaN where the pulse does not stop the vehicle.
+    """
     stops = stops_vehicle(speed_change, v0)
     t_x = jnp.where(stops, t_dynamic_crush, duration)
     crush, _, _ = contact(t_x)

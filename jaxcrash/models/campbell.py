@@ -10,6 +10,7 @@ restitution of a pair. Pure JAX; sign convention in ``jaxcrash.models._protocol`
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from typing import NamedTuple
 
 import jax
@@ -35,14 +36,25 @@ class Params(NamedTuple):
 
 
 def _omega(params: Params, mass: ArrayLike) -> jax.Array:
-    return jnp.sqrt(params.k / mass)  # (3.5)
+    return jnp.sqrt(jnp.asarray(params.k) / mass)  # (3.5)
 
 
 def response(params: Params, t: ArrayLike, *, v0: ArrayLike, mass: ArrayLike | None = None) -> Kinematics:
-    """x = (V/ω) sin ωt, v = V cos ωt, a = −Vω sin ωt until t_X = π/(2ω) (3.7), then at rest."""
-    omega = _omega(params, require_mass(NAME, mass))
+    """x = (V/ω) sin ωt, v = V cos ωt, a = −Vω sin ωt until t_X = π/(2ω) (3.7), then at rest.
 
-    def contact(tc):
+    Args:
+        params: the stiffness k.
+        t: times (s).
+        v0: impact speed V (m/s).
+        mass: vehicle mass m (kg), required.
+
+    Returns:
+        (x, v, a) at ``t``.
+    """
+    omega = _omega(params, require_mass(NAME, mass))
+    v0 = jnp.asarray(v0)
+
+    def contact(tc: jax.Array) -> Kinematics:
         phase = omega * tc
         return v0 / omega * jnp.sin(phase), v0 * jnp.cos(phase), -v0 * omega * jnp.sin(phase)
 
@@ -50,8 +62,18 @@ def response(params: Params, t: ArrayLike, *, v0: ArrayLike, mass: ArrayLike | N
 
 
 def characteristics(params: Params, *, v0: ArrayLike, mass: ArrayLike | None = None) -> dict[str, jax.Array]:
-    """X = V/ω (3.8), t_X = π/(2ω) (3.26), t_C = 1/ω (3.10), C = X and ε = 0 (plastic)."""
+    """X = V/ω (3.8), t_X = π/(2ω) (3.26), t_C = 1/ω (3.10), C = X and ε = 0 (plastic).
+
+    Args:
+        params: the stiffness k.
+        v0: impact speed V (m/s).
+        mass: vehicle mass m (kg), required.
+
+    Returns:
+        The characteristics (keys of ``CHARACTERISTIC_UNITS``).
+    """
     omega = _omega(params, require_mass(NAME, mass))
+    v0 = jnp.asarray(v0)
     t_x = 0.5 * jnp.pi / omega
     crush = v0 / omega
     return assemble_characteristics(
@@ -67,73 +89,189 @@ def characteristics(params: Params, *, v0: ArrayLike, mass: ArrayLike | None = N
 
 
 def stiffness(B: ArrayLike, width: ArrayLike) -> jax.Array:
-    """k = B·L (3.4): B in N/m² (force per unit width per unit crush), L in m."""
+    """k = B·L (3.4).
+
+    Args:
+        B: crush coefficient (N/m², force per unit width per unit crush).
+        width: crushed width L (m).
+
+    Returns:
+        The stiffness k (N/m).
+    """
     return jnp.asarray(B) * width
 
 
 def params_from_coefficients(B: ArrayLike, width: ArrayLike) -> Params:
-    """Params from the crush coefficient B and the crushed width L (3.4)."""
+    """Params from the crush coefficient B and the crushed width L (3.4).
+
+    Args:
+        B: crush coefficient (N/m²).
+        width: crushed width L (m).
+
+    Returns:
+        ``Params(k=B·L)``.
+    """
     return Params(k=stiffness(B, width))
 
 
 def params_from_speed_line(b1: ArrayLike, mass: ArrayLike) -> Params:
-    """Params from the slope b1 (1/s) of V = b1·C + b0 (3.11): ω = b1 (3.12), so k = m·b1²."""
+    """Params from the slope of V = b1·C + b0 (3.11): ω = b1 (3.12), so k = m·b1².
+
+    Args:
+        b1: slope of the speed–crush line (1/s).
+        mass: vehicle mass m (kg).
+
+    Returns:
+        ``Params(k=m·b1²)``.
+    """
     return Params(k=jnp.asarray(mass) * jnp.asarray(b1) ** 2)
 
 
 def coefficients_from_speed_line(
     b0: ArrayLike, b1: ArrayLike, mass: ArrayLike, width: ArrayLike
 ) -> tuple[jax.Array, jax.Array]:
-    """(A, B) = ((m/L)·b0·b1, (m/L)·b1²) (3.15); b0 in m/s (no-damage speed), b1 in 1/s."""
-    per_width = jnp.asarray(mass) / width
-    return per_width * b0 * b1, per_width * jnp.asarray(b1) ** 2
+    """(A, B) = ((m/L)·b0·b1, (m/L)·b1²) (3.15).
+
+    Args:
+        b0: no-damage speed of the speed–crush line (m/s).
+        b1: its slope (1/s).
+        mass: vehicle mass m (kg).
+        width: crushed width L (m).
+
+    Returns:
+        (A in N/m, B in N/m²).
+    """
+    b1 = jnp.asarray(b1)
+    per_width = jnp.asarray(mass) / jnp.asarray(width)
+    return per_width * b0 * b1, per_width * b1**2
 
 
 def no_damage_energy(A: ArrayLike, B: ArrayLike) -> jax.Array:
-    """G = A²/(2B) (3.2), energy per unit width absorbed without residual crush (J/m)."""
+    """G = A²/(2B) (3.2), the energy per unit width absorbed without residual crush.
+
+    Args:
+        A: crush coefficient A (N/m).
+        B: crush coefficient B (N/m²).
+
+    Returns:
+        G (J/m).
+    """
     return jnp.asarray(A) ** 2 / (2.0 * jnp.asarray(B))
 
 
 def absorbed_energy(A: ArrayLike, B: ArrayLike, crush_profile: ArrayLike, width: ArrayLike) -> jax.Array:
-    """Ea = ∫₀ᴸ (G + A·C + B·C²/2) dl (3.16) for residual crushes sampled evenly across L."""
+    """Ea = ∫₀ᴸ (G + A·C + B·C²/2) dl (3.16) for residual crushes sampled evenly across L.
+
+    Args:
+        A: crush coefficient A (N/m).
+        B: crush coefficient B (N/m²).
+        crush_profile: residual crushes C (m), evenly spaced across the width on the last axis.
+        width: crushed width L (m).
+
+    Returns:
+        The absorbed energy Ea (J).
+    """
     crush = jnp.asarray(crush_profile)
     per_width = no_damage_energy(A, B) + A * crush + 0.5 * B * crush**2
     return jnp.trapezoid(per_width, dx=width / (crush.shape[-1] - 1), axis=-1)
 
 
 def effective_mass(m1: ArrayLike, m2: ArrayLike) -> jax.Array:
-    """m_c = m1·m2/(m1 + m2) (3.17)."""
+    """m_c = m1·m2/(m1 + m2) (3.17).
+
+    Args:
+        m1: mass of the first vehicle (kg).
+        m2: mass of the second vehicle (kg).
+
+    Returns:
+        The effective mass m_c (kg).
+    """
     return jnp.asarray(m1) * m2 / (jnp.asarray(m1) + m2)
 
 
 def series_stiffness(k1: ArrayLike, k2: ArrayLike) -> jax.Array:
-    """k_c = k1·k2/(k1 + k2) (3.18): two springs in series (also c_c for dampers, 3.81)."""
+    """k_c = k1·k2/(k1 + k2) (3.18): two springs in series (also c_c for dampers, 3.81).
+
+    Args:
+        k1: first stiffness (or damping coefficient).
+        k2: second stiffness (or damping coefficient).
+
+    Returns:
+        The series combination, in their unit.
+    """
     return jnp.asarray(k1) * k2 / (jnp.asarray(k1) + k2)
 
 
 def mass_reduction_factors(m1: ArrayLike, m2: ArrayLike) -> tuple[jax.Array, jax.Array]:
-    """(g1, g2) = (m2, m1)/(m1 + m2) (3.23); ẍ1 = g1·α̈ and ẍ2 = −g2·α̈ for α = x1 − x2."""
-    total = jnp.asarray(m1) + m2
+    """(g1, g2) = (m2, m1)/(m1 + m2) (3.23); ẍ1 = g1·α̈ and ẍ2 = −g2·α̈ for α = x1 − x2.
+
+    Args:
+        m1: mass of the first vehicle (kg).
+        m2: mass of the second vehicle (kg).
+
+    Returns:
+        (g1, g2).
+    """
+    m1, m2 = jnp.asarray(m1), jnp.asarray(m2)
+    total = m1 + m2
     return m2 / total, m1 / total
 
 
 def two_vehicle_t_dynamic_crush(k1: ArrayLike, k2: ArrayLike, m1: ArrayLike, m2: ArrayLike) -> jax.Array:
-    """t_X = (π/2)·√(m_c/k_c) (3.24), the time of common velocity of a two-vehicle impact."""
+    """t_X = (π/2)·√(m_c/k_c) (3.24), the time of common velocity of a two-vehicle impact.
+
+    Args:
+        k1: stiffness of the first vehicle (N/m).
+        k2: stiffness of the second vehicle (N/m).
+        m1: mass of the first vehicle (kg).
+        m2: mass of the second vehicle (kg).
+
+    Returns:
+        t_X (s).
+    """
     return 0.5 * jnp.pi * jnp.sqrt(effective_mass(m1, m2) / series_stiffness(k1, k2))
 
 
 def pair_restitution(Ea1: ArrayLike, eps1: ArrayLike, Ea2: ArrayLike, eps2: ArrayLike) -> jax.Array:
-    """ε of a pair from each vehicle's absorbed energy and restitution (3.30)."""
+    """ε of a pair from each vehicle's absorbed energy and restitution (3.30).
+
+    Args:
+        Ea1: energy absorbed by the first vehicle (J).
+        eps1: its restitution.
+        Ea2: energy absorbed by the second vehicle (J).
+        eps2: its restitution.
+
+    Returns:
+        ε² = (Ea1ε1² + Ea2ε2²)/(Ea1 + Ea2), square-rooted.
+    """
     return jnp.sqrt((Ea1 * jnp.asarray(eps1) ** 2 + Ea2 * jnp.asarray(eps2) ** 2) / (jnp.asarray(Ea1) + Ea2))
 
 
 def pair_restitution_linear(k1: ArrayLike, eps1: ArrayLike, k2: ArrayLike, eps2: ArrayLike) -> jax.Array:
-    """ε of a pair of linear springs at equal force (3.32): ε² = (k2ε1² + k1ε2²)/(k1 + k2)."""
+    """ε of a pair of linear springs at equal force (3.32): ε² = (k2ε1² + k1ε2²)/(k1 + k2).
+
+    Args:
+        k1: stiffness of the first vehicle (N/m).
+        eps1: its restitution.
+        k2: stiffness of the second vehicle (N/m).
+        eps2: its restitution.
+
+    Returns:
+        The pair's restitution ε.
+    """
     return jnp.sqrt((k2 * jnp.asarray(eps1) ** 2 + k1 * jnp.asarray(eps2) ** 2) / (jnp.asarray(k1) + k2))
 
 
 def equivalent_test_speed(ees: ArrayLike, restitution: ArrayLike) -> jax.Array:
-    """ETS = EES/√(1 − ε²) (3.34)."""
+    """ETS = EES/√(1 − ε²) (3.34).
+
+    Args:
+        ees: energy-equivalent speed (m/s).
+        restitution: ε.
+
+    Returns:
+        The equivalent test speed (m/s).
+    """
     return jnp.asarray(ees) / jnp.sqrt(1.0 - jnp.asarray(restitution) ** 2)
 
 
@@ -142,8 +280,16 @@ BARRIER_T_DYNAMIC_CRUSH_S = 0.070
 
 
 def barrier_params(*, v0: float, mass: float, restitution: float) -> Params:
-    """A representative rigid-barrier pulse (70 ms to dynamic crush): k = m·ω² with
-    t_X = π/(2ω) (3.26). Campbell is plastic (ε = 0) whatever ``restitution`` asks."""
+    """A representative rigid-barrier pulse, 70 ms to dynamic crush: k = m·ω² with t_X = π/(2ω) (3.26).
+
+    Args:
+        v0: impact speed (m/s), not used.
+        mass: vehicle mass m (kg).
+        restitution: ignored: Campbell is plastic (ε = 0) whatever it asks.
+
+    Returns:
+        The Params.
+    """
     omega = 0.5 * math.pi / BARRIER_T_DYNAMIC_CRUSH_S
     return Params(k=mass * omega**2)
 
@@ -152,10 +298,22 @@ def barrier_params(*, v0: float, mass: float, restitution: float) -> Params:
 BOUNDS = {"k": (0.0, math.inf)}
 
 
-def initial_params(measured: dict, *, v0: ArrayLike, mass: ArrayLike | None = None) -> Params:
-    """A start for fitting: the spring whose quarter period is the measured t_X,
-    k = m(π/(2 t_X))² (3.26); the measured end of the pulse in place of t_X when the velocity
-    never reaches zero in the record (for the plastic spring t_end = t_X)."""
+def initial_params(
+    measured: Mapping[str, ArrayLike], *, v0: ArrayLike, mass: ArrayLike | None = None
+) -> Params:
+    """A start for fitting: the spring whose quarter period is the measured t_X, k = m(π/(2 t_X))² (3.26).
+
+    The measured end of the pulse stands in for t_X when the velocity never reaches zero in the
+    record (for the plastic spring t_end = t_X).
+
+    Args:
+        measured: the measured pulse's quantities (``t_dynamic_crush``, ``t_end``).
+        v0: impact speed (m/s), not used.
+        mass: vehicle mass m (kg), required.
+
+    Returns:
+        The Params.
+    """
     mass = require_mass(NAME, mass)
     t_x = jnp.asarray(measured["t_dynamic_crush"])
     t_x = jnp.where(jnp.isfinite(t_x), t_x, measured["t_end"])

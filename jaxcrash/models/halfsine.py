@@ -8,6 +8,7 @@ v = V − (PT/π)(1 − cos(πt/T)) (3.87), x = Vt − (PT/π)(t − (T/π)·sin
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Mapping
 from typing import NamedTuple
 
 import jax
@@ -30,10 +31,8 @@ class Params(NamedTuple):
     T: ArrayLike
 
 
-def _contact(params: Params, v0):
-    P, T = params.P, params.T
-
-    def contact(tc):
+def _contact(P: jax.Array, T: jax.Array, v0: jax.Array) -> Callable[[jax.Array], Kinematics]:
+    def contact(tc: jax.Array) -> Kinematics:
         phase = jnp.pi * tc / T
         return (
             v0 * tc - P * T / jnp.pi * (tc - T / jnp.pi * jnp.sin(phase)),
@@ -45,25 +44,52 @@ def _contact(params: Params, v0):
 
 
 def response(params: Params, t: ArrayLike, *, v0: ArrayLike, mass: ArrayLike | None = None) -> Kinematics:
-    """Crush, velocity and acceleration (3.86–3.88); the mass is not used."""
-    return extend_beyond_contact(_contact(params, v0), t, params.T)
+    """Crush, velocity and acceleration (3.86–3.88).
+
+    Args:
+        params: peak P and duration T.
+        t: times (s).
+        v0: impact speed V (m/s).
+        mass: not used.
+
+    Returns:
+        (x, v, a) at ``t``.
+    """
+    T = jnp.asarray(params.T)
+    return extend_beyond_contact(_contact(jnp.asarray(params.P), T, jnp.asarray(v0)), t, T)
 
 
 def speed_change(params: Params) -> jax.Array:
-    """|ΔV| = 2PT/π (3.98)."""
-    return 2.0 * params.P * params.T / jnp.pi
+    """|ΔV| = 2PT/π (3.98).
+
+    Args:
+        params: peak P and duration T.
+
+    Returns:
+        The velocity change magnitude (m/s).
+    """
+    return 2.0 * jnp.asarray(params.P) * params.T / jnp.pi
 
 
 def characteristics(params: Params, *, v0: ArrayLike, mass: ArrayLike | None = None) -> dict[str, jax.Array]:
-    """t_X from cos(πt_X/T) = 1 − πV/(PT) (v(t_X) = 0 in 3.87); peak −P at T/2."""
-    P, T = params.P, params.T
+    """t_X from cos(πt_X/T) = 1 − πV/(PT) (v(t_X) = 0 in 3.87); peak −P at T/2.
+
+    Args:
+        params: peak P and duration T.
+        v0: impact speed V (m/s).
+        mass: not used.
+
+    Returns:
+        The characteristics (keys of ``CHARACTERISTIC_UNITS``).
+    """
+    P, T, v0 = jnp.asarray(params.P), jnp.asarray(params.T), jnp.asarray(v0)
     dv = speed_change(params)
     cosine = 1.0 - jnp.pi * v0 / (P * T)
     # cosine = −1 is a stop exactly at T (ε = 0), where t_X has an infinite slope: keep T there.
     inside = stops_vehicle(dv, v0) & (cosine > -1.0)
     t_x = jnp.where(inside, T / jnp.pi * jnp.arccos(jnp.where(inside, cosine, 0.0)), T)
     return pulse_characteristics(
-        _contact(params, v0),
+        _contact(P, T, v0),
         v0=v0,
         duration=T,
         speed_change=dv,
@@ -74,7 +100,15 @@ def characteristics(params: Params, *, v0: ArrayLike, mass: ArrayLike | None = N
 
 
 def params_from_delta_v(delta_v: ArrayLike, duration: ArrayLike) -> Params:
-    """P = π|ΔV|/(2T) (3.98) for a velocity change ΔV (either sign) over duration T."""
+    """P = π|ΔV|/(2T) (3.98) for a velocity change ΔV (either sign) over duration T.
+
+    Args:
+        delta_v: velocity change ΔV (m/s).
+        duration: pulse duration T (s).
+
+    Returns:
+        The Params, in the common floating dtype of the inputs.
+    """
     delta_v, duration = as_inexact(delta_v, duration)
     return Params(P=jnp.pi * jnp.abs(delta_v) / (2.0 * duration), T=duration)
 
@@ -84,7 +118,16 @@ BARRIER_T_S = 0.080
 
 
 def barrier_params(*, v0: float, mass: float, restitution: float) -> Params:
-    """A representative rigid-barrier pulse: ΔV = −V(1 + ε) over 80 ms (3.98)."""
+    """A representative rigid-barrier pulse: ΔV = −V(1 + ε) over 80 ms (3.98).
+
+    Args:
+        v0: impact speed V (m/s).
+        mass: not used.
+        restitution: ε.
+
+    Returns:
+        The Params.
+    """
     return params_from_delta_v(-v0 * (1.0 + restitution), BARRIER_T_S)
 
 
@@ -92,7 +135,17 @@ def barrier_params(*, v0: float, mass: float, restitution: float) -> Params:
 BOUNDS = {"P": (0.0, math.inf), "T": (0.0, math.inf)}
 
 
-def initial_params(measured: dict, *, v0: ArrayLike, mass: ArrayLike | None = None) -> Params:
-    """A start for fitting: the pulse of the measured ΔV over the measured duration t_end
-    (3.98). ``measured`` holds the ``characteristics`` keys of a measured pulse."""
+def initial_params(
+    measured: Mapping[str, ArrayLike], *, v0: ArrayLike, mass: ArrayLike | None = None
+) -> Params:
+    """A start for fitting: the pulse of the measured ΔV over the measured duration t_end (3.98).
+
+    Args:
+        measured: the measured pulse's quantities (``delta_v``, ``t_end``).
+        v0: not used.
+        mass: not used.
+
+    Returns:
+        The Params.
+    """
     return params_from_delta_v(measured["delta_v"], measured["t_end"])

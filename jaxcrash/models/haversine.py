@@ -8,6 +8,7 @@ v = V − (P/4π)(2πt − T·sin(2πt/T)) (3.111), x = Vt − Pt²/4 − (PT²/
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Mapping
 from typing import NamedTuple
 
 import jax
@@ -30,10 +31,8 @@ class Params(NamedTuple):
     T: ArrayLike
 
 
-def _contact(params: Params, v0):
-    P, T = params.P, params.T
-
-    def contact(tc):
+def _contact(P: jax.Array, T: jax.Array, v0: jax.Array) -> Callable[[jax.Array], Kinematics]:
+    def contact(tc: jax.Array) -> Kinematics:
         phase = 2.0 * jnp.pi * tc / T
         return (
             v0 * tc - P * tc**2 / 4.0 - P * T**2 / (8.0 * jnp.pi**2) * (jnp.cos(phase) - 1.0),
@@ -45,28 +44,55 @@ def _contact(params: Params, v0):
 
 
 def response(params: Params, t: ArrayLike, *, v0: ArrayLike, mass: ArrayLike | None = None) -> Kinematics:
-    """Crush, velocity and acceleration (3.110–3.112); the mass is not used."""
-    return extend_beyond_contact(_contact(params, v0), t, params.T)
+    """Crush, velocity and acceleration (3.110–3.112).
+
+    Args:
+        params: peak P and duration T.
+        t: times (s).
+        v0: impact speed V (m/s).
+        mass: not used.
+
+    Returns:
+        (x, v, a) at ``t``.
+    """
+    T = jnp.asarray(params.T)
+    return extend_beyond_contact(_contact(jnp.asarray(params.P), T, jnp.asarray(v0)), t, T)
 
 
 def speed_change(params: Params) -> jax.Array:
-    """|ΔV| = PT/2 (3.113)."""
-    return 0.5 * params.P * params.T
+    """|ΔV| = PT/2 (3.113).
+
+    Args:
+        params: peak P and duration T.
+
+    Returns:
+        The velocity change magnitude (m/s).
+    """
+    return 0.5 * jnp.asarray(params.P) * params.T
 
 
-def _velocity_fraction(y, target):
+def _velocity_fraction(y: jax.Array, target: jax.Array) -> jax.Array:
     """y − sin(2πy)/(2π) − target: zero at y = t_X/T where target = 2V/(PT) (v = 0 in 3.111)."""
     return y - jnp.sin(2.0 * jnp.pi * y) / (2.0 * jnp.pi) - target
 
 
 def characteristics(params: Params, *, v0: ArrayLike, mass: ArrayLike | None = None) -> dict[str, jax.Array]:
-    """t_X solved from (3.111) with v = 0 (bounded, monotone on [0, T]); peak −P at T/2."""
-    P, T = params.P, params.T
+    """t_X solved from (3.111) with v = 0 (bounded, monotone on [0, T]); peak −P at T/2.
+
+    Args:
+        params: peak P and duration T.
+        v0: impact speed V (m/s).
+        mass: not used.
+
+    Returns:
+        The characteristics (keys of ``CHARACTERISTIC_UNITS``).
+    """
+    P, T, v0 = jnp.asarray(params.P), jnp.asarray(params.T), jnp.asarray(v0)
     dv = speed_change(params)
     target = jnp.where(stops_vehicle(dv, v0), v0 / dv, 0.5)
     y = bracketed_root(_velocity_fraction, jnp.zeros_like(target), jnp.ones_like(target), target)
     return pulse_characteristics(
-        _contact(params, v0),
+        _contact(P, T, v0),
         v0=v0,
         duration=T,
         speed_change=dv,
@@ -77,7 +103,15 @@ def characteristics(params: Params, *, v0: ArrayLike, mass: ArrayLike | None = N
 
 
 def params_from_delta_v(delta_v: ArrayLike, duration: ArrayLike) -> Params:
-    """P = 2|ΔV|/T (3.113) for a velocity change ΔV (either sign) over duration T."""
+    """P = 2|ΔV|/T (3.113) for a velocity change ΔV (either sign) over duration T.
+
+    Args:
+        delta_v: velocity change ΔV (m/s).
+        duration: pulse duration T (s).
+
+    Returns:
+        The Params, in the common floating dtype of the inputs.
+    """
     delta_v, duration = as_inexact(delta_v, duration)
     return Params(P=2.0 * jnp.abs(delta_v) / duration, T=duration)
 
@@ -87,7 +121,16 @@ BARRIER_T_S = 0.090
 
 
 def barrier_params(*, v0: float, mass: float, restitution: float) -> Params:
-    """A representative rigid-barrier pulse: ΔV = −V(1 + ε) over 90 ms."""
+    """A representative rigid-barrier pulse: ΔV = −V(1 + ε) over 90 ms (3.113).
+
+    Args:
+        v0: impact speed V (m/s).
+        mass: not used.
+        restitution: ε.
+
+    Returns:
+        The Params.
+    """
     return params_from_delta_v(-v0 * (1.0 + restitution), BARRIER_T_S)
 
 
@@ -95,7 +138,17 @@ def barrier_params(*, v0: float, mass: float, restitution: float) -> Params:
 BOUNDS = {"P": (0.0, math.inf), "T": (0.0, math.inf)}
 
 
-def initial_params(measured: dict, *, v0: ArrayLike, mass: ArrayLike | None = None) -> Params:
-    """A start for fitting: the pulse of the measured ΔV over the measured duration t_end.
-    ``measured`` holds the ``characteristics`` keys of a measured pulse."""
+def initial_params(
+    measured: Mapping[str, ArrayLike], *, v0: ArrayLike, mass: ArrayLike | None = None
+) -> Params:
+    """A start for fitting: the pulse of the measured ΔV over the measured duration t_end (3.113).
+
+    Args:
+        measured: the measured pulse's quantities (``delta_v``, ``t_end``).
+        v0: not used.
+        mass: not used.
+
+    Returns:
+        The Params.
+    """
     return params_from_delta_v(measured["delta_v"], measured["t_end"])

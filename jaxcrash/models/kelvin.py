@@ -10,11 +10,19 @@ S = sin(√q t)/√q, K = cos(√q t), continued analytically through q = 0 (ζ 
 and to sinh/cosh for q < 0. This is (3.56)–(3.58) for ζ < 1 and (3.63)–(3.65) at ζ = 1, and it
 keeps values and gradients finite on both sides of critical damping.
 Pure JAX; sign convention in ``jaxcrash.models._protocol``.
+
+Range checks: :func:`identify` (t_C/t_X in (0, 2/π)) and :func:`params_from_restitution`
+(ε in (0, 1)) are the entry points that check their inputs, eagerly, on concrete values, and raise
+:class:`~jaxcrash.models.ModelError` (``ModelKind.NO_SOLUTION``); they refuse traced inputs.
+Under ``jit``/``vmap`` use :func:`identify_traced`, which returns NaN for a member without a
+Kelvin solution (``initial_params`` does), so a batch never passes a bad member silently as a
+number.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Mapping
 from typing import NamedTuple
 
 import jax
@@ -22,6 +30,7 @@ import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
 
+from ._errors import ModelError, ModelKind
 from ._numerics import as_inexact, bracketed_root, polynomial
 from ._protocol import (
     Kinematics,
@@ -55,8 +64,8 @@ class Params(NamedTuple):
     c: ArrayLike
 
 
-def _sigma_omega_sq(params: Params, mass: ArrayLike) -> tuple[jax.Array, jax.Array]:
-    return params.c / (2.0 * mass), params.k / mass
+def _sigma_omega_sq(params: Params, mass: jax.Array) -> tuple[jax.Array, jax.Array]:
+    return jnp.asarray(params.c) / (2.0 * mass), jnp.asarray(params.k) / mass
 
 
 def _basis(q: jax.Array, t: jax.Array) -> tuple[jax.Array, jax.Array]:
@@ -102,8 +111,8 @@ def _t_dynamic_crush(sigma: jax.Array, omega_sq: jax.Array) -> jax.Array:
     )
 
 
-def _contact(v0, sigma, q):
-    def contact(tc):
+def _contact(v0: jax.Array, sigma: jax.Array, q: jax.Array) -> Callable[[jax.Array], Kinematics]:
+    def contact(tc: jax.Array) -> Kinematics:
         s, k = _basis(q, tc)
         decay = v0 * jnp.exp(-sigma * tc)
         return decay * s, decay * (k - sigma * s), decay * (-2.0 * sigma * k + (sigma**2 - q) * s)
@@ -112,10 +121,20 @@ def _contact(v0, sigma, q):
 
 
 def response(params: Params, t: ArrayLike, *, v0: ArrayLike, mass: ArrayLike | None = None) -> Kinematics:
-    """Crush, velocity, acceleration (3.56–3.58, 3.63–3.65 in one form); free flight after t_f."""
+    """Crush, velocity, acceleration (3.56–3.58, 3.63–3.65 in one form); free flight after t_f.
+
+    Args:
+        params: stiffness k and damping c.
+        t: times (s).
+        v0: impact speed V (m/s).
+        mass: vehicle mass m (kg), required.
+
+    Returns:
+        (x, v, a) at ``t``; contact ends at t_f = 2·t_X (3.72).
+    """
     sigma, omega_sq = _sigma_omega_sq(params, require_mass(NAME, mass))
     t_end = 2.0 * _t_dynamic_crush(sigma, omega_sq)  # (3.72)
-    return extend_beyond_contact(_contact(v0, sigma, omega_sq - sigma**2), t, t_end)
+    return extend_beyond_contact(_contact(jnp.asarray(v0), sigma, omega_sq - sigma**2), t, t_end)
 
 
 def _peak_time(sigma: jax.Array, q: jax.Array) -> jax.Array:
@@ -131,9 +150,18 @@ def _peak_time(sigma: jax.Array, q: jax.Array) -> jax.Array:
 
 
 def characteristics(params: Params, *, v0: ArrayLike, mass: ArrayLike | None = None) -> dict[str, jax.Array]:
-    """t_X (3.70), X (3.69), t_f = 2t_X (3.72), ε = e^(−2σt_X) (3.62), C (3.75), t_C (3.71)."""
-    mass = require_mass(NAME, mass)
-    sigma, omega_sq = _sigma_omega_sq(params, mass)
+    """t_X (3.70), X (3.69), t_f = 2t_X (3.72), ε = e^(−2σt_X) (3.62), C (3.75), t_C (3.71).
+
+    Args:
+        params: stiffness k and damping c.
+        v0: impact speed V (m/s).
+        mass: vehicle mass m (kg), required.
+
+    Returns:
+        The characteristics (keys of ``CHARACTERISTIC_UNITS``).
+    """
+    v0 = jnp.asarray(v0)
+    sigma, omega_sq = _sigma_omega_sq(params, require_mass(NAME, mass))
     q = omega_sq - sigma**2
     omega = jnp.sqrt(omega_sq)
     t_x = _t_dynamic_crush(sigma, omega_sq)
@@ -155,13 +183,29 @@ def characteristics(params: Params, *, v0: ArrayLike, mass: ArrayLike | None = N
 
 
 def damping_ratio(params: Params, mass: ArrayLike) -> jax.Array:
-    """ζ = c/(2mω) (3.50)."""
-    return params.c / (2.0 * jnp.sqrt(params.k * mass))
+    """ζ = c/(2mω) (3.50).
+
+    Args:
+        params: stiffness k and damping c.
+        mass: vehicle mass m (kg).
+
+    Returns:
+        The damping ratio ζ = c/(2√(km)).
+    """
+    return jnp.asarray(params.c) / (2.0 * jnp.sqrt(jnp.asarray(params.k) * mass))
 
 
 def natural_frequency(params: Params, mass: ArrayLike) -> jax.Array:
-    """f = ω/2π in Hz (3.50)."""
-    return jnp.sqrt(params.k / mass) / (2.0 * jnp.pi)
+    """f = ω/2π (3.50).
+
+    Args:
+        params: stiffness k and damping c.
+        mass: vehicle mass m (kg).
+
+    Returns:
+        The undamped natural frequency f = √(k/m)/(2π) (Hz).
+    """
+    return jnp.sqrt(jnp.asarray(params.k) / mass) / (2.0 * jnp.pi)
 
 
 def _unit_t_dynamic_crush(zeta: jax.Array) -> jax.Array:
@@ -170,14 +214,28 @@ def _unit_t_dynamic_crush(zeta: jax.Array) -> jax.Array:
 
 
 def centroid_ratio(zeta: ArrayLike) -> jax.Array:
-    """t_C/t_X as a function of ζ (3.77): 2/π at ζ = 0, e^(−1) at ζ = 1, → 0 as ζ → ∞."""
+    """t_C/t_X as a function of ζ (3.77): 2/π at ζ = 0, e^(−1) at ζ = 1, → 0 as ζ → ∞.
+
+    Args:
+        zeta: damping ratio ζ ≥ 0.
+
+    Returns:
+        The centroid ratio t_C/t_X.
+    """
     zeta = jnp.asarray(zeta)
     unit_t_x = _unit_t_dynamic_crush(zeta)
     return jnp.exp(-zeta * unit_t_x) / unit_t_x
 
 
 def restitution_of(zeta: ArrayLike) -> jax.Array:
-    """ε = e^(−2ζωt_X) (3.62) as a function of ζ: 1 at ζ = 0, e^(−2) at ζ = 1, → 0 as ζ → ∞."""
+    """ε = e^(−2ζωt_X) (3.62) as a function of ζ: 1 at ζ = 0, e^(−2) at ζ = 1, → 0 as ζ → ∞.
+
+    Args:
+        zeta: damping ratio ζ ≥ 0.
+
+    Returns:
+        The restitution ε.
+    """
     zeta = jnp.asarray(zeta)
     return jnp.exp(-2.0 * zeta * _unit_t_dynamic_crush(zeta))
 
@@ -186,22 +244,28 @@ def restitution_of(zeta: ArrayLike) -> jax.Array:
 _LOG_ZETA_LIMIT = (-14.0, 7.0)
 
 
-def _zeta_solving(function, target):
+def _zeta_solving(function: Callable[[jax.Array], jax.Array], target: jax.Array) -> jax.Array:
     log_zeta = bracketed_root(
         lambda u, y: jnp.log(function(jnp.exp(u))) - jnp.log(y), *_LOG_ZETA_LIMIT, target
     )
     return jnp.exp(log_zeta)
 
 
-def _params_from(zeta, unit_time, time, mass):
+def _params_from(zeta: jax.Array, unit_time: jax.Array, time: ArrayLike, mass: ArrayLike) -> Params:
     omega = unit_time / time
+    mass = jnp.asarray(mass)
     return Params(k=mass * omega**2, c=2.0 * zeta * mass * omega)
 
 
-def _check_range(name, value, low, high, what):
-    value = np.asarray(value)  # raises for traced values: validation needs concrete inputs
+def _check_range(name: str, value: ArrayLike, low: float, high: float, what: str) -> None:
+    """The eager range check of :func:`identify` and :func:`params_from_restitution`.
+
+    It needs concrete values (``np.asarray`` refuses a tracer): under jit or vmap call the
+    traced twins, which return NaN where this raises.
+    """
+    value = np.asarray(value)
     if np.any(~((value > low) & (value < high))):
-        raise ValueError(f"{name} = {value} has no Kelvin solution: {what}")
+        raise ModelError(f"{name} = {value} has no Kelvin solution: {what}", ModelKind.NO_SOLUTION)
 
 
 def identify(t_centroid: ArrayLike, t_dynamic_crush: ArrayLike, mass: ArrayLike) -> Params:
@@ -209,8 +273,19 @@ def identify(t_centroid: ArrayLike, t_dynamic_crush: ArrayLike, mass: ArrayLike)
 
     Solves t_C/t_X = (s/φ)·e^(−ζφ/s) for ζ (3.77, continued to ζ > 1), then
     f = φ/(2π t_X s) (3.78), k = 4π²f²m, c = 4πfζm (3.79). A ratio of 2/π or more (the
-    undamped limit) has no Kelvin solution and raises ValueError; nothing is clamped.
-    For traced inputs use :func:`identify_traced`, which returns NaN instead of raising.
+    undamped limit) has no Kelvin solution and raises; nothing is clamped. For traced inputs
+    use :func:`identify_traced`, which returns NaN instead of raising.
+
+    Args:
+        t_centroid: centroid time t_C (s).
+        t_dynamic_crush: time of dynamic crush t_X (s).
+        mass: vehicle mass m (kg).
+
+    Returns:
+        The Params (k, c).
+
+    Raises:
+        ModelError: t_C/t_X outside (0, 2/π) (``ModelKind.NO_SOLUTION``, a ValueError).
     """
     ratio = np.asarray(t_centroid) / np.asarray(t_dynamic_crush)
     _check_range(
@@ -225,7 +300,16 @@ def identify(t_centroid: ArrayLike, t_dynamic_crush: ArrayLike, mass: ArrayLike)
 
 @jax.jit
 def identify_traced(t_centroid: ArrayLike, t_dynamic_crush: ArrayLike, mass: ArrayLike) -> Params:
-    """:func:`identify` without the range check (jit-able); NaN where no Kelvin solution exists."""
+    """:func:`identify` without the range check (jit-able); NaN where no Kelvin solution exists (3.77–3.79).
+
+    Args:
+        t_centroid: centroid time t_C (s).
+        t_dynamic_crush: time of dynamic crush t_X (s).
+        mass: vehicle mass m (kg).
+
+    Returns:
+        The Params (k, c), NaN where t_C/t_X is outside (0, 2/π).
+    """
     t_dynamic_crush = jnp.asarray(t_dynamic_crush)
     ratio = t_centroid / t_dynamic_crush
     valid = (ratio > 0) & (ratio < MAX_CENTROID_RATIO)
@@ -235,21 +319,43 @@ def identify_traced(t_centroid: ArrayLike, t_dynamic_crush: ArrayLike, mass: Arr
 
 
 def params_from_restitution(restitution: ArrayLike, t_end: ArrayLike, mass: ArrayLike) -> Params:
-    """Kelvin k and c giving restitution ε (0 < ε < 1, 3.62) and contact duration t_f (3.72)."""
+    """Kelvin k and c giving restitution ε (0 < ε < 1, 3.62) and contact duration t_f (3.72).
+
+    Args:
+        restitution: ε, concrete, strictly between 0 and 1.
+        t_end: contact duration t_f (s).
+        mass: vehicle mass m (kg).
+
+    Returns:
+        The Params (k, c).
+
+    Raises:
+        ModelError: ε outside (0, 1) (``ModelKind.NO_SOLUTION``, a ValueError).
+    """
     _check_range("restitution", restitution, 0.0, 1.0, "a Kelvin pulse has 0 < ε < 1")
     return _params_from_restitution(restitution, t_end, mass)
 
 
 @jax.jit
-def _params_from_restitution(restitution, t_end, mass):
+def _params_from_restitution(restitution: ArrayLike, t_end: ArrayLike, mass: ArrayLike) -> Params:
     restitution, t_end = as_inexact(restitution, t_end)
     zeta = _zeta_solving(restitution_of, restitution)
     return _params_from(zeta, 2.0 * _unit_t_dynamic_crush(zeta), t_end, mass)
 
 
 def effective_params(first: Params, second: Params) -> Params:
-    """Series combination of two vehicles' fronts: k_c, c_c (3.80–3.85), with m_c from
-    :func:`jaxcrash.models.campbell.effective_mass`. Exact only when c1/k1 = c2/k2."""
+    """Series combination of two vehicles' fronts: k_c, c_c (3.80–3.85).
+
+    Use it with m_c from :func:`jaxcrash.models.campbell.effective_mass`. Exact only when
+    c1/k1 = c2/k2.
+
+    Args:
+        first: the first vehicle's k and c.
+        second: the second vehicle's k and c.
+
+    Returns:
+        The Params of the pair.
+    """
     return Params(k=series_stiffness(first.k, second.k), c=series_stiffness(first.c, second.c))
 
 
@@ -259,7 +365,16 @@ BARRIER_T_END_S = 0.110
 
 
 def barrier_params(*, v0: float, mass: float, restitution: float) -> Params:
-    """A representative rigid-barrier pulse of restitution ε over 110 ms (3.62, 3.72)."""
+    """A representative rigid-barrier pulse of restitution ε over 110 ms (3.62, 3.72).
+
+    Args:
+        v0: impact speed (m/s), not used.
+        mass: vehicle mass m (kg).
+        restitution: ε, strictly between 0 and 1.
+
+    Returns:
+        The Params.
+    """
     return params_from_restitution(restitution, BARRIER_T_END_S, mass)
 
 
@@ -267,11 +382,25 @@ def barrier_params(*, v0: float, mass: float, restitution: float) -> Params:
 BOUNDS = {"k": (0.0, math.inf), "c": (0.0, math.inf)}
 
 
-def initial_params(measured: dict, *, v0: ArrayLike, mass: ArrayLike | None = None) -> Params:
-    """A start for fitting: :func:`identify` from the measured t_C/t_X (3.77–3.79) when it
-    lies inside the Kelvin range with a margin (t_C/t_X < 0.98·2/π); otherwise (a pulse as
-    peaked as a half-sine or more, e.g. test 10146 at 0.636) the Kelvin pulse with the measured
-    restitution and duration (3.62, 3.72), ε kept in [0.02, 0.9]."""
+def initial_params(
+    measured: Mapping[str, ArrayLike], *, v0: ArrayLike, mass: ArrayLike | None = None
+) -> Params:
+    """A start for fitting: :func:`identify` from the measured t_C/t_X (3.77–3.79), traced-safe.
+
+    That is used when the ratio lies inside the Kelvin range with a margin
+    (t_C/t_X < 0.98·2/π); otherwise (a pulse as peaked as a half-sine or more, e.g. test 10146
+    at 0.636) the Kelvin pulse with the measured restitution and duration (3.62, 3.72), ε kept
+    in [0.02, 0.9].
+
+    Args:
+        measured: the measured pulse's quantities (``centroid_time``, ``t_dynamic_crush``,
+            ``restitution``, ``t_end``).
+        v0: not used.
+        mass: vehicle mass m (kg), required.
+
+    Returns:
+        The Params.
+    """
     mass = require_mass(NAME, mass)
     t_c, t_x = jnp.asarray(measured["centroid_time"]), jnp.asarray(measured["t_dynamic_crush"])
     inside = t_c / t_x < 0.98 * MAX_CENTROID_RATIO
@@ -286,7 +415,16 @@ EXTRA_UNITS = {"damping_ratio": "1", "natural_frequency": "Hz"}
 
 
 def extra_quantities(params: Params, *, v0: ArrayLike, mass: ArrayLike | None = None) -> dict[str, jax.Array]:
-    """Damping ratio ζ = c/(2√(km)) and undamped natural frequency f = √(k/m)/(2π) (3.50)."""
+    """Damping ratio ζ = c/(2√(km)) and undamped natural frequency f = √(k/m)/(2π) (3.50).
+
+    Args:
+        params: stiffness k and damping c.
+        v0: not used.
+        mass: vehicle mass m (kg), required.
+
+    Returns:
+        ``damping_ratio`` and ``natural_frequency`` (Hz).
+    """
     mass = require_mass(NAME, mass)
     return {
         "damping_ratio": damping_ratio(params, mass),
@@ -311,6 +449,8 @@ __all__ = [
     "params_from_restitution",
     "effective_params",
     "effective_mass",
+    "BARRIER_T_END_S",
+    "barrier_params",
     "BOUNDS",
     "initial_params",
     "EXTRA_UNITS",

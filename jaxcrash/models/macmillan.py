@@ -11,6 +11,7 @@ The vehicle constants (structural index β0, crushing modulus K, impact resistan
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Mapping
 from typing import NamedTuple
 
 import jax
@@ -42,21 +43,33 @@ class Constants(NamedTuple):
     K_r: ArrayLike
 
 
+def _arrays(params: Params) -> tuple[jax.Array, jax.Array, jax.Array]:
+    return jnp.asarray(params.beta), jnp.asarray(params.T), jnp.asarray(params.eps)
+
+
 def shape_factor(params: Params) -> jax.Array:
-    """c = (1 + ε)(β + 1)(β + 2) (3.130)."""
-    return (1.0 + params.eps) * (params.beta + 1.0) * (params.beta + 2.0)
+    """c = (1 + ε)(β + 1)(β + 2) (3.130).
+
+    Args:
+        params: β, T and ε.
+
+    Returns:
+        The shape factor c.
+    """
+    beta, _, eps = _arrays(params)
+    return (1.0 + eps) * (beta + 1.0) * (beta + 2.0)
 
 
-def _velocity_fraction(tau, beta, eps):
+def _velocity_fraction(tau: jax.Array, beta: jax.Array, eps: jax.Array) -> jax.Array:
     """v/V (3.133)."""
     return (1.0 + eps) * (1.0 + (beta + 1.0) * tau) * safe_power(1.0 - tau, beta + 1.0) - eps
 
 
-def _contact(params: Params, v0):
-    beta, T, eps = params
+def _contact(params: Params, v0: jax.Array) -> Callable[[jax.Array], Kinematics]:
+    beta, T, eps = _arrays(params)
     c = shape_factor(params)
 
-    def contact(tc):
+    def contact(tc: jax.Array) -> Kinematics:
         tau = tc / T
         rest = 1.0 - tau
         crush = (1.0 + eps) * (2.0 - (2.0 + (beta + 1.0) * tau) * safe_power(rest, beta + 2.0)) / (beta + 3.0)
@@ -70,20 +83,47 @@ def _contact(params: Params, v0):
 
 
 def response(params: Params, t: ArrayLike, *, v0: ArrayLike, mass: ArrayLike | None = None) -> Kinematics:
-    """Crush, velocity and acceleration (3.130, 3.133, 3.134); the mass is not used."""
-    return extend_beyond_contact(_contact(params, v0), t, params.T)
+    """Crush, velocity and acceleration (3.130, 3.133, 3.134).
+
+    Args:
+        params: β, T and ε.
+        t: times (s).
+        v0: impact speed V (m/s).
+        mass: not used.
+
+    Returns:
+        (x, v, a) at ``t``.
+    """
+    return extend_beyond_contact(_contact(params, jnp.asarray(v0)), t, params.T)
 
 
 def peak_magnitude(params: Params, v0: ArrayLike) -> jax.Array:
-    """|a|max = (1 + ε)(β + 2)·V·β^β/(T(β + 1)^β), at t_m = T/(β + 1) (3.143)."""
-    beta, T, eps = params
+    """|a|max = (1 + ε)(β + 2)·V·β^β/(T(β + 1)^β), at t_m = T/(β + 1) (3.143).
+
+    Args:
+        params: β, T and ε.
+        v0: impact speed V (m/s).
+
+    Returns:
+        The peak deceleration magnitude (m/s²).
+    """
+    beta, T, eps = _arrays(params)
     return (1.0 + eps) * (beta + 2.0) * v0 * beta**beta / (T * (beta + 1.0) ** beta)
 
 
 def characteristics(params: Params, *, v0: ArrayLike, mass: ArrayLike | None = None) -> dict[str, jax.Array]:
-    """C (3.135) and the peak (3.143) in closed form; t_X from v(t_X) = 0 (3.133), solved on [0, T]."""
-    beta, T, eps = params
-    beta, T, eps = jnp.broadcast_arrays(jnp.asarray(beta), jnp.asarray(T), jnp.asarray(eps))
+    """C (3.135) and the peak (3.143) in closed form; t_X from v(t_X) = 0 (3.133), solved on [0, T].
+
+    Args:
+        params: β, T and ε.
+        v0: impact speed V (m/s).
+        mass: not used.
+
+    Returns:
+        The characteristics (keys of ``CHARACTERISTIC_UNITS``).
+    """
+    v0 = jnp.asarray(v0)
+    beta, T, eps = jnp.broadcast_arrays(*_arrays(params))
     tau_x = bracketed_root(_velocity_fraction, jnp.zeros_like(T), jnp.ones_like(T), beta, eps)
     t_x = tau_x * T
     crush, _, _ = _contact(params, v0)(t_x)
@@ -100,8 +140,18 @@ def characteristics(params: Params, *, v0: ArrayLike, mass: ArrayLike | None = N
 
 
 def to_constants(params: Params, *, v0: ArrayLike, mass: ArrayLike) -> Constants:
-    """β0 from β = β0 − (β0 − 1)ε (3.136), K = m·c/T² (3.139), K_r = mV(1+ε)/(T·ln(1/ε)) (3.142)."""
-    beta, T, eps = params
+    """β0 from β = β0 − (β0 − 1)ε (3.136), K = m·c/T² (3.139), K_r = mV(1+ε)/(T·ln(1/ε)) (3.142).
+
+    Args:
+        params: β, T and ε.
+        v0: impact speed V (m/s).
+        mass: vehicle mass m (kg).
+
+    Returns:
+        The vehicle constants (β0, K in N/m, K_r in N).
+    """
+    beta, T, eps = _arrays(params)
+    mass = jnp.asarray(mass)
     return Constants(
         beta0=(beta - eps) / (1.0 - eps),
         K=mass * shape_factor(params) / T**2,
@@ -109,7 +159,7 @@ def to_constants(params: Params, *, v0: ArrayLike, mass: ArrayLike) -> Constants
     )
 
 
-def _structural_index(beta0, eps):
+def _structural_index(beta0: jax.Array, eps: jax.Array) -> jax.Array:
     return beta0 - (beta0 - 1.0) * eps  # (3.136)
 
 
@@ -121,15 +171,31 @@ def from_constants(
     T = mV(1+ε)/(K_r ln(1/ε)) (3.142) and K·T² = m(1+ε)(β+1)(β+2) (3.139) give one equation in
     ε, increasing in ε on (0, 1), solved on log ε. β = β0 − (β0 − 1)ε (3.136), unless ``beta``
     is given, which holds β fixed and ignores ``constants.beta0``.
+
+    Args:
+        constants: β0, K (N/m) and K_r (N).
+        v0: impact speed V (m/s).
+        mass: vehicle mass m (kg).
+        beta: a fixed shape exponent β in place of β(ε) from β0.
+
+    Returns:
+        The Params.
     """
     beta0, K, K_r = (jnp.asarray(value) for value in constants)
     fixed = beta is not None
     beta_or_beta0 = jnp.asarray(beta if fixed else beta0)
 
-    def index(eps, beta_or_beta0):
+    def index(eps: jax.Array, beta_or_beta0: jax.Array) -> jax.Array:
         return beta_or_beta0 + 0.0 * eps if fixed else _structural_index(beta_or_beta0, eps)
 
-    def balance(log_eps, beta_or_beta0, K, K_r, v0, mass):
+    def balance(
+        log_eps: jax.Array,
+        beta_or_beta0: jax.Array,
+        K: jax.Array,
+        K_r: jax.Array,
+        v0: jax.Array,
+        mass: jax.Array,
+    ) -> jax.Array:
         eps = jnp.exp(log_eps)
         b = index(eps, beta_or_beta0)
         return (
@@ -145,13 +211,32 @@ def from_constants(
 
 
 def average_force(params: Params, *, v0: ArrayLike, mass: ArrayLike) -> jax.Array:
-    """F_av = mV(1 + ε)/T (3.140), N."""
-    return mass * v0 * (1.0 + params.eps) / params.T
+    """F_av = mV(1 + ε)/T (3.140).
+
+    Args:
+        params: β, T and ε.
+        v0: impact speed V (m/s).
+        mass: vehicle mass m (kg).
+
+    Returns:
+        The average force (N).
+    """
+    _, T, eps = _arrays(params)
+    return jnp.asarray(mass) * v0 * (1.0 + eps) / T
 
 
 def peak_force(params: Params, *, v0: ArrayLike, mass: ArrayLike) -> jax.Array:
-    """F_max = m·|a|max (3.143, 3.147), N."""
-    return mass * peak_magnitude(params, v0)
+    """F_max = m·|a|max (3.143, 3.147).
+
+    Args:
+        params: β, T and ε.
+        v0: impact speed V (m/s).
+        mass: vehicle mass m (kg).
+
+    Returns:
+        The peak force (N).
+    """
+    return jnp.asarray(mass) * peak_magnitude(params, v0)
 
 
 #: Duration and structural index β0 ≈ 2 of the representative barrier pulse.
@@ -160,8 +245,16 @@ BARRIER_BETA0 = 2.0
 
 
 def barrier_params(*, v0: float, mass: float, restitution: float) -> Params:
-    """A representative rigid-barrier pulse of restitution ε over 80 ms, with the shape
-    exponent β = β0 − (β0 − 1)ε (3.136)."""
+    """A representative rigid-barrier pulse of restitution ε over 80 ms, β = β0 − (β0 − 1)ε (3.136).
+
+    Args:
+        v0: impact speed (m/s), not used.
+        mass: not used.
+        restitution: ε.
+
+    Returns:
+        The Params.
+    """
     beta = BARRIER_BETA0 - (BARRIER_BETA0 - 1.0) * restitution
     return Params(beta=beta, T=BARRIER_T_S, eps=restitution)
 
@@ -176,11 +269,24 @@ BOUNDS = {"beta": (1.0, math.inf), "T": (0.0, math.inf), "eps": (0.0, 1.0)}
 START_BETA_MARGIN = 0.01
 
 
-def initial_params(measured: dict, *, v0: ArrayLike, mass: ArrayLike | None = None) -> Params:
-    """A start for fitting from the measured restitution ε, duration t_end = T and residual
-    crush C: β from C = V·T(2(1 + ε)/(β + 3) − ε) (3.135), kept in [1.01, 0.99(2/ε − 1)] (strictly
-    inside the domain β > 1, and C > 0); without a measured ε or C (the record ends first)
-    ε = 0.1 and β from the peak time T/(β + 1) (3.143)."""
+def initial_params(
+    measured: Mapping[str, ArrayLike], *, v0: ArrayLike, mass: ArrayLike | None = None
+) -> Params:
+    """A start for fitting from the measured restitution ε, duration t_end = T and residual crush C.
+
+    β from C = V·T(2(1 + ε)/(β + 3) − ε) (3.135), kept in [1.01, 0.99(2/ε − 1)] (strictly inside
+    the domain β > 1, and C > 0); without a measured ε or C (the record ends first) ε = 0.1 and
+    β from the peak time T/(β + 1) (3.143).
+
+    Args:
+        measured: the measured pulse's quantities (``t_end``, ``restitution``,
+            ``residual_crush``, ``t_peak``).
+        v0: impact speed V (m/s).
+        mass: not used.
+
+    Returns:
+        The Params.
+    """
     T = jnp.asarray(measured["t_end"])
     measured_eps = jnp.asarray(measured["restitution"])
     eps = jnp.clip(jnp.where(jnp.isfinite(measured_eps), measured_eps, 0.1), 0.01, 0.9)
@@ -197,8 +303,20 @@ EXTRA_UNITS = {"beta0": "1", "K": "N/m", "K_r": "N"}
 
 
 def extra_quantities(params: Params, *, v0: ArrayLike, mass: ArrayLike | None = None) -> dict[str, jax.Array]:
-    """The vehicle constants β0, K, K_r (3.136–3.142) of the pulse; NaN without a mass."""
+    """The vehicle constants β0, K, K_r (3.136–3.142) of the pulse; NaN without a mass.
+
+    Args:
+        params: β, T and ε.
+        v0: impact speed V (m/s).
+        mass: vehicle mass m (kg), or None.
+
+    Returns:
+        ``beta0``, ``K`` (N/m) and ``K_r`` (N).
+    """
     if mass is None:
-        nan = jnp.full_like(jnp.asarray(params.T, float), jnp.nan)
-        return {"beta0": (params.beta - params.eps) / (1.0 - params.eps), "K": nan, "K_r": nan}
-    return dict(to_constants(params, v0=v0, mass=mass)._asdict())
+        beta, T, eps = _arrays(params)
+        nan = jnp.full_like(jnp.asarray(T, float), jnp.nan)
+        return {"beta0": (beta - eps) / (1.0 - eps), "K": nan, "K_r": nan}
+    return {
+        key: jnp.asarray(value) for key, value in to_constants(params, v0=v0, mass=mass)._asdict().items()
+    }

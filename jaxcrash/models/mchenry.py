@@ -8,6 +8,7 @@ are tied by C = βX − A/B (3.42) and the restitution by ε = Γ/X + ρ (3.35).
 As a barrier model (the protocol's ``Params``/``response``/``characteristics``): a mass m at
 speed V on the loading spring reaches X = V/ω1 at t_X = π/(2ω1), ω1 = √(k1/m); it then rebounds
 on the unloading spring about C, ω2 = γω1, leaving at −εV after a quarter period π/(2ω2).
+Not fittable: β and x0 shape a barrier pulse only as one residual crush β(X − x0).
 Pure JAX; sign convention in ``jaxcrash.models._protocol``.
 """
 
@@ -44,8 +45,16 @@ class Coefficients(NamedTuple):
 def coefficients(A: ArrayLike, B: ArrayLike, gamma: ArrayLike, beta: ArrayLike) -> Coefficients:
     """k1 = β²B (3.44), k2 = γ²β²B (3.48), Γ = (A/B)γ (3.40), ρ = (1 − β)γ (3.47).
 
-    γ is the restitution at vanishing residual crush (3.37), β the slope of C against X (3.43).
     A and B are per unit width, so k1 and k2 are too (multiply by the width for the vehicle).
+
+    Args:
+        A: Campbell's crush coefficient A (N/m).
+        B: Campbell's crush coefficient B (N/m²).
+        gamma: γ, the restitution at vanishing residual crush (3.37).
+        beta: β, the slope of C against X (3.43).
+
+    Returns:
+        The coefficients k1, k2 (N/m² per unit width), Γ (m) and ρ.
     """
     A, B, gamma, beta = (jnp.asarray(value) for value in (A, B, gamma, beta))
     k1 = beta**2 * B
@@ -53,18 +62,47 @@ def coefficients(A: ArrayLike, B: ArrayLike, gamma: ArrayLike, beta: ArrayLike) 
 
 
 def dynamic_crush(residual_crush: ArrayLike, A: ArrayLike, B: ArrayLike, beta: ArrayLike) -> jax.Array:
-    """X(C) = (C + A/B)/β, inverting (3.42)."""
-    return (jnp.asarray(residual_crush) + jnp.asarray(A) / B) / beta
+    """X(C) = (C + A/B)/β, inverting (3.42).
+
+    Args:
+        residual_crush: C (m).
+        A: crush coefficient A (N/m).
+        B: crush coefficient B (N/m²).
+        beta: β (3.43).
+
+    Returns:
+        The dynamic crush X (m).
+    """
+    return (jnp.asarray(residual_crush) + jnp.asarray(A) / jnp.asarray(B)) / jnp.asarray(beta)
 
 
 def residual_crush(dynamic: ArrayLike, A: ArrayLike, B: ArrayLike, beta: ArrayLike) -> jax.Array:
-    """C(X) = βX − A/B (3.42), i.e. X·√(k1/B) − A/B."""
-    return beta * jnp.asarray(dynamic) - jnp.asarray(A) / B
+    """C(X) = βX − A/B (3.42), i.e. X·√(k1/B) − A/B.
+
+    Args:
+        dynamic: dynamic crush X (m).
+        A: crush coefficient A (N/m).
+        B: crush coefficient B (N/m²).
+        beta: β (3.43).
+
+    Returns:
+        The residual crush C (m).
+    """
+    return jnp.asarray(beta) * jnp.asarray(dynamic) - jnp.asarray(A) / jnp.asarray(B)
 
 
 def restitution(dynamic: ArrayLike, Gamma: ArrayLike, rho: ArrayLike) -> jax.Array:
-    """ε(X) = Γ/X + ρ (3.35)."""
-    return Gamma / jnp.asarray(dynamic) + rho
+    """ε(X) = Γ/X + ρ (3.35).
+
+    Args:
+        dynamic: dynamic crush X (m).
+        Gamma: Γ (m).
+        rho: ρ.
+
+    Returns:
+        The restitution ε.
+    """
+    return jnp.asarray(Gamma) / jnp.asarray(dynamic) + jnp.asarray(rho)
 
 
 class Params(NamedTuple):
@@ -80,25 +118,58 @@ class Params(NamedTuple):
 def params_from_coefficients(
     A: ArrayLike, B: ArrayLike, gamma: ArrayLike, beta: ArrayLike, width: ArrayLike = 1.0
 ) -> Params:
-    """Barrier-model Params from Campbell's A, B (per unit width), γ, β and the crushed width."""
+    """Barrier-model Params from Campbell's A, B (per unit width), γ, β and the crushed width (3.44, 3.45).
+
+    Args:
+        A: crush coefficient A (N/m).
+        B: crush coefficient B (N/m²).
+        gamma: γ (3.37).
+        beta: β (3.43).
+        width: crushed width (m).
+
+    Returns:
+        The Params, k1 = β²B·width and x0 = A/(βB).
+    """
     coeffs = coefficients(A, B, gamma, beta)
-    return Params(k1=coeffs.k1 * width, gamma=jnp.asarray(gamma), beta=jnp.asarray(beta), x0=A / (beta * B))
+    A, B, beta = jnp.asarray(A), jnp.asarray(B), jnp.asarray(beta)
+    return Params(k1=coeffs.k1 * width, gamma=jnp.asarray(gamma), beta=beta, x0=A / (beta * B))
 
 
-def _phases(params: Params, v0, mass):
-    omega_load = jnp.sqrt(params.k1 / mass)
-    omega_unload = params.gamma * omega_load
+class _Phases(NamedTuple):
+    omega_load: jax.Array
+    omega_unload: jax.Array
+    crush: jax.Array
+    residual: jax.Array
+    t_x: jax.Array
+    t_end: jax.Array
+
+
+def _phases(params: Params, v0: jax.Array, mass: jax.Array) -> _Phases:
+    k1, gamma, beta, x0 = (jnp.asarray(value) for value in params)
+    omega_load = jnp.sqrt(k1 / mass)
+    omega_unload = gamma * omega_load
     crush = v0 / omega_load
-    residual = jnp.clip(params.beta * (crush - params.x0), 0.0, crush)  # (3.42), C ≥ 0 below X0
+    residual = jnp.clip(beta * (crush - x0), 0.0, crush)  # (3.42), C ≥ 0 below X0
     t_x = 0.5 * jnp.pi / omega_load
-    return omega_load, omega_unload, crush, residual, t_x, t_x + 0.5 * jnp.pi / omega_unload
+    return _Phases(omega_load, omega_unload, crush, residual, t_x, t_x + 0.5 * jnp.pi / omega_unload)
 
 
 def response(params: Params, t: ArrayLike, *, v0: ArrayLike, mass: ArrayLike | None = None) -> Kinematics:
-    """Loading x = (V/ω1) sin ω1t to t_X; unloading x = C + (X − C) cos ω2(t − t_X) to t_end."""
+    """Loading x = (V/ω1) sin ω1t to t_X; unloading x = C + (X − C) cos ω2(t − t_X) to t_end (3.42).
+
+    Args:
+        params: k1, γ, β and x0.
+        t: times (s).
+        v0: impact speed V (m/s).
+        mass: vehicle mass m (kg), required.
+
+    Returns:
+        (x, v, a) at ``t``.
+    """
+    v0 = jnp.asarray(v0)
     omega_load, omega_unload, crush, residual, t_x, t_end = _phases(params, v0, require_mass(NAME, mass))
 
-    def contact(tc):
+    def contact(tc: jax.Array) -> Kinematics:
         loading = tc <= t_x
         load_phase = omega_load * tc
         unload_phase = omega_unload * (tc - t_x)
@@ -117,7 +188,17 @@ def response(params: Params, t: ArrayLike, *, v0: ArrayLike, mass: ArrayLike | N
 
 
 def characteristics(params: Params, *, v0: ArrayLike, mass: ArrayLike | None = None) -> dict[str, jax.Array]:
-    """X = V/ω1, t_X = π/(2ω1), C (3.42), ε = γ(1 − C/X) (3.36); the peak −Vω1 is at t_X."""
+    """X = V/ω1, t_X = π/(2ω1), C (3.42), ε = γ(1 − C/X) (3.36); the peak −Vω1 is at t_X.
+
+    Args:
+        params: k1, γ, β and x0.
+        v0: impact speed V (m/s).
+        mass: vehicle mass m (kg), required.
+
+    Returns:
+        The characteristics (keys of ``CHARACTERISTIC_UNITS``).
+    """
+    v0 = jnp.asarray(v0)
     omega_load, _, crush, residual, t_x, t_end = _phases(params, v0, require_mass(NAME, mass))
     return assemble_characteristics(
         v0=v0,
@@ -125,7 +206,7 @@ def characteristics(params: Params, *, v0: ArrayLike, mass: ArrayLike | None = N
         dynamic_crush=crush,
         t_end=t_end,
         residual_crush=residual,
-        restitution=params.gamma * (1.0 - residual / crush),
+        restitution=jnp.asarray(params.gamma) * (1.0 - residual / crush),
         peak_accel=-v0 * omega_load,
         t_peak=t_x,
     )
@@ -139,8 +220,18 @@ BARRIER_T_DYNAMIC_CRUSH_S = 0.048
 
 
 def barrier_params(*, v0: float, mass: float, restitution: float) -> Params:
-    """A representative rigid-barrier pulse of restitution ε: k1 = m·ω1² with t_X = π/(2ω1),
-    and x0 from ε = γ(1 − C/X) (3.36) with C = β(X − x0) (3.42)."""
+    """A representative rigid-barrier pulse of restitution ε: k1 = m·ω1² with t_X = π/(2ω1).
+
+    x0 follows from ε = γ(1 − C/X) (3.36) with C = β(X − x0) (3.42).
+
+    Args:
+        v0: impact speed V (m/s).
+        mass: vehicle mass m (kg).
+        restitution: ε, at most γ = 0.8.
+
+    Returns:
+        The Params.
+    """
     omega_load = 0.5 * math.pi / BARRIER_T_DYNAMIC_CRUSH_S
     dynamic_crush = v0 / omega_load
     residual_fraction = 1.0 - restitution / BARRIER_GAMMA  # C/X

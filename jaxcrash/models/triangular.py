@@ -11,6 +11,7 @@ Pure JAX; sign convention in ``jaxcrash.models._protocol``.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Mapping
 from typing import NamedTuple
 
 import jax
@@ -34,10 +35,14 @@ class Params(NamedTuple):
     k_peak: ArrayLike
 
 
-def _contact(params: Params, v0):
-    P, T, k = params
+def _arrays(params: Params) -> tuple[jax.Array, jax.Array, jax.Array]:
+    return jnp.asarray(params.P), jnp.asarray(params.T), jnp.asarray(params.k_peak)
 
-    def contact(tc):
+
+def _contact(params: Params, v0: jax.Array) -> Callable[[jax.Array], Kinematics]:
+    P, T, k = _arrays(params)
+
+    def contact(tc: jax.Array) -> Kinematics:
         rising = tc <= k * T
         x_rise = v0 * tc - P * tc**3 / (6.0 * k * T)
         v_rise = v0 - P * tc**2 / (2.0 * k * T)
@@ -57,18 +62,47 @@ def _contact(params: Params, v0):
 
 
 def response(params: Params, t: ArrayLike, *, v0: ArrayLike, mass: ArrayLike | None = None) -> Kinematics:
-    """Crush, velocity and acceleration (3.119–3.123); the mass is not used."""
-    return extend_beyond_contact(_contact(params, v0), t, params.T)
+    """Crush, velocity and acceleration (3.119–3.123).
+
+    Args:
+        params: peak P, duration T and peak fraction k.
+        t: times (s).
+        v0: impact speed V (m/s).
+        mass: not used.
+
+    Returns:
+        (x, v, a) at ``t``.
+    """
+    return extend_beyond_contact(_contact(params, jnp.asarray(v0)), t, params.T)
 
 
 def speed_change(params: Params) -> jax.Array:
-    """|ΔV| = PT/2 (3.124)."""
-    return 0.5 * params.P * params.T
+    """|ΔV| = PT/2 (3.124).
+
+    Args:
+        params: peak P, duration T and peak fraction k.
+
+    Returns:
+        The velocity change magnitude (m/s).
+    """
+    return 0.5 * jnp.asarray(params.P) * params.T
 
 
 def characteristics(params: Params, *, v0: ArrayLike, mass: ArrayLike | None = None) -> dict[str, jax.Array]:
-    """t_X in closed form: √(2kTV/P) on the rising edge, else T − √(2T(1−k)(PT/2 − V)/P)."""
-    P, T, k = params
+    """t_X in closed form from v(t_X) = 0 (3.120, 3.122), and the peak −P at kT (3.119).
+
+    t_X = √(2kTV/P) on the rising edge, else T − √(2T(1−k)(PT/2 − V)/P).
+
+    Args:
+        params: peak P, duration T and peak fraction k.
+        v0: impact speed V (m/s).
+        mass: not used.
+
+    Returns:
+        The characteristics (keys of ``CHARACTERISTIC_UNITS``).
+    """
+    P, T, k = _arrays(params)
+    v0 = jnp.asarray(v0)
     stops_while_rising = v0 <= 0.5 * P * k * T
     t_rise = safe_sqrt(2.0 * k * T * v0 / P)
     t_fall = T - safe_sqrt(2.0 * T * (1.0 - k) * (0.5 * P * T - v0) / P)
@@ -84,7 +118,16 @@ def characteristics(params: Params, *, v0: ArrayLike, mass: ArrayLike | None = N
 
 
 def params_from_delta_v(delta_v: ArrayLike, duration: ArrayLike, k_peak: ArrayLike = 0.5) -> Params:
-    """P = 2|ΔV|/T (3.124) for a velocity change ΔV (either sign) over duration T."""
+    """P = 2|ΔV|/T (3.124) for a velocity change ΔV (either sign) over duration T.
+
+    Args:
+        delta_v: velocity change ΔV (m/s).
+        duration: pulse duration T (s).
+        k_peak: peak time as a fraction of T.
+
+    Returns:
+        The Params, broadcast to one shape and the common floating dtype of the inputs.
+    """
     delta_v, duration, k_peak = jnp.broadcast_arrays(*as_inexact(delta_v, duration, k_peak))
     return Params(P=2.0 * jnp.abs(delta_v) / duration, T=duration, k_peak=k_peak)
 
@@ -95,7 +138,16 @@ BARRIER_K_PEAK = 0.4
 
 
 def barrier_params(*, v0: float, mass: float, restitution: float) -> Params:
-    """A representative rigid-barrier pulse: ΔV = −V(1 + ε) over 90 ms, peak at 0.4·T."""
+    """A representative rigid-barrier pulse: ΔV = −V(1 + ε) over 90 ms, peak at 0.4·T (3.124).
+
+    Args:
+        v0: impact speed V (m/s).
+        mass: not used.
+        restitution: ε.
+
+    Returns:
+        The Params.
+    """
     return params_from_delta_v(-v0 * (1.0 + restitution), BARRIER_T_S, BARRIER_K_PEAK)
 
 
@@ -103,8 +155,20 @@ def barrier_params(*, v0: float, mass: float, restitution: float) -> Params:
 BOUNDS = {"P": (0.0, math.inf), "T": (0.0, math.inf), "k_peak": (0.0, 1.0)}
 
 
-def initial_params(measured: dict, *, v0: ArrayLike, mass: ArrayLike | None = None) -> Params:
-    """A start for fitting: the triangle of the measured ΔV over the measured duration t_end
-    (3.124), peaking at the measured t_peak (k_peak kept inside [0.05, 0.95])."""
-    k_peak = jnp.clip(measured["t_peak"] / measured["t_end"], 0.05, 0.95)
+def initial_params(
+    measured: Mapping[str, ArrayLike], *, v0: ArrayLike, mass: ArrayLike | None = None
+) -> Params:
+    """A start for fitting: the triangle of the measured ΔV over the measured duration t_end (3.124).
+
+    It peaks at the measured t_peak, k_peak kept inside [0.05, 0.95].
+
+    Args:
+        measured: the measured pulse's quantities (``delta_v``, ``t_end``, ``t_peak``).
+        v0: not used.
+        mass: not used.
+
+    Returns:
+        The Params.
+    """
+    k_peak = jnp.clip(jnp.asarray(measured["t_peak"]) / jnp.asarray(measured["t_end"]), 0.05, 0.95)
     return params_from_delta_v(measured["delta_v"], measured["t_end"], k_peak)

@@ -4,9 +4,12 @@
 integration) and ``metrics`` (ΔV, crush, restitution, centroid, OLC, …) are pure JAX on arrays
 and import only ``jaxcrash.models`` helpers; ``plausibility`` says which of a pulse's
 quantities its input leaves meaningless; ``pulses`` applies them to the readers' records
-(``jaxcrash.io``), which never import this layer.
+(``jaxcrash.io``), which never import this layer. Bad settings and arrays raise
+:class:`SignalError` (a ValueError) whose ``kind`` is a :class:`SignalKind`; each module's
+docstring says where its checks run (in Python before tracing, or under ``checkify``).
 """
 
+from .errors import SignalError, SignalKind
 from .filters import (
     CFC_CLASSES,
     DESIGN_FACTOR,
@@ -38,6 +41,8 @@ __all__ = [
     "BarrierForce",
     "Pulse",
     "PulseCheck",
+    "SignalError",
+    "SignalKind",
     "barrier_force",
     "cfc_coefficients",
     "cfc_filter",

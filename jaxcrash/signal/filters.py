@@ -5,7 +5,13 @@ Pure JAX: every function here jits, vmaps and differentiates with respect to the
 filter a model's output the same way as the measured trace). The filter runs its recursion with
 ``lax.scan`` over the samples and works on the last axis, with any leading batch axes. Settings
 that fix array shapes or the filter design (CFC class, sample rate, padding mode and length) are
-Python values, checked in Python: a bad one raises ``ValueError`` before anything is traced.
+Python values, checked in Python: a bad one raises :class:`~jaxcrash.signal.errors.SignalError`
+(a ``ValueError``; ``kind`` ``SETTING`` or ``SHAPE``) before anything is traced, so a jitted or
+vmapped call meets the same check, with the same message, as a single eager one (a vmapped
+batch of signals shares its settings and its shape). The one check on data values,
+:func:`remove_bias`'s "no sample in the bias window", raises when ``t`` is concrete; under
+tracing it returns NaN and reports the same message through ``jax.experimental.checkify`` (wrap
+the traced function in ``checkify.checkify`` to have it raised).
 
 Units: seconds and hertz; the signal's own unit is kept (m/s² in, m/s² out). dtype follows the
 signal (float32 in, float32 out, whatever ``jax_enable_x64`` says).
@@ -19,10 +25,15 @@ from functools import partial
 import jax
 import jax.numpy as jnp
 from jax import lax
+from jax.experimental import checkify
+from jax.typing import ArrayLike
 
 from ..models._numerics import as_inexact
+from .errors import SignalError, SignalKind
 
 Array = jax.Array
+#: The direct-form-I state of the 2-pole section: (x[n−1], x[n−2], y[n−1], y[n−2]).
+_State = tuple[Array, Array, Array, Array]
 
 #: The channel frequency classes supported (SAE J211-1 Table 1 / ISO 6487 Table 1).
 CFC_CLASSES = (60, 180, 600, 1000)
@@ -49,35 +60,44 @@ def _check_standard(standard: str) -> float:
     try:
         return DESIGN_FACTOR[standard]
     except KeyError:
-        raise ValueError(
-            f"unknown filter standard {standard!r}; expected one of {sorted(DESIGN_FACTOR)}"
+        raise SignalError(
+            f"unknown filter standard {standard!r}; expected one of {sorted(DESIGN_FACTOR)}",
+            SignalKind.SETTING,
         ) from None
 
 
-def _check_design(cfc, sample_rate_hz, standard: str) -> tuple[float, float]:
+def _check_design(cfc: int, sample_rate_hz: float, standard: str) -> tuple[float, float]:
     """(design frequency f_d in Hz, sample rate in Hz), validated as Python floats."""
     factor = _check_standard(standard)
     if isinstance(cfc, bool) or cfc not in CFC_CLASSES:
-        raise ValueError(f"unsupported CFC class {cfc!r}; supported classes are {CFC_CLASSES}")
+        raise SignalError(
+            f"unsupported CFC class {cfc!r}; supported classes are {CFC_CLASSES}", SignalKind.SETTING
+        )
     try:
         fs = float(sample_rate_hz)
     except (TypeError, jax.errors.ConcretizationTypeError):
-        raise ValueError(
-            f"sample_rate_hz must be a concrete number (it fixes the filter design), got {sample_rate_hz!r}"
+        raise SignalError(
+            f"sample_rate_hz must be a concrete number (it fixes the filter design), got {sample_rate_hz!r}",
+            SignalKind.SETTING,
         ) from None
     if not (math.isfinite(fs) and fs > 0):
-        raise ValueError(f"sample_rate_hz must be a positive finite number, got {sample_rate_hz!r}")
+        raise SignalError(
+            f"sample_rate_hz must be a positive finite number, got {sample_rate_hz!r}", SignalKind.SETTING
+        )
     f_design = factor * float(cfc)
     if not f_design < fs / 2:
-        raise ValueError(
+        raise SignalError(
             f"sample rate {fs:g} Hz is too low for CFC {cfc}: the design frequency "
             f"{f_design:g} Hz must lie below the Nyquist frequency {fs / 2:g} Hz "
-            f"(SAE J211-1 recommends sampling at least 10 × the class's F_H)"
+            f"(SAE J211-1 recommends sampling at least 10 × the class's F_H)",
+            SignalKind.SETTING,
         )
     return f_design, fs
 
 
-def cfc_coefficients(cfc: int, sample_rate_hz: float, standard: str = "j211"):
+def cfc_coefficients(
+    cfc: int, sample_rate_hz: float, standard: str = "j211"
+) -> tuple[float, float, float, float, float]:
     """Signal layer: coefficients (b0, b1, b2, a1, a2) of the 2-pole CFC filter section.
 
     SAE J211-1 Appendix C (and ISO 6487 Annex A, which differs only in ω_d)::
@@ -92,9 +112,17 @@ def cfc_coefficients(cfc: int, sample_rate_hz: float, standard: str = "j211"):
     2nd-order Butterworth low-pass at f_d = ω_d/2π by the prewarped bilinear transform, i.e.
     ``scipy.signal.butter(2, f_d, fs=fs)`` with a1, a2 of opposite sign to scipy's a[1], a[2].
 
-    ``cfc`` must be one of 60, 180, 600, 1000 and the design frequency must lie below the
-    Nyquist frequency; otherwise ``ValueError``. Returns Python floats (they adopt the dtype of
-    the signal they multiply).
+    Args:
+        cfc: the channel frequency class, one of 60, 180, 600, 1000.
+        sample_rate_hz: the sample rate (Hz), a concrete number.
+        standard: ``"j211"`` or ``"iso6487"`` (the design factor, ``DESIGN_FACTOR``).
+
+    Returns:
+        (b0, b1, b2, a1, a2) as Python floats (they adopt the dtype of the signal they multiply).
+
+    Raises:
+        SignalError: an unsupported class or standard, or a design frequency not below the
+            Nyquist frequency (``SignalKind.SETTING``).
     """
     f_design, fs = _check_design(cfc, sample_rate_hz, standard)
     wd = 2.0 * math.pi * f_design
@@ -109,23 +137,43 @@ def cfc_coefficients(cfc: int, sample_rate_hz: float, standard: str = "j211"):
 
 
 def default_pad_samples(cfc: int, sample_rate_hz: float, standard: str = "j211") -> int:
-    """Signal layer: the default padding length of :func:`cfc_filter`, in samples (before it is
-    capped by the record length): ``ceil(4·fs/f_d)``, four periods of the design frequency
-    (≈ 17.8 time constants of the section; see ``DEFAULT_PAD_PERIODS``). For example CFC 60 at
-    10 kHz pads 321 samples (32 ms), CFC 1000 at 10 kHz pads 20."""
+    """Signal layer: the default padding length of :func:`cfc_filter`, in samples.
+
+    ``ceil(4·fs/f_d)``, four periods of the design frequency (≈ 17.8 time constants of the
+    section; see ``DEFAULT_PAD_PERIODS``), before it is capped by the record length. For
+    example CFC 60 at 10 kHz pads 321 samples (32 ms of record), CFC 1000 at 10 kHz pads 20.
+
+    Args:
+        cfc: the channel frequency class.
+        sample_rate_hz: the sample rate (Hz).
+        standard: ``"j211"`` or ``"iso6487"``.
+
+    Returns:
+        The padding length in samples.
+    """
     f_design, fs = _check_design(cfc, sample_rate_hz, standard)
     return math.ceil(DEFAULT_PAD_PERIODS * fs / f_design)
 
 
 def minimum_samples(cfc: int, sample_rate_hz: float, standard: str = "j211") -> int:
-    """Signal layer: the shortest record :func:`cfc_filter` accepts, in samples: one period of
-    the design frequency, ``ceil(fs/f_d)`` (≈ 4.4 time constants of the section, at least 3).
-    A shorter record is mostly filter transient and is refused with ``ValueError``."""
+    """Signal layer: the shortest record :func:`cfc_filter` accepts, in samples.
+
+    One period of the design frequency, ``ceil(fs/f_d)`` (≈ 4.4 time constants of the section,
+    at least 3). A shorter record is mostly filter transient and is refused.
+
+    Args:
+        cfc: the channel frequency class.
+        sample_rate_hz: the sample rate (Hz).
+        standard: ``"j211"`` or ``"iso6487"``.
+
+    Returns:
+        The shortest record length in samples.
+    """
     f_design, fs = _check_design(cfc, sample_rate_hz, standard)
     return max(3, math.ceil(fs / f_design))
 
 
-def _section(x: Array, coefficients, *, reverse: bool, steady_start: bool) -> Array:
+def _section(x: Array, coefficients: Array, *, reverse: bool, steady_start: bool) -> Array:
     """One pass of the 2-pole section along axis 0 of x (time first, batch after).
 
     The state is direct form I: (x[n−1], x[n−2], y[n−1], y[n−2]). ``steady_start`` starts it
@@ -137,7 +185,7 @@ def _section(x: Array, coefficients, *, reverse: bool, steady_start: bool) -> Ar
     start = first if steady_start else jnp.zeros_like(first)
     carry = (start, start, start, start)
 
-    def step(state, xn):
+    def step(state: _State, xn: Array) -> tuple[_State, Array]:
         x1, x2, y1, y2 = state
         yn = b0 * xn + b1 * x1 + b2 * x2 + a1 * y1 + a2 * y2
         return (xn, x1, yn, y1), yn
@@ -147,7 +195,7 @@ def _section(x: Array, coefficients, *, reverse: bool, steady_start: bool) -> Ar
 
 
 def cfc_filter(
-    signal: Array,
+    signal: ArrayLike,
     sample_rate_hz: float,
     cfc: int,
     *,
@@ -181,23 +229,38 @@ def cfc_filter(
     ``len − 1`` (the longest odd reflection there is). An explicit value is used as given; for
     "reflect" it must not exceed ``len − 1``.
 
-    A record shorter than :func:`minimum_samples` (one period of the design frequency) raises
-    ``ValueError``, as do an unsupported class, a sample rate whose Nyquist frequency is below
-    the design frequency, and an unknown padding mode.
+    Args:
+        signal: the samples, time on the last axis.
+        sample_rate_hz: the sample rate (Hz), a Python number.
+        cfc: the channel frequency class, 60, 180, 600 or 1000.
+        padding: ``"reflect"``, ``"constant"`` or ``"none"``.
+        pad_samples: the padding length in samples (default :func:`default_pad_samples`).
+        standard: ``"j211"`` or ``"iso6487"``.
+
+    Returns:
+        The filtered signal, shaped like ``signal``, in its floating dtype.
+
+    Raises:
+        SignalError: a record shorter than :func:`minimum_samples` (one period of the design
+            frequency) or a scalar signal (``SignalKind.SHAPE``); an unsupported class, a sample
+            rate whose Nyquist frequency is below the design frequency, an unknown padding mode
+            or a bad padding length (``SignalKind.SETTING``, or ``SHAPE`` when the record is too
+            short for it).
     """
     coefficients = cfc_coefficients(cfc, sample_rate_hz, standard)
     if padding not in PADDING_MODES:
-        raise ValueError(f"unknown padding {padding!r}; expected one of {PADDING_MODES}")
+        raise SignalError(f"unknown padding {padding!r}; expected one of {PADDING_MODES}", SignalKind.SETTING)
     (x,) = as_inexact(signal)
     if x.ndim == 0:
-        raise ValueError("cfc_filter needs a signal with at least one (time) axis")
+        raise SignalError("cfc_filter needs a signal with at least one (time) axis", SignalKind.SHAPE)
     n = x.shape[-1]
     shortest = minimum_samples(cfc, sample_rate_hz, standard)
     if n < shortest:
-        raise ValueError(
+        raise SignalError(
             f"record too short for CFC {cfc} at {float(sample_rate_hz):g} Hz: {n} samples, "
             f"need at least {shortest} (one period of the {DESIGN_FACTOR[standard] * cfc:g} Hz "
-            f"design frequency)"
+            f"design frequency)",
+            SignalKind.SHAPE,
         )
 
     if padding == "none":
@@ -207,11 +270,14 @@ def cfc_filter(
     else:
         pad = int(pad_samples)
         if pad != pad_samples or pad < 0:
-            raise ValueError(f"pad_samples must be a non-negative integer, got {pad_samples!r}")
+            raise SignalError(
+                f"pad_samples must be a non-negative integer, got {pad_samples!r}", SignalKind.SETTING
+            )
         if padding == "reflect" and pad > n - 1:
-            raise ValueError(
+            raise SignalError(
                 f"record too short for {pad} samples of reflect padding: {n} samples, "
-                f"reflection needs at most len − 1 = {n - 1}"
+                f"reflection needs at most len − 1 = {n - 1}",
+                SignalKind.SHAPE,
             )
 
     if pad > 0:
@@ -238,41 +304,60 @@ def _phaseless(x: Array, coefficients: Array, steady_start: bool) -> Array:
     return jnp.moveaxis(both, 0, -1)
 
 
-def remove_bias(t: Array, signal: Array, window: tuple[float, float] = (-0.010, 0.0)) -> Array:
+def _check_shapes(t: Array, x: Array) -> None:
+    if t.ndim != 1 or x.ndim == 0 or t.shape[0] != x.shape[-1]:
+        raise SignalError(
+            f"t must be 1-D with the length of the signal's last axis, got shapes {t.shape} and {x.shape}",
+            SignalKind.SHAPE,
+        )
+
+
+def remove_bias(t: ArrayLike, signal: ArrayLike, window: tuple[float, float] = (-0.010, 0.0)) -> Array:
     """Signal layer: the signal less its mean over the pre-impact window t0 ≤ t < t1.
 
     Default window: the 10 ms before t = 0 (time zero = first contact), using whatever part of
-    it the record holds (a record starting at −3 ms uses those 3 ms). ``t`` (s) has the length
-    of the signal's last axis; leading axes of ``signal`` are a batch and each channel gets its
-    own mean, in the signal's dtype. A window that holds no sample raises ``ValueError`` when
-    ``t`` is concrete, and gives NaN under tracing (jit), where no exception can be raised.
+    it the record holds (a record starting at −3 ms uses those 3 ms). Leading axes of
+    ``signal`` are a batch and each channel gets its own mean, in the signal's dtype.
+
+    A window that holds no sample raises when ``t`` is concrete. Under tracing (jit, or vmap
+    over ``t``), where no exception can be raised, the result is NaN and the same message is a
+    ``checkify.debug_check``: ``jax.experimental.checkify.checkify`` of the traced function
+    reports it for the member whose window is empty.
+
+    Args:
+        t: times (s), 1-D, the length of the signal's last axis.
+        signal: the samples.
+        window: (t0, t1), the pre-impact window (s).
+
+    Returns:
+        The bias-removed signal.
+
+    Raises:
+        SignalError: shapes that do not match (``SignalKind.SHAPE``); no sample in the window
+            (``SignalKind.WINDOW``).
     """
     t0, t1 = window
     (x,) = as_inexact(signal)
     (t,) = as_inexact(t)
-    if t.ndim != 1 or x.ndim == 0 or t.shape[0] != x.shape[-1]:
-        raise ValueError(
-            f"t must be 1-D with the length of the signal's last axis, got shapes {t.shape} and {x.shape}"
-        )
+    _check_shapes(t, x)
     inside = (t >= t0) & (t < t1)
     count = jnp.sum(inside)
+    message = f"no sample in the bias window [{t0:g}, {t1:g}) s (record spans "
     try:
         empty = int(count) == 0
     except jax.errors.ConcretizationTypeError:
-        empty = False  # traced: the NaN below stands for the error
+        empty = False  # traced: the NaN below stands for the error, checkify reports it
+        checkify.debug_check(count > 0, message + "{first:g} to {last:g} s)", first=t[0], last=t[-1])
     if empty:
-        raise ValueError(
-            f"no sample in the bias window [{t0:g}, {t1:g}) s (record spans "
-            f"{float(t[0]):g} to {float(t[-1]):g} s)"
-        )
+        raise SignalError(message + f"{float(t[0]):g} to {float(t[-1]):g} s)", SignalKind.WINDOW)
     total = jnp.sum(jnp.where(inside, x, 0.0), axis=-1, keepdims=True)
     mean = jnp.where(count > 0, total / jnp.maximum(count, 1).astype(x.dtype), jnp.nan)
     return x - mean.astype(x.dtype)
 
 
 def resample(
-    t: Array,
-    signal: Array,
+    t: ArrayLike,
+    signal: ArrayLike,
     new_rate_hz: float,
     *,
     t_start: float | None = None,
@@ -287,15 +372,28 @@ def resample(
     the end values. Linear interpolation is no anti-aliasing filter: when lowering the rate,
     :func:`cfc_filter` first (the CFC's design frequency must lie well below the new Nyquist
     frequency). Differentiable in the signal (and in ``t`` away from the sample points).
+
+    Args:
+        t: increasing times (s), 1-D, the length of the signal's last axis.
+        signal: the samples.
+        new_rate_hz: the new sample rate (Hz), a Python number.
+        t_start: the first grid time (s); default t[0].
+        n_samples: the grid's length; default up to t[-1] (needs a concrete ``t``).
+
+    Returns:
+        (t_new, signal_new).
+
+    Raises:
+        SignalError: a bad rate (``SignalKind.SETTING``), shapes that do not match or an
+            empty grid (``SignalKind.SHAPE``).
     """
     rate = float(new_rate_hz)
     if not (math.isfinite(rate) and rate > 0):
-        raise ValueError(f"new_rate_hz must be a positive finite number, got {new_rate_hz!r}")
-    t, x = as_inexact(t, signal)
-    if t.ndim != 1 or x.ndim == 0 or t.shape[0] != x.shape[-1]:
-        raise ValueError(
-            f"t must be 1-D with the length of the signal's last axis, got shapes {t.shape} and {x.shape}"
+        raise SignalError(
+            f"new_rate_hz must be a positive finite number, got {new_rate_hz!r}", SignalKind.SETTING
         )
+    t, x = as_inexact(t, signal)
+    _check_shapes(t, x)
     start = t[0] if t_start is None else jnp.asarray(t_start, t.dtype)
     if n_samples is None:
         span = float(t[-1]) - float(start)
@@ -303,26 +401,34 @@ def resample(
         n_samples = math.floor(span * rate * (1 + 1e-9) + 1e-9) + 1
     n_samples = int(n_samples)
     if n_samples < 1:
-        raise ValueError(f"the new grid would hold {n_samples} samples")
+        raise SignalError(f"the new grid would hold {n_samples} samples", SignalKind.SHAPE)
     t_new = start + jnp.arange(n_samples, dtype=t.dtype) / rate
     flat = x.reshape(-1, x.shape[-1])
     values = jax.vmap(lambda row: jnp.interp(t_new, t, row))(flat)
     return t_new, values.reshape(x.shape[:-1] + (n_samples,))
 
 
-def cumulative_integral(t: Array, signal: Array, initial: float | Array = 0.0) -> Array:
+def cumulative_integral(t: ArrayLike, signal: ArrayLike, initial: ArrayLike = 0.0) -> Array:
     """Signal layer: running trapezoid integral ∫ signal dt along the last axis, same length as
     the signal, starting at ``initial`` (acceleration → velocity → displacement).
 
     out[0] = initial, out[k] = initial + Σ_{i<k} (t[i+1] − t[i])·(x[i] + x[i+1])/2, by
     ``jnp.cumsum``. ``t`` (s) is 1-D with the length of the last axis (uneven steps allowed);
     ``initial`` broadcasts against the leading (batch) axes, e.g. v0 per channel.
+
+    Args:
+        t: times (s), 1-D, the length of the signal's last axis.
+        signal: the integrand.
+        initial: the value at t[0].
+
+    Returns:
+        The running integral, shaped like ``signal``.
+
+    Raises:
+        SignalError: shapes that do not match (``SignalKind.SHAPE``).
     """
     t, x, initial = as_inexact(t, signal, initial)
-    if t.ndim != 1 or x.ndim == 0 or t.shape[0] != x.shape[-1]:
-        raise ValueError(
-            f"t must be 1-D with the length of the signal's last axis, got shapes {t.shape} and {x.shape}"
-        )
+    _check_shapes(t, x)
     increments = 0.5 * jnp.diff(t) * (x[..., 1:] + x[..., :-1])
     running = jnp.concatenate([jnp.zeros_like(x[..., :1]), jnp.cumsum(increments, axis=-1)], axis=-1)
     return jnp.asarray(initial)[..., None] + running

@@ -57,6 +57,9 @@ import math
 from dataclasses import asdict, dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
+
+from .errors import SignalError, SignalKind
 
 #: Clause 6.1, Table 1: weights of corridor, phase, magnitude and slope (they sum to 1).
 WEIGHTS = {"corridor": 0.4, "phase": 0.2, "magnitude": 0.2, "slope": 0.2}
@@ -113,40 +116,49 @@ class ISO18571Rating:
         return "poor"
 
     def as_dict(self) -> dict[str, float | str]:
-        """The fields and the grade, for JSON and tables."""
+        """The fields and the grade, for JSON and tables.
+
+        Returns:
+            The fields by name, and ``grade``.
+        """
         return {**asdict(self), "grade": self.grade}
 
 
 # --------------------------------------------------------------------------------------------
 # Input handling (Clause 5)
 # --------------------------------------------------------------------------------------------
-def _prepare(t, reference, comparison, sample_rate_hz) -> tuple[np.ndarray, np.ndarray, float]:
+def _prepare(
+    t: ArrayLike, reference: ArrayLike, comparison: ArrayLike, sample_rate_hz: float | None
+) -> tuple[np.ndarray, np.ndarray, float]:
     t = np.asarray(t, dtype=np.float64)
     reference = np.asarray(reference, dtype=np.float64)
     comparison = np.asarray(comparison, dtype=np.float64)
     if t.ndim != 1 or reference.shape != t.shape or comparison.shape != t.shape:
-        raise ValueError(
+        raise SignalError(
             "t, reference and comparison must be 1-D arrays of one length, got shapes "
-            f"{t.shape}, {reference.shape} and {comparison.shape}"
+            f"{t.shape}, {reference.shape} and {comparison.shape}",
+            SignalKind.SHAPE,
         )
     if t.size < _MIN_SAMPLES:
-        raise ValueError(f"need at least {_MIN_SAMPLES} samples, got {t.size}")
+        raise SignalError(f"need at least {_MIN_SAMPLES} samples, got {t.size}", SignalKind.SHAPE)
     if not (np.all(np.isfinite(t)) and np.all(np.isfinite(reference)) and np.all(np.isfinite(comparison))):
-        raise ValueError("t, reference and comparison must be finite")
+        raise SignalError("t, reference and comparison must be finite", SignalKind.DATA)
     steps = np.diff(t)
     dt = (t[-1] - t[0]) / (t.size - 1)
     if not (dt > 0 and np.allclose(steps, dt, rtol=1e-6, atol=0.0)):
-        raise ValueError("t must increase in uniform steps (ISO/TS 18571, Clause 5)")
+        raise SignalError("t must increase in uniform steps (ISO/TS 18571, Clause 5)", SignalKind.DATA)
     if sample_rate_hz is None or abs(dt * sample_rate_hz - 1.0) <= 1e-6:
         return reference, comparison, float(dt)
     rate = float(sample_rate_hz)
     if not (math.isfinite(rate) and rate > 0):
-        raise ValueError(f"sample_rate_hz must be a positive number or None, got {sample_rate_hz!r}")
+        raise SignalError(
+            f"sample_rate_hz must be a positive number or None, got {sample_rate_hz!r}", SignalKind.SETTING
+        )
     # Same grid convention as jaxcrash.signal.filters.resample: from t[0], the last grid
     # point not after t[-1] (a relative tolerance keeps t[-1] when it lies on the grid).
     n_new = math.floor((t[-1] - t[0]) * rate * (1 + 1e-9) + 1e-9) + 1
     if n_new < _MIN_SAMPLES:
-        raise ValueError(f"the record holds only {n_new} samples at {rate:g} Hz")
+        raise SignalError(f"the record holds only {n_new} samples at {rate:g} Hz", SignalKind.SHAPE)
     t_new = t[0] + np.arange(n_new) / rate
     return np.interp(t_new, t, reference), np.interp(t_new, t, comparison), 1.0 / rate
 
@@ -223,7 +235,7 @@ def _phase_score(shift: int, n_total: int) -> float:
     return float(((limit - abs(shift)) / limit) ** PHASE_EXPONENT)
 
 
-def _shifted(reference: np.ndarray, comparison: np.ndarray, shift: int):
+def _shifted(reference: np.ndarray, comparison: np.ndarray, shift: int) -> tuple[np.ndarray, np.ndarray]:
     """The time-shifted, truncated curves (T_ts, C_ts) of Clause 6.3.1."""
     n = reference.size
     if shift > 0:
@@ -342,7 +354,11 @@ def _slope(reference_ts: np.ndarray, comparison_ts: np.ndarray, dt: float) -> tu
 # Overall rating (Clause 6.1)
 # --------------------------------------------------------------------------------------------
 def iso18571_rating(
-    t, reference, comparison, *, sample_rate_hz: float | None = SAMPLE_RATE_HZ
+    t: ArrayLike,
+    reference: ArrayLike,
+    comparison: ArrayLike,
+    *,
+    sample_rate_hz: float | None = SAMPLE_RATE_HZ,
 ) -> ISO18571Rating:
     """ISO/TS 18571:2014 rating of ``comparison`` (the model / CAE curve) against
     ``reference`` (the measured test curve) on the common time grid ``t`` (s).
@@ -354,7 +370,21 @@ def iso18571_rating(
     + w_S·E_S (Formula (1), weights 0.4, 0.2, 0.2, 0.2 of Table 1). The corridor score uses
     the curves as given; phase, magnitude and slope scores use them after the phase shift
     (Clause 6.3). See the module docstring for what each score means. Concrete NumPy arrays
-    (or JAX arrays) in, Python floats out; not jit-able.
+    (or JAX arrays) in, Python floats out; not jit-able, so its checks run eagerly, here.
+
+    Args:
+        t: the common time grid (s), 1-D, uniform.
+        reference: the measured (test) curve.
+        comparison: the model (CAE) curve.
+        sample_rate_hz: the rate to rate at (Hz); ``None`` rates the samples as given.
+
+    Returns:
+        The :class:`ISO18571Rating`.
+
+    Raises:
+        SignalError: arrays of different shapes or too few samples (``SignalKind.SHAPE``),
+            non-finite samples or an uneven grid (``SignalKind.DATA``), a bad rate
+            (``SignalKind.SETTING``).
     """
     reference, comparison, dt = _prepare(t, reference, comparison, sample_rate_hz)
     corridor = _corridor_score(reference, comparison)

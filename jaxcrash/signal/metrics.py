@@ -26,13 +26,16 @@ Definitions (MODELS.md §3.1 and the Euro NCAP OLC protocol):
   reported positive.
 
 Quantities not reached by the record (no zero crossing of v, occupant never travels 300 mm)
-are NaN rather than an exception, so a batch of pulses stays one array computation.
+are NaN rather than an exception, so a batch of pulses stays one array computation: nothing
+here checks values, and a vmapped batch gives each member what a single call gives it. The
+rules a pulse's quantities must obey are :func:`jaxcrash.signal.plausibility.violations`.
 """
 
 from __future__ import annotations
 
 import jax
 import jax.numpy as jnp
+from jax.typing import ArrayLike
 
 from ..models._numerics import as_inexact, safe_divide
 from .filters import cumulative_integral
@@ -70,9 +73,10 @@ def _value_at(time: Array, t: Array, y: Array) -> Array:
     return jnp.where(jnp.isnan(time), jnp.nan, jnp.interp(jnp.nan_to_num(time), t, y))
 
 
-def _first_reach(t: Array, y: Array, level: Array, allowed: Array, *, falling: bool) -> Array:
+def _first_reach(t: Array, y: Array, level: ArrayLike, allowed: Array, *, falling: bool) -> Array:
     """Time at which y first reaches ``level`` among the ``allowed`` samples (falling: y ≤ level,
     otherwise y ≥ level), interpolated linearly from the preceding sample; NaN if never."""
+    level = jnp.asarray(level)
     hit = ((y <= level) if falling else (y >= level)) & allowed
     i = jnp.argmax(hit)
     before = jnp.maximum(i - 1, 0)
@@ -82,8 +86,17 @@ def _first_reach(t: Array, y: Array, level: Array, allowed: Array, *, falling: b
     return jnp.where(jnp.any(hit), time, jnp.nan)
 
 
-def kinematics(t: Array, a: Array, *, v0) -> tuple[Array, Array]:
-    """(v, x) of the pulse: v = v0 + ∫₀ᵗ a and x = ∫₀ᵗ v, anchored at t = 0 (m/s, m)."""
+def kinematics(t: ArrayLike, a: ArrayLike, *, v0: ArrayLike) -> tuple[Array, Array]:
+    """(v, x) of the pulse: v = v0 + ∫₀ᵗ a and x = ∫₀ᵗ v, anchored at t = 0.
+
+    Args:
+        t: increasing times (s), containing t = 0.
+        a: acceleration (m/s²).
+        v0: impact speed (m/s).
+
+    Returns:
+        (v in m/s, x in m) at ``t``, with v(0) = v0 and x(0) = 0.
+    """
     t, a, v0 = as_inexact(t, a, v0)
     raw_v = cumulative_integral(t, a)
     v = v0 + raw_v - jnp.interp(0.0, t, raw_v)
@@ -91,10 +104,19 @@ def kinematics(t: Array, a: Array, *, v0) -> tuple[Array, Array]:
     return v, raw_x - jnp.interp(0.0, t, raw_x)
 
 
-def olc(t: Array, v: Array, x: Array, *, v0) -> tuple[Array, Array, Array]:
-    """Euro NCAP occupant load criterion of a vehicle velocity v(t) and displacement x(t)
-    (from :func:`kinematics`): (OLC in m/s², positive; t1, end of free flight; t2, end of the
-    restraint phase). NaN where the record ends first."""
+def olc(t: ArrayLike, v: ArrayLike, x: ArrayLike, *, v0: ArrayLike) -> tuple[Array, Array, Array]:
+    """Euro NCAP occupant load criterion of a vehicle velocity v(t) and displacement x(t).
+
+    Args:
+        t: increasing times (s).
+        v: vehicle velocity (m/s), from :func:`kinematics`.
+        x: vehicle displacement (m), from :func:`kinematics`.
+        v0: impact speed (m/s).
+
+    Returns:
+        (OLC in m/s², positive; t1, end of free flight; t2, end of the restraint phase), NaN
+        where the record ends first.
+    """
     t, v, x, v0 = as_inexact(t, v, x, v0)
     after_zero = t >= 0.0
     # Occupant displacement relative to the vehicle in free flight: v0·t − x(t).
@@ -110,12 +132,21 @@ def olc(t: Array, v: Array, x: Array, *, v0) -> tuple[Array, Array, Array]:
 
 
 def pulse_metrics(
-    t: Array, a: Array, *, v0, kinematics_: tuple[Array, Array] | None = None
+    t: ArrayLike, a: ArrayLike, *, v0: ArrayLike, kinematics_: tuple[Array, Array] | None = None
 ) -> dict[str, Array]:
-    """The pulse quantities of :data:`METRIC_UNITS` for acceleration ``a`` (m/s²) sampled at
-    increasing times ``t`` (s) and impact speed ``v0`` (m/s, > 0). See the module docstring
-    for the definitions. 1-D inputs; ``jax.vmap`` for batches. ``kinematics_``: (v, x) from
-    :func:`kinematics` when the caller has them already."""
+    """The pulse quantities of :data:`METRIC_UNITS` (see the module docstring for the definitions).
+
+    1-D inputs; ``jax.vmap`` for batches.
+
+    Args:
+        t: increasing times (s), containing t = 0.
+        a: acceleration (m/s²).
+        v0: impact speed (m/s, > 0).
+        kinematics_: (v, x) from :func:`kinematics` when the caller has them already.
+
+    Returns:
+        One array per key of :data:`METRIC_UNITS`.
+    """
     t, a, v0 = as_inexact(t, a, v0)
     v, x = kinematics(t, a, v0=v0) if kinematics_ is None else kinematics_
     after_zero = t >= 0.0
@@ -153,13 +184,21 @@ def pulse_metrics(
     }
 
 
-def detect_time_zero(t: Array, a: Array, threshold) -> Array:
-    """Time-zero detection, for records whose t = 0 is not first contact: the last time before
-    |a| first exceeds ``threshold`` (m/s², on a filtered signal) at which |a| was still below
-    half of it, i.e. the foot of the rising pulse. NaN if |a| never exceeds the threshold.
+def detect_time_zero(t: ArrayLike, a: ArrayLike, threshold: ArrayLike) -> Array:
+    """Time-zero detection, for records whose t = 0 is not first contact.
 
-    NHTSA records define t = 0 as first contact; jaxcrash uses the record's t = 0 unless the
-    user asks for detection."""
+    The last time before |a| first exceeds ``threshold`` at which |a| was still below half of
+    it, i.e. the foot of the rising pulse. NHTSA records define t = 0 as first contact;
+    jaxcrash uses the record's t = 0 unless the user asks for detection.
+
+    Args:
+        t: increasing times (s).
+        a: acceleration (m/s², filtered).
+        threshold: the level (m/s²) that marks the pulse.
+
+    Returns:
+        The detected time zero (s), NaN if |a| never exceeds the threshold.
+    """
     t, a, threshold = as_inexact(t, a, threshold)
     magnitude = jnp.abs(a)
     above = magnitude > threshold

@@ -14,12 +14,19 @@ or the channel itself.
   the record does not reach) breaks no rule. The fitter applies them to fitted models.
 - :func:`pulse_check`: the findings on a measured pulse's metrics, one line each, and the
   metrics that they leave undefined.
+
+Where the checks run: :func:`violations` never raises; it returns one flag per rule and per
+member, so a vmapped batch (``fit_batch``) marks exactly the members a single run marks, by the
+same rule names. :func:`pulse_check` is the one eager entry point for a measured pulse (Python
+floats, after ``condition``; ``Pulse.check`` calls it), and reports findings, not exceptions:
+what a finding leaves undefined is shown as undefined, the rest of the report stands.
 """
 
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
+from collections.abc import Mapping
+from typing import Any, NamedTuple
 
 import jax
 import numpy as np
@@ -28,6 +35,9 @@ from ..units import to_kmh
 from .metrics import METRIC_UNITS
 
 Array = jax.Array
+#: A pulse quantity as :func:`violations` takes it: a JAX array (traced or not), a NumPy array
+#: or a NumPy scalar; not a Python float, whose ``~`` is not a logical not.
+Quantity = Any
 
 #: ε may leave [0, 1] by this much before it counts (integration and rounding of a recorded
 #: pulse at ε ≈ 0 or 1).
@@ -80,9 +90,8 @@ STOP_DEPENDENT = frozenset(
 PULSE_DEPENDENT = frozenset(METRIC_UNITS) - {"delta_v_record_end", "pulse_complete"}
 
 
-def violations(quantities: dict, v0) -> dict[str, Array]:
-    """The rules broken by pulse quantities (``delta_v``, ``restitution``, ``residual_crush``,
-    ``dynamic_crush``: SI) of a vehicle that struck at ``v0`` > 0 (m/s), as boolean arrays:
+def violations(quantities: Mapping[str, Quantity], v0: Quantity) -> dict[str, Quantity]:
+    """The rules broken by the pulse quantities of a vehicle that struck at ``v0``.
 
     - ``no_deceleration``: ΔV ≥ −1 % of v0 (or NaN): the pulse does not slow the vehicle;
     - ``restitution``: ε outside [0, 1] (3.62);
@@ -91,6 +100,14 @@ def violations(quantities: dict, v0) -> dict[str, Array]:
 
     Operators only, so the same rules run on traced arrays and on NumPy scalars (not on
     Python floats, whose ``~`` is not a logical not).
+
+    Args:
+        quantities: ``delta_v``, ``restitution``, ``residual_crush``, ``dynamic_crush`` (SI),
+            e.g. ``pulse_metrics`` or a model's ``characteristics``.
+        v0: impact speed (m/s, > 0).
+
+    Returns:
+        One boolean (array) per rule, True where the rule is broken.
     """
     delta_v, eps = quantities["delta_v"], quantities["restitution"]
     crush, dynamic = quantities["residual_crush"], quantities["dynamic_crush"]
@@ -117,8 +134,15 @@ class PulseCheck(NamedTuple):
         """The findings that make the input itself wrong (see :data:`INCONSISTENT`)."""
         return tuple(text for text, rule in zip(self.findings, self.rules) if rule in INCONSISTENT)
 
-    def shown(self, metrics: dict) -> dict:
-        """``metrics`` with every undefined one replaced by NaN, for reports."""
+    def shown(self, metrics: Mapping[str, Any]) -> dict[str, Any]:
+        """``metrics`` with every undefined one replaced by NaN, for reports.
+
+        Args:
+            metrics: the pulse metrics.
+
+        Returns:
+            A copy, NaN for each key in ``undefined``.
+        """
         return {key: (math.nan if key in self.undefined else value) for key, value in metrics.items()}
 
 
@@ -126,10 +150,19 @@ def _speed(value: float) -> str:
     return f"{value:.3g} m/s ({to_kmh(value):.3g} km/h)"
 
 
-def pulse_check(metrics: dict, *, v0: float, record_end_s: float) -> PulseCheck:
-    """Findings on a measured pulse's ``metrics`` (``pulse_metrics``, as floats) at impact
-    speed ``v0`` (m/s), of a record that ends at ``record_end_s``; none for a plausible barrier
-    pulse. See the module docstring for the rules."""
+def pulse_check(metrics: Mapping[str, Any], *, v0: float, record_end_s: float) -> PulseCheck:
+    """Findings on a measured pulse's metrics; none for a plausible barrier pulse.
+
+    See the module docstring for the rules.
+
+    Args:
+        metrics: ``pulse_metrics`` of the pulse, as floats.
+        v0: impact speed (m/s).
+        record_end_s: the time of the record's last sample (s).
+
+    Returns:
+        The :class:`PulseCheck`.
+    """
     scalars = {key: np.float64(value) for key, value in metrics.items()}
     broken = {rule: bool(flag) for rule, flag in violations(scalars, np.float64(v0)).items()}
     delta_v, eps = metrics["delta_v"], metrics["restitution"]
@@ -194,7 +227,7 @@ def pulse_check(metrics: dict, *, v0: float, record_end_s: float) -> PulseCheck:
     return _check(found)
 
 
-def _check(found) -> PulseCheck:
+def _check(found: list[tuple[str, str, frozenset[str]]]) -> PulseCheck:
     return PulseCheck(
         findings=tuple(text for _, text, _ in found),
         rules=tuple(rule for rule, _, _ in found),

@@ -5,7 +5,10 @@ total force F(t) and force–crush curve F(x) of a load-cell barrier test.
 This module joins the two rooms of the layer: it takes ``jaxcrash.io`` records and uses the
 JAX functions of ``filters`` and ``metrics``; ``jaxcrash.io`` never imports it. Arrays it
 returns are NumPy (float64), values SI. Problems with the data raise
-:class:`~jaxcrash.io.DataError` naming the channel file.
+:class:`~jaxcrash.io.DataError` naming the channel file; :func:`condition` is the one eager entry
+point where a measured channel's checks run (kind, speed and mass ranges, record length, t = 0,
+finiteness), before any JAX function sees it. A bad setting raises
+:class:`~jaxcrash.signal.errors.SignalError`.
 """
 
 from __future__ import annotations
@@ -21,6 +24,7 @@ import numpy as np
 from ..io import DataError, Test, Trace
 from ..limits import MASS_RANGE_KG, SPEED_RANGE_MPS, out_of_range
 from ..units import STANDARD_GRAVITY, to_kmh
+from .errors import SignalError, SignalKind
 from .filters import cfc_filter, minimum_samples, remove_bias
 from .metrics import detect_time_zero, kinematics, pulse_metrics
 from .plausibility import PulseCheck, pulse_check
@@ -67,7 +71,14 @@ class Pulse:
     metrics: dict
 
     def at(self, time_s: float) -> float:
-        """Filtered acceleration at ``time_s`` (linear interpolation), m/s²."""
+        """Filtered acceleration at a time, by linear interpolation.
+
+        Args:
+            time_s: the time (s, t = 0 at first contact).
+
+        Returns:
+            The acceleration (m/s²).
+        """
         return float(np.interp(time_s, self.time_s, self.accel_mps2))
 
     @property
@@ -78,10 +89,23 @@ class Pulse:
 
 
 def combine_traces(traces: Sequence[Trace]) -> Trace:
-    """The sample-by-sample mean of acceleration channels of one vehicle on one clock, e.g. the
-    left and right rear-seat crossmembers, truncated to the part valid in all of them."""
+    """The sample-by-sample mean of acceleration channels of one vehicle on one clock.
+
+    For example the left and right rear-seat crossmembers; truncated to the part valid in all
+    of them.
+
+    Args:
+        traces: the channels.
+
+    Returns:
+        The mean as one trace (the trace itself when there is one).
+
+    Raises:
+        SignalError: no traces (``SignalKind.SHAPE``).
+        DataError: channels of different vehicles, quantities or clocks, or without valid data.
+    """
     if not traces:
-        raise ValueError("combine_traces needs at least one trace")
+        raise SignalError("combine_traces needs at least one trace", SignalKind.SHAPE)
     traces = [_valid_part(trace) for trace in traces]
     first = traces[0]
     for other in traces[1:]:
@@ -163,6 +187,23 @@ def condition(
     :func:`~jaxcrash.signal.detect_time_zero` at 1 g on the filtered signal); integrate and
     measure. The impact speed and mass default to those of the channel's vehicle; either,
     given or from the header, outside :mod:`jaxcrash.limits` raises :class:`DataError`.
+
+    Args:
+        traces: one acceleration channel, or several of one vehicle to average.
+        cfc: the CFC class of the filter, or None for no filter.
+        standard: ``"j211"`` or ``"iso6487"``.
+        remove_pre_impact_bias: whether to remove the mean of the 10 ms before t = 0.
+        time_zero: ``"record"`` or ``"detect"``.
+        impact_speed_mps: the impact speed (m/s), default the header's.
+        mass_kg: the vehicle mass (kg), default the header's.
+
+    Returns:
+        The conditioned :class:`Pulse`.
+
+    Raises:
+        SignalError: an unknown ``time_zero`` (``SignalKind.SETTING``).
+        DataError: a channel that is not an acceleration, a missing or out-of-range speed or
+            mass, a record too short for the filter or without t = 0, a signal that overflows.
     """
     traces = [traces] if isinstance(traces, Trace) else list(traces)
     combined = combine_traces(traces)
@@ -174,7 +215,7 @@ def condition(
             f"({combined.original_unit}), not acceleration",
         )
     if time_zero not in ("record", "detect"):
-        raise ValueError(f"time_zero must be 'record' or 'detect', got {time_zero!r}")
+        raise SignalError(f"time_zero must be 'record' or 'detect', got {time_zero!r}", SignalKind.SETTING)
     v0 = impact_speed_mps if impact_speed_mps is not None else combined.impact_speed_mps
     if v0 is None or not v0 > 0:  # a struck vehicle at rest has 0
         raise DataError(
@@ -266,23 +307,44 @@ class BarrierForce:
 
     @property
     def peak_force_n(self) -> float:
+        """The largest compressive force (N)."""
         return float(np.max(self.force_n))
 
     @property
     def t_peak_s(self) -> float:
+        """The time of the largest force (s)."""
         return float(self.time_s[np.argmax(self.force_n)])
 
     def impulse_ns(self, t_end_s: float | None = None, t_start_s: float = 0.0) -> float:
-        """∫ F dt from ``t_start_s`` to ``t_end_s`` (default: the end of the record), N·s, in
-        the record's time."""
+        """∫ F dt over a time span of the record, by the trapezoid rule.
+
+        Args:
+            t_end_s: the end (s, record time); default the end of the record.
+            t_start_s: the start (s, record time).
+
+        Returns:
+            The impulse (N·s).
+        """
         inside = (self.time_s >= t_start_s) & (self.time_s <= (np.inf if t_end_s is None else t_end_s))
         t, f = self.time_s[inside], self.force_n[inside]
         return float(np.sum(0.5 * np.diff(t) * (f[1:] + f[:-1])))
 
 
 def barrier_force(test: Test, *, cfc: int | None = 60, standard: str = "j211") -> BarrierForce | None:
-    """F(t) of a load-cell barrier test, or ``None`` when the test has no barrier force
-    channels with data."""
+    """F(t) of a load-cell barrier test.
+
+    Args:
+        test: the test.
+        cfc: the CFC class of the filter, or None for no filter.
+        standard: ``"j211"`` or ``"iso6487"``.
+
+    Returns:
+        The :class:`BarrierForce`, or ``None`` when the test has no barrier force channels
+        with data.
+
+    Raises:
+        DataError: load cells on different clocks, or records too short for the filter.
+    """
     cells = [ch for ch in test.select(vehicle=0, axis="XG", available=True) if ch.sensor_type.upper() == "LC"]
     traces = [_valid_part(test.trace(ch.curve)) for ch in cells]
     traces = [trace for trace in traces if trace.quantity == "force"]
@@ -313,9 +375,16 @@ def barrier_force(test: Test, *, cfc: int | None = 60, standard: str = "j211") -
 
 
 def force_crush(pulse: Pulse, barrier: BarrierForce) -> tuple[np.ndarray, np.ndarray]:
-    """The measured force–crush curve F(x) over the contact (0 ≤ t ≤ t_end): vehicle crush from
-    the pulse (m) and barrier force at the same times (N), on the barrier's clock shifted by
-    the pulse's time zero."""
+    """The measured force–crush curve F(x) over the contact (0 ≤ t ≤ t_end).
+
+    Args:
+        pulse: the vehicle's conditioned pulse.
+        barrier: the barrier force of the same test, on the barrier's clock shifted by the
+            pulse's time zero.
+
+    Returns:
+        (vehicle crush in m, barrier force in N) at the same times.
+    """
     t_end = pulse.metrics["t_end"]
     t = barrier.time_s - pulse.time_zero_s
     inside = (t >= 0.0) & (t <= t_end)
