@@ -394,8 +394,9 @@ def main():
     )
     for name, row in batch["jaxcrash"].items():
         print(
-            f"  {name:<28}{row['per_trace_ms']:9.3f}{row['speedup_vs_scipy']:9.1f}x{row['speedup_vs_optimistix']:8.1f}x"
-            f"{row['iterations_mean']:7.2f}{row['cost_ratio_vs_scipy_median']:16.10f}{row['cost_ratio_vs_scipy_max']:12.8f}"
+            f"  {name:<28}{row['per_trace_ms']:9.3f}{row['speedup_vs_scipy']:9.1f}x"
+            f"{row['speedup_vs_optimistix']:8.1f}x{row['iterations_mean']:7.2f}"
+            f"{row['cost_ratio_vs_scipy_median']:16.10f}{row['cost_ratio_vs_scipy_max']:12.8f}"
             f"{100 * row['no_worse_than_scipy_fraction']:9.1f}%"
         )
     print(
@@ -413,8 +414,9 @@ def main():
     )
     for row in single:
         print(
-            f"{row['model']:<11}{row['compile_s']:12.2f}{1e3 * row['warm_s']:11.2f}{1e3 * row['solve_s']:11.2f}"
-            f"{1e3 * row['scipy_s']:11.2f}{row['speedup_vs_scipy']:6.1f}x{row['solve_speedup_vs_scipy']:6.1f}x"
+            f"{row['model']:<11}{row['compile_s']:12.2f}{1e3 * row['warm_s']:11.2f}"
+            f"{1e3 * row['solve_s']:11.2f}{1e3 * row['scipy_s']:11.2f}{row['speedup_vs_scipy']:6.1f}x"
+            f"{row['solve_speedup_vs_scipy']:6.1f}x"
             f"{row['iterations']:7d}{row['cost']:12.4f}{row['scipy_cost']:12.4f}"
         )
 

@@ -216,3 +216,28 @@ def test_iso_mme_test_end_to_end(capsys, tmp_path):
     fit = json.loads(out)
     assert fit["params"]["P"] == pytest.approx(peak_g * 9.80665, rel=1e-6)
     assert fit["params"]["T"] == pytest.approx(duration, rel=1e-6)
+
+
+def test_refusals_keep_their_kind(monkeypatch):
+    """When no model can be fitted, the one error says why in the refusals' kind (mixed kinds:
+    a setup error), and its text is the refusals' own."""
+    from jaxcrash.app import fitting
+    from jaxcrash.fit import FitError, FitKind
+
+    def refuse(kind_of):
+        def fit_pulse(pulse, name, **options):
+            raise FitError(f"{name}: refused", kind_of(name))
+
+        return fit_pulse
+
+    monkeypatch.setattr(fitting, "fit_pulse", refuse(lambda name: FitKind.WINDOW))
+    with pytest.raises(FitError) as error:
+        fitting._fit_all(None, ["halfsine", "triangular"], fixed={})
+    assert error.value.kind is FitKind.WINDOW
+    assert str(error.value) == "halfsine: halfsine: refused; triangular: triangular: refused"
+    monkeypatch.setattr(
+        fitting, "fit_pulse", refuse(lambda name: FitKind.WINDOW if name == "halfsine" else FitKind.DATA)
+    )
+    with pytest.raises(FitError) as error:
+        fitting._fit_all(None, ["halfsine", "triangular"], fixed={})
+    assert error.value.kind is FitKind.SETUP

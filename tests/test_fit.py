@@ -493,9 +493,9 @@ def test_initial_overrides_the_physical_start():
     )
     assert tuple(result.start) == (200.0, 0.05) and result.starts_tried == 1
     assert result.converged
-    assert pytest.approx(350.0, rel=1e-5) == result.params.P and pytest.approx(
-        0.08, rel=1e-5
-    ) == result.params.T
+    assert (
+        pytest.approx(350.0, rel=1e-5) == result.params.P and pytest.approx(0.08, rel=1e-5) == result.params.T
+    )
     # A partial `initial` keeps the physical guess for the rest.
     partial = fit_arrays(T_GRID, accel, "halfsine", v0=SPEED, initial={"P": 200.0}, multistart=False)
     assert partial.start.P == 200.0 and partial.start.T == physical.T
@@ -662,3 +662,139 @@ def test_rising_edge_only_is_rank_one(seed):
     assert all(math.isnan(result.stderr[f]) for f in result.free), result.stderr
     assert result.rank == 1, result.rank
     assert not result.converged and "not identifiable" in result.reason  # NaN errors: no result
+
+
+# --------------------------------------------------------------------------- 10. parameter spec
+
+
+def test_parameter_spec_equals_the_dict_conveniences():
+    from jaxcrash.fit import Parameter
+
+    accel = accel_of("halfsine") + G * np.random.default_rng(3).standard_normal(T_GRID.size)
+    by_dicts = fit_arrays(T_GRID, accel, "halfsine", v0=SPEED, fixed={"P": 340.0}, bounds={"T": (0.04, 0.4)})
+    by_spec = fit_arrays(
+        T_GRID,
+        accel,
+        "halfsine",
+        v0=SPEED,
+        params={"P": Parameter(340.0, fixed=True), "T": Parameter(bounds=(0.04, 0.4))},
+    )
+    assert by_spec.free == by_dicts.free == ("T",)
+    assert tuple(by_spec.params) == tuple(by_dicts.params) and by_spec.params.P == 340.0
+    assert by_spec.cost == by_dicts.cost and by_spec.stderr == by_dicts.stderr
+    # A number in params is a free parameter's start, as in initial=.
+    started = fit_arrays(
+        T_GRID, accel, "halfsine", v0=SPEED, params={"P": 200.0, "T": 0.05}, multistart=False
+    )
+    initial = fit_arrays(
+        T_GRID, accel, "halfsine", v0=SPEED, initial={"P": 200.0, "T": 0.05}, multistart=False
+    )
+    assert tuple(started.start) == tuple(initial.start) == (200.0, 0.05)
+    assert tuple(started.params) == tuple(initial.params)
+
+
+def test_parameters_resolve_and_check_the_specification():
+    from jaxcrash.fit import FitKind, Parameter, Parameters, parameters
+
+    spec = parameters("macmillan", {"T": Parameter(0.09, bounds=(0.05, 2.0))}, fixed={"eps": 0.2})
+    assert isinstance(spec, Parameters) and list(spec) == ["beta", "T", "eps"] and len(spec) == 3
+    assert spec.free == ("beta", "T") and spec.fixed == {"eps": 0.2} and spec.initial == {"T": 0.09}
+    assert spec.bounds == (("beta", 1.0, math.inf), ("T", 0.05, 2.0), ("eps", 0.0, 1.0))
+    assert spec["eps"] == Parameter(0.2, bounds=(0.0, 1.0), fixed=True)
+    assert parameters("macmillan", spec) is spec  # already resolved
+    # Bounds only narrow the model's domain.
+    assert parameters("halfsine", bounds={"P": (-5.0, 400.0)})["P"].bounds == (0.0, 400.0)
+
+    refused = {
+        "in params and in fixed": lambda: parameters("halfsine", {"P": Parameter(300.0)}, fixed={"P": 1.0}),
+        "in params and in bounds": lambda: parameters("halfsine", {"T": 0.1}, bounds={"T": (0.0, 1.0)}),
+        "both fixed and given an initial value": lambda: parameters(
+            "halfsine", fixed={"T": 0.1}, initial={"T": 0.2}
+        ),
+        "outside its bounds": lambda: parameters("macmillan", fixed={"eps": 1.5}),
+        "outside its bounds (0.05": lambda: parameters(
+            "halfsine", {"T": Parameter(0.01, bounds=(0.05, 0.2), fixed=True)}
+        ),
+        "needs a finite value": lambda: parameters("halfsine", {"T": Parameter(fixed=True)}),
+        "needs a finite value, got nan": lambda: parameters("halfsine", fixed={"T": math.nan}),
+        "every parameter": lambda: parameters("halfsine", fixed={"P": 300.0, "T": 0.1}),
+        "['Q']": lambda: parameters("halfsine", {"Q": 1.0}),
+        "must be a Parameter or a number": lambda: parameters("halfsine", {"T": "fast"}),
+        "leave no room: (300, 200)": lambda: parameters("halfsine", bounds={"P": (300.0, 200.0)}),
+    }
+    for text, make in refused.items():
+        with pytest.raises(FitError) as error:
+            make()
+        assert text in one_line(error), (text, one_line(error))
+        assert error.value.kind is FitKind.PARAMETER
+
+
+def test_fit_batch_takes_the_parameter_spec():
+    from jaxcrash.fit import FitKind, Parameter
+
+    traces = accel_of("halfsine") + G * np.random.default_rng(5).standard_normal((3, T_GRID.size))
+    by_dicts = jaxcrash.fit_batch(T_GRID, traces, v0=SPEED, model="halfsine", fixed={"T": 0.08})
+    by_spec = jaxcrash.fit_batch(
+        T_GRID, traces, v0=SPEED, model="halfsine", params={"T": Parameter(0.08, fixed=True)}
+    )
+    assert by_spec.free == ("P",) and np.array_equal(by_spec.params["P"], by_dicts.params["P"])
+    assert np.all(by_spec.params["T"] == 0.08)
+    with pytest.raises(FitError) as error:
+        jaxcrash.fit_batch(T_GRID, traces, v0=SPEED, model="halfsine", params={"T": 0.08})
+    assert error.value.kind is FitKind.PARAMETER and "physical guess" in one_line(error)
+
+
+def test_fit_errors_carry_their_kind():
+    from jaxcrash.errors import JaxcrashError
+    from jaxcrash.fit import FitKind
+
+    accel = accel_of("halfsine")
+    cases = {
+        FitKind.DATA: lambda: fit_arrays(T_GRID, accel_of("kelvin"), "kelvin", v0=SPEED),
+        FitKind.WINDOW: lambda: fit_arrays(T_GRID, accel, "halfsine", v0=SPEED, window=(0.05, 0.05)),
+        FitKind.SETUP: lambda: fit_arrays(T_GRID, accel, "halfsine", v0=SPEED, loss="l2"),
+        FitKind.MODEL: lambda: fit_arrays(T_GRID, accel, "mchenry", v0=SPEED, mass=MASS),
+        FitKind.PARAMETER: lambda: fit_arrays(T_GRID, accel, "halfsine", v0=SPEED, bounds={"Q": (0.0, 1.0)}),
+    }
+    for kind, make in cases.items():
+        with pytest.raises(FitError) as error:
+            make()
+        assert error.value.kind is kind, (kind, one_line(error))
+        assert isinstance(error.value, JaxcrashError) and isinstance(error.value, ValueError)
+    with pytest.raises(FitError) as error:
+        fit_arrays(T_GRID, accel, "no_such_model", v0=SPEED)
+    assert error.value.kind is FitKind.MODEL and "no_such_model" in one_line(error)
+    # The messages are those of before the kinds.
+    with pytest.raises(FitError) as error:
+        fit_arrays(T_GRID, accel, "halfsine", v0=SPEED, window=(0.05, 0.05))
+    assert one_line(error) == "arrays: fit window (0.05, 0.05) s is empty"
+    assert FitError("plain message").kind is FitKind.SETUP
+    assert {kind.value for kind in FitKind} == {"setup", "model", "parameter", "window", "data"}
+
+
+def test_status_members_carry_their_messages():
+    from jaxcrash.fit import REASONS, Status
+
+    assert Status.SMALL_STEP.message == "step below xtol" and Status(-5) is Status.EMPTY_WINDOW
+    for status in Status:
+        assert status.message and "\n" not in status.message
+        assert REASONS[int(status)] == status.message
+        assert status.converged == (int(status) > 0)
+
+
+def test_fit_result_splits_into_solution_and_report(noisy_fit):
+    from jaxcrash.fit import Solution, Status
+
+    name, _, result = noisy_fit
+    solution = result.solution
+    assert isinstance(solution, Solution) and solution.params is result.params
+    assert isinstance(solution.status, Status) and solution.status is result.status
+    assert solution.converged is result.converged is True
+    assert (solution.cost, solution.steps, solution.rmse_g, solution.r_squared) == (
+        result.cost,
+        result.iterations,
+        result.rmse_g,
+        result.r_squared,
+    )
+    assert result.reason.startswith(solution.status.message)
+    assert str(result) == result.report() and name in str(result)

@@ -18,7 +18,7 @@ import pytest
 from jax._src.dispatch import BACKEND_COMPILE_EVENT
 
 import jaxcrash
-from jaxcrash.fit import Optax, SoftL1, Tolerances, api, fit_arrays, problem
+from jaxcrash.fit import Optax, Parameter, SoftL1, Tolerances, api, fit_arrays, problem
 from jaxcrash.fit.solvers import SOLVERS_BY_NAME
 from jaxcrash.models import get as get_model
 
@@ -64,8 +64,12 @@ def fit_once(accel, **options):
         [{"velocity_weight": w, "crush_weight": 2 * w} for w in (0.1, 0.2, 0.3)],
         [{"tolerances": Tolerances(tol, tol, tol)} for tol in (1e-2, 1e-5, 1e-9)],
         [{"max_steps": steps} for steps in (1, 2, 3)],
+        [
+            {"params": {"T": Parameter(value, bounds=(0.03, 0.3), fixed=True)}}
+            for value in (0.075, 0.08, 0.085)
+        ],
     ],
-    ids=["bounds", "fixed", "window", "loss_scale", "weights", "tolerances", "max_steps"],
+    ids=["bounds", "fixed", "window", "loss_scale", "weights", "tolerances", "max_steps", "params"],
 )
 def test_new_numbers_do_not_recompile_fit(halfsine, vary):
     fit_once(halfsine, **vary[0])  # compiles (or reuses) this structure's solve

@@ -35,7 +35,7 @@ class DemoCase:
         """Target velocity change ΔV = −V(1 + ε) (m/s, negative)."""
         return -self.speed_mps * (1.0 + self.restitution)
 
-    def model_params(self) -> dict[str, NamedTuple]:
+    def model_params(self) -> dict[str, Any]:
         """One ``Params`` per model in :data:`MODELS`, in its order, matching this case's targets.
 
         Each model's ``barrier_params`` (the model protocol) builds a representative pulse;

@@ -31,11 +31,13 @@ from .outputs import (
 )
 
 
-def _to_ms(seconds: float) -> float:
+def _to_ms(seconds: Any) -> Any:
+    """Seconds (a number or an array) in ms."""
     return 1e3 * seconds
 
 
-def _to_mm(metres: float) -> float:
+def _to_mm(metres: Any) -> Any:
+    """Metres (a number or an array) in mm."""
     return 1e3 * metres
 
 

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -74,9 +75,19 @@ OUTPUT_KEYS = ("json", "plot")
 CFC_CLASSES = (60, 180, 600, 1000)
 
 
-def load_case(path) -> FitCase:
-    """Reads and checks a case file (see the module docstring); :class:`CaseError`, naming the
-    key, for a missing or unknown key or a value of the wrong type or range."""
+def load_case(path: str | Path) -> FitCase:
+    """Reads and checks a case file (see the module docstring).
+
+    Args:
+        path: the case file.
+
+    Returns:
+        The parsed :class:`FitCase`.
+
+    Raises:
+        CaseError: naming the key, for a missing or unknown key or a value of the wrong type or
+        range.
+    """
     return load_toml(path, CaseError, "case", _load)
 
 
@@ -110,7 +121,8 @@ def _load(path: Path, document: dict) -> FitCase:
     unknown = [m for m in models if m not in fittable_models()]
     if unknown:
         raise Problem(
-            f"[fit] models: unknown or not fittable {unknown[0]!r}; choose from {', '.join(fittable_models())}"
+            f"[fit] models: unknown or not fittable {unknown[0]!r}; "
+            f"choose from {', '.join(fittable_models())}"
         )
     window = None
     if "window_s" in fit:
@@ -152,13 +164,22 @@ SYNTHETIC_NOISE_G = 1.0
 
 
 def synthetic_pulse(seed: int = 2026) -> Pulse:
-    """A clearly labelled synthetic crash pulse (see ``SYNTHETIC_CASE``)."""
+    """A clearly labelled synthetic crash pulse (see ``SYNTHETIC_CASE``).
+
+    Args:
+        seed: the noise generator's seed.
+
+    Returns:
+        The conditioned :class:`~jaxcrash.signal.Pulse`.
+    """
     case = SYNTHETIC_CASE
-    t = np.arange(-0.020, 0.200, 1e-4)
-    _, _, a = mchenry.response(case.model_params()["mchenry"], t, v0=case.speed_mps, mass=case.mass_kg)
+    # NumPy arrays into the JAX functions (typed loosely here: they take any array).
+    t: Any = np.arange(-0.020, 0.200, 1e-4)
+    params: Any = case.model_params()["mchenry"]
+    _, _, a = mchenry.response(params, t, v0=case.speed_mps, mass=case.mass_kg)
     noise = np.random.default_rng(seed).normal(scale=SYNTHETIC_NOISE_G * STANDARD_GRAVITY, size=t.size)
-    raw = np.asarray(a) + noise
-    filtered = np.asarray(cfc_filter(raw, 1e4, 60))
+    raw: Any = np.asarray(a) + noise
+    filtered: Any = np.asarray(cfc_filter(raw, 1e4, 60))
     velocity, crush = (np.asarray(q) for q in kinematics(t, filtered, v0=case.speed_mps))
     metrics = {
         k: (bool(v) if k == "pulse_complete" else float(v))

@@ -16,7 +16,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from .. import __version__
-from ..fit import FitError, FitResult, fittable_models
+from ..fit import FitError, FitKind, FitResult, fittable_models
 from ..fit import fit as fit_pulse
 from ..io import read_test
 from ..models import get as get_model
@@ -80,8 +80,16 @@ def _plausible(derived: dict[str, float], v0: float) -> dict[str, float]:
 
 
 def fit_table(results: dict[str, FitResult], pulse: Pulse | None = None) -> str:
-    """One row per model (and a ``measured`` row from the pulse's own metrics), "—" where a
-    plausibility rule leaves a quantity undefined (a fitted ε outside [0, 1] is not a result)."""
+    """The comparison table of fits to one pulse.
+
+    Args:
+        results: the fits, by model name.
+        pulse: the measured pulse, for a ``measured`` row of its own metrics (None: no row).
+
+    Returns:
+        The table, one row per model, "—" where a plausibility rule leaves a quantity undefined
+        (a fitted ε outside [0, 1] is not a result).
+    """
     header = "  ".join(
         name.rjust(width) if i else name.ljust(width) for i, (name, width) in enumerate(_COLUMNS)
     )
@@ -123,9 +131,17 @@ def fit_table(results: dict[str, FitResult], pulse: Pulse | None = None) -> str:
 
 
 def fits_document(results: dict[str, FitResult], pulse: Pulse, *, title: str = "") -> dict[str, Any]:
-    """JSON of one or more fits to one pulse: the test, the measured metrics (NaN where the
-    pulse's plausibility check leaves them undefined, its findings under ``warnings``) and each
-    fit's :meth:`FitResult.as_dict`."""
+    """The JSON document of one or more fits to one pulse.
+
+    Args:
+        results: the fits, by model name.
+        pulse: the measured pulse.
+        title: the document's title.
+
+    Returns:
+        The test, the measured metrics (NaN where the pulse's plausibility check leaves them
+        undefined, its findings under ``warnings``) and each fit's :meth:`FitResult.as_dict`.
+    """
     check = pulse.check
     measured = check.shown(pulse.metrics)
     return {
@@ -152,8 +168,17 @@ def fits_document(results: dict[str, FitResult], pulse: Pulse, *, title: str = "
 
 
 def plot_fits(results: dict[str, FitResult], pulse: Pulse, *, title: str = "") -> Figure:
-    """A figure: measured (black) and fitted (colours) acceleration (g) with the residuals below it,
-    velocity (km/h) and crush (mm) against time (ms); the fit window shaded."""
+    """The figure of fits to one pulse.
+
+    Args:
+        results: the fits, by model name.
+        pulse: the measured pulse.
+        title: the figure's title (default: the test and curves).
+
+    Returns:
+        Measured (black) and fitted (colours) acceleration (g) with the residuals below it,
+        velocity (km/h) and crush (mm) against time (ms); the fit window shaded.
+    """
     figure = Figure(figsize=(9.0, 12.0), dpi=120, layout="constrained")
     accel, residual, velocity, crush = figure.subplots(
         4, 1, sharex=True, gridspec_kw={"height_ratios": [3, 1.4, 2, 2]}
@@ -232,10 +257,27 @@ def _parse_fixed(items: Sequence[str], models: Sequence[str]) -> dict[str, float
     return fixed
 
 
-def _fit_all(pulse, models, *, fixed, **options) -> tuple[dict[str, Any], dict[str, str]]:
-    """Fits each model; ``(results, refused)``, ``refused`` mapping a model the fitter would not
-    set up to its one-line reason. FitError when no model could be fitted."""
-    results, refused = {}, {}
+def _fit_all(
+    pulse: Pulse, models: Sequence[str], *, fixed: dict[str, float], **options: Any
+) -> tuple[dict[str, FitResult], dict[str, str]]:
+    """Fits each model.
+
+    Args:
+        pulse: the measured pulse.
+        models: the models' names.
+        fixed: parameters held fixed (each applies to the models that have it).
+        **options: the other keyword arguments of :func:`jaxcrash.fit.fit`.
+
+    Returns:
+        ``(results, refused)``, ``refused`` mapping a model the fitter would not set up to its
+        one-line reason.
+
+    Raises:
+        FitError: no model could be fitted (of the refusals' kind when they share one).
+    """
+    results: dict[str, FitResult] = {}
+    refused: dict[str, str] = {}
+    kinds: list[FitKind] = []
     for name in models:
         fields = get_model(name).Params._fields
         try:
@@ -244,10 +286,12 @@ def _fit_all(pulse, models, *, fixed, **options) -> tuple[dict[str, Any], dict[s
             )
         except FitError as error:
             refused[name] = str(error)
+            kinds.append(error.kind)
     if not results:
         reasons = list(dict.fromkeys(refused.values()))
+        kind = kinds[0] if len(set(kinds)) == 1 else FitKind.SETUP
         raise FitError(
-            reasons[0] if len(reasons) == 1 else "; ".join(f"{m}: {r}" for m, r in refused.items())
+            reasons[0] if len(reasons) == 1 else "; ".join(f"{m}: {r}" for m, r in refused.items()), kind
         )
     return results, refused
 
@@ -290,6 +334,15 @@ def _report_fits(
 
 
 def run_fit(args: argparse.Namespace) -> int:
+    """``jaxcrash fit``: fits models to a test's channels or a case file's.
+
+    Args:
+        args: the parsed command line.
+
+    Returns:
+        The exit status: 0, or :data:`NOT_CONVERGED` when a fit did not converge.
+    """
+    models: Sequence[str]
     from ..signal import condition
     from .fit_cases import load_case
 
@@ -346,6 +399,14 @@ def run_fit(args: argparse.Namespace) -> int:
 
 
 def run_demo_command(args: argparse.Namespace) -> int:
+    """``jaxcrash demo``: every fittable model fitted to NHTSA 10146 (or a synthetic pulse).
+
+    Args:
+        args: the parsed command line.
+
+    Returns:
+        The exit status (0: the demo reports non-convergence as a warning).
+    """
     from ..signal import condition
     from .fit_cases import DEMO_TEST, synthetic_pulse
 

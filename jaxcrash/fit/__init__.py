@@ -2,18 +2,23 @@
 
 ``jaxcrash.fit(pulse_or_traces, model, ...)`` is :func:`~jaxcrash.fit.api.fit` (this package
 is callable), ``jaxcrash.fit_batch`` fits N traces in one compiled call. Modules: ``solvers``
-(``LevenbergMarquardt``, ``Optax``, the ``Status`` of a fit), ``losses`` (``Linear``,
-``SoftL1``, ``Cauchy``), ``bijections`` (bounds by reparametrisation), ``problem`` (the
-residuals and the compiled solve with uncertainties), ``result`` (FitResult), ``api``.
-Imports from models and signal/io only.
+(``LevenbergMarquardt``, ``Optax``, the ``Status`` of a fit, each member with its message),
+``losses`` (``Linear``, ``SoftL1``, ``Cauchy``), ``parameters`` (``Parameter``, ``Parameters``:
+the one specification of value, bounds and fixed per parameter), ``bijections`` (bounds by
+reparametrisation), ``problem`` (the residuals and the compiled solve with uncertainties),
+``result`` (``Solution``, ``FitResult``, ``BatchFitResult``), ``errors`` (``FitError`` and its
+``FitKind``), ``api``. Imports from models and signal/io (and the leaf ``batching``) only.
 """
 
 import sys
 import types
+from typing import Any
 
-from .api import FitError, fit, fit_arrays, fit_batch, fittable_models
+from .api import fit, fit_arrays, fit_batch, fittable_models
+from .errors import FitError, FitKind
 from .losses import Cauchy, Linear, Loss, SoftL1
-from .result import BatchFitResult, FitResult
+from .parameters import Parameter, Parameters, parameters
+from .result import BatchFitResult, FitResult, Solution
 from .solvers import REASONS, LevenbergMarquardt, Optax, Solver, Status, Tolerances
 
 __all__ = [
@@ -21,12 +26,16 @@ __all__ = [
     "BatchFitResult",
     "Cauchy",
     "FitError",
+    "FitKind",
     "FitResult",
     "LevenbergMarquardt",
     "Linear",
     "Loss",
     "Optax",
+    "Parameter",
+    "Parameters",
     "SoftL1",
+    "Solution",
     "Solver",
     "Status",
     "Tolerances",
@@ -34,13 +43,14 @@ __all__ = [
     "fit_arrays",
     "fit_batch",
     "fittable_models",
+    "parameters",
 ]
 
 
 class _CallablePackage(types.ModuleType):
     """Lets ``jaxcrash.fit(...)`` call :func:`fit` while ``jaxcrash.fit.solvers`` stays a module."""
 
-    def __call__(self, *args, **kwargs):
+    def __call__(self, *args: Any, **kwargs: Any) -> FitResult:
         return fit(*args, **kwargs)
 
 

@@ -4,32 +4,36 @@
 Both start from the measured pulse's physics — each model's ``initial_params`` from the
 measured ΔV, t_X, t_C, t_end, C and ε — and keep parameters inside their bounds by smooth
 reparametrisation (``bijections``). A single fit also tries a few starts around the physical
-one and keeps the best converged result; the batch runs one start per trace.
+one and keeps the best converged result; the batch runs one start per trace. The parameters
+are specified once (``parameters.Parameters``: value, bounds, fixed per parameter), from
+``params=`` or the ``fixed=``, ``bounds=``, ``initial=`` conveniences. A batch runs its chunks
+through ``jaxcrash.batching.map_chunked``.
 """
 
 from __future__ import annotations
 
 import math
-import sys
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from functools import lru_cache
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ..batching import map_chunked, progress_bar, wants_progress
 from ..io import Trace
 from ..limits import MASS_RANGE_KG, SPEED_RANGE_MPS, out_of_range
-from ..models import fittable_models
+from ..models import FittableModel, fittable_models
 from ..models import get as get_model
-from ..progress import progress_bar
 from ..signal import Pulse, cfc_filter, condition, kinematics, pulse_check, pulse_metrics, violations
 from ..signal.iso18571 import iso18571_rating
 from ..signal.plausibility import INCONSISTENT
 from . import problem
+from .errors import FitError, FitKind
 from .losses import LOSSES_BY_NAME, Loss
+from .parameters import Parameter, Parameters, parameters
 from .problem import (
     CACHE_SIZE,
     Measured,
@@ -39,15 +43,16 @@ from .problem import (
     compiled_batch_rounds,
     compiled_batch_solve,
     compiled_solve,
-    default_bounds,
     derived_keys,
     lm_start,
     pack_measured,
     pack_state,
     state_reason,
 )
-from .result import BatchFitResult, FitResult
-from .solvers import SOLVERS_BY_NAME, LevenbergMarquardt, Solver, Status, Tolerances
+from .result import BatchFitResult, FitResult, Solution
+from .solvers import DEFAULT_TOLERANCES, SOLVERS_BY_NAME, LevenbergMarquardt, Solver, Status, Tolerances
+
+__all__ = ["FitError", "FitKind", "fit", "fit_arrays", "fit_batch", "fittable_models"]
 
 #: Default fit window: from first contact to this multiple of the measured end of the pulse
 #: (so a model whose pulse ends too early or too late pays for it), capped at the record end.
@@ -58,18 +63,17 @@ START_FACTORS = ((1.0,), (0.5,), (2.0,), (0.7, 1.4), (1.4, 0.7))
 MIN_WINDOW_SAMPLES = 10
 
 
-class FitError(ValueError):
-    """A fit that cannot be set up (missing mass or speed, bad window, no physical start);
-    the message is one line."""
-
-
-def _check_options(model_name: str, loss: str | Loss, solver: str | Solver):
+def _check_options(model_name: str, loss: str | Loss, solver: str | Solver) -> tuple[Any, Loss, Solver]:
     """Returns: (the model module, the Loss, the Solver); FitError for an unknown one."""
-    model = get_model(model_name)  # ValueError naming the known models
+    try:
+        model = get_model(model_name)
+    except ValueError as error:  # the registry's message names the known models
+        raise FitError(str(error), FitKind.MODEL) from None
     if model_name not in fittable_models():
         fittable = ", ".join(fittable_models())
         raise FitError(
-            f"the {model_name} model has no fitting start (initial_params); fittable models: {fittable}"
+            f"the {model_name} model has no fitting start (initial_params); fittable models: {fittable}",
+            FitKind.MODEL,
         )
     return (
         model,
@@ -78,26 +82,23 @@ def _check_options(model_name: str, loss: str | Loss, solver: str | Solver):
     )
 
 
-def _named(value, base: type, by_name: dict, what: str):
+def _named(value: Any, base: type, by_name: Mapping[str, Any], what: str) -> Any:
     """``value`` if it is a ``base`` instance, else the instance it names in ``by_name``."""
     if isinstance(value, base):
         return value
     if isinstance(value, str) and value in by_name:
         return by_name[value]
-    raise FitError(f"unknown {what} {value!r}; choose one of {', '.join(by_name)} or pass a {base.__name__}")
+    raise FitError(
+        f"unknown {what} {value!r}; choose one of {', '.join(by_name)} or pass a {base.__name__}",
+        FitKind.SETUP,
+    )
 
 
-def _bounds(model_name: str, bounds: Mapping[str, tuple[float, float]] | None):
-    merged = {name: (low, high) for name, low, high in default_bounds(model_name)}
-    for name, (low, high) in (bounds or {}).items():
-        if name not in merged:
-            raise FitError(f"unknown parameter {name!r} of {model_name}; parameters: {', '.join(merged)}")
-        base_low, base_high = merged[name]
-        low, high = max(float(low), base_low), min(float(high), base_high)
-        if not low < high:
-            raise FitError(f"bounds of {name} leave no room: ({low:g}, {high:g})")
-        merged[name] = (low, high)
-    return tuple((name, low, high) for name, (low, high) in merged.items())
+def _bounds(
+    model_name: str, bounds: Mapping[str, tuple[float, float]] | None
+) -> tuple[tuple[str, float, float], ...]:
+    """(name, low, high) of every parameter: the model's domain narrowed by ``bounds``."""
+    return parameters(model_name, bounds=bounds).bounds
 
 
 def _settings(
@@ -129,34 +130,40 @@ def _settings(
     )
 
 
-def _require(model, v0, mass, where: str):
+def _require(model: Any, v0: float | None, mass: float | None, where: str) -> None:
     if v0 is None or out_of_range(v0, SPEED_RANGE_MPS):
         raise FitError(
             f"{where}: no impact speed in the accepted range, {SPEED_RANGE_MPS[0]:.3g} to "
-            f"{SPEED_RANGE_MPS[1]:.4g} m/s (got {v0!r}); pass v0= in m/s"
+            f"{SPEED_RANGE_MPS[1]:.4g} m/s (got {v0!r}); pass v0= in m/s",
+            FitKind.DATA,
         )
     if mass is None and model.NEEDS_MASS:
-        raise FitError(f"{where}: the {model.NAME} model needs the vehicle mass; pass mass= in kg")
+        raise FitError(
+            f"{where}: the {model.NAME} model needs the vehicle mass; pass mass= in kg", FitKind.DATA
+        )
     if mass is not None and out_of_range(mass, MASS_RANGE_KG):
         raise FitError(
             f"{where}: vehicle mass {mass!r} kg is outside the accepted range, "
-            f"{MASS_RANGE_KG[0]:g} to {MASS_RANGE_KG[1]:g} kg"
+            f"{MASS_RANGE_KG[0]:g} to {MASS_RANGE_KG[1]:g} kg",
+            FitKind.DATA,
         )
 
 
-def _check_window(t: np.ndarray, window, where: str) -> tuple[float, float]:
+def _check_window(t: np.ndarray, window: Sequence[float], where: str) -> tuple[float, float]:
     t0, t1 = (float(value) for value in window)
     if not (t0 < t1):
-        raise FitError(f"{where}: fit window ({t0:g}, {t1:g}) s is empty")
+        raise FitError(f"{where}: fit window ({t0:g}, {t1:g}) s is empty", FitKind.WINDOW)
     if t0 < t[0] - 1e-12 or t1 > t[-1] + 1e-12:
         raise FitError(
-            f"{where}: fit window ({t0:g}, {t1:g}) s lies outside the record ({t[0]:g} to {t[-1]:g} s)"
+            f"{where}: fit window ({t0:g}, {t1:g}) s lies outside the record ({t[0]:g} to {t[-1]:g} s)",
+            FitKind.WINDOW,
         )
     inside = int(np.sum((t >= t0) & (t <= t1)))
     if inside < MIN_WINDOW_SAMPLES:
         raise FitError(
             f"{where}: fit window ({t0:g}, {t1:g}) s holds {inside} samples, need at least "
-            f"{MIN_WINDOW_SAMPLES}"
+            f"{MIN_WINDOW_SAMPLES}",
+            FitKind.WINDOW,
         )
     return t0, t1
 
@@ -167,7 +174,9 @@ def _pulse_samples(t, window, t_end):
     return (t >= window[0]) & (t >= 0.0) & (t <= window[1]) & (t <= t_end)
 
 
-def _window_mask(t: np.ndarray, window, t_end: float, where: str) -> tuple[np.ndarray, tuple[float, float]]:
+def _window_mask(
+    t: np.ndarray, window: Sequence[float] | None, t_end: float, where: str
+) -> tuple[np.ndarray, tuple[float, float]]:
     if window is None:
         window = (0.0, float(min(WINDOW_END_FACTOR * t_end, t[-1])))
     t0, t1 = _check_window(t, window, where)
@@ -183,11 +192,13 @@ def _window_mask(t: np.ndarray, window, t_end: float, where: str) -> tuple[np.nd
             else f"holds only {held} samples of the pulse (0 to t_end = {t_end:g} s), need at least "
             f"{MIN_WINDOW_SAMPLES}"
         )
-        raise FitError(f"{where}: fit window ({t0:g}, {t1:g}) s holds no pulse to fit: it {where_it_is}")
+        raise FitError(
+            f"{where}: fit window ({t0:g}, {t1:g}) s holds no pulse to fit: it {where_it_is}", FitKind.WINDOW
+        )
     return ((t >= t0) & (t <= t1)).astype(float), (t0, t1)
 
 
-def _as_pulse(data, *, cfc, v0, mass) -> Pulse:
+def _as_pulse(data: Any, *, cfc: int | None, v0: float | None, mass: float | None) -> Pulse:
     if isinstance(data, Pulse):
         return data
     if isinstance(data, Trace) or (isinstance(data, Sequence) and data and isinstance(data[0], Trace)):
@@ -196,8 +207,8 @@ def _as_pulse(data, *, cfc, v0, mass) -> Pulse:
 
 
 @lru_cache(maxsize=CACHE_SIZE)
-def _compiled_initial(model_name: str):
-    model = get_model(model_name)
+def _compiled_initial(model_name: str) -> Callable[..., Any]:
+    model = cast(FittableModel, get_model(model_name))
 
     def initial(measured, v0, mass):
         return model.initial_params(measured, v0=v0, mass=mass if model.NEEDS_MASS else None)
@@ -205,7 +216,9 @@ def _compiled_initial(model_name: str):
     return jax.jit(initial)
 
 
-def _start_params(model, measured: dict, v0, mass, initial, fixed) -> Any:
+def _start_params(model: Any, measured: dict, v0: float, mass: float | None, spec: Parameters) -> Any:
+    """The model's physical guess from the measured pulse, with ``spec``'s start and fixed
+    values in place."""
     keys = (
         "centroid_time",
         "t_dynamic_crush",
@@ -223,32 +236,18 @@ def _start_params(model, measured: dict, v0, mass, initial, fixed) -> Any:
         np.float64(math.nan if mass is None else mass),
     )
     values = {name: float(value) for name, value in jax.device_get(guess)._asdict().items()}
-    for source in (initial or {}), (fixed or {}):
-        for name, value in dict(source._asdict() if hasattr(source, "_asdict") else source).items():
-            if name not in values:
-                raise FitError(f"unknown parameter {name!r} of {model.NAME}; parameters: {', '.join(values)}")
-            values[name] = float(value)
+    values.update(spec.initial)
+    values.update(spec.fixed)
     return model.Params(**values)
 
 
-def _free(model, fixed, where: str) -> tuple[str, ...]:
-    unknown = [name for name in fixed if name not in model.Params._fields]
-    if unknown:
-        raise FitError(
-            f"{where}: unknown parameter(s) {unknown} of {model.NAME} in fixed; "
-            f"parameters: {', '.join(model.Params._fields)}"
-        )
-    free = tuple(name for name in model.Params._fields if name not in fixed)
-    if not free:
-        raise FitError(f"{where}: every parameter of {model.NAME} is fixed; nothing to fit")
-    return free
-
-
-def _inside(bounds, params) -> bool:
+def _inside(bounds: Sequence[tuple[str, float, float]], params: Any) -> bool:
     return all(low < getattr(params, name) < high for name, low, high in bounds)
 
 
-def _alternate(bounds, start, free, factors) -> Any:
+def _alternate(
+    bounds: Sequence[tuple[str, float, float]], start: Any, free: Sequence[str], factors: Sequence[float]
+) -> Any:
     values = start._asdict()
     for i, name in enumerate(free):
         low, high = next((lo, hi) for n, lo, hi in bounds if n == name)
@@ -264,22 +263,26 @@ def _alternate(bounds, start, free, factors) -> Any:
     return type(start)(**values)
 
 
+ParameterSpec = Mapping[str, "Parameter | float"]
+
+
 def fit(
-    data,
+    data: Any,
     model: str,
     *,
     window: tuple[float, float] | None = None,
     cfc: int | None = 60,
     velocity_weight: float = 0.0,
     crush_weight: float = 0.0,
+    params: ParameterSpec | None = None,
     fixed: Mapping[str, float] | None = None,
     bounds: Mapping[str, tuple[float, float]] | None = None,
     initial: Mapping[str, float] | None = None,
-    loss: str = "linear",
+    loss: str | Loss = "linear",
     loss_scale_g: float = 1.0,
-    solver: str = "lm",
+    solver: str | Solver = "lm",
     max_steps: int = 200,
-    tolerances: Tolerances = Tolerances(),
+    tolerances: Tolerances = DEFAULT_TOLERANCES,
     v0: float | None = None,
     mass: float | None = None,
     multistart: bool = True,
@@ -287,18 +290,39 @@ def fit(
 ) -> FitResult:
     """Fits ``model`` (a name of :func:`fittable_models`) to a measured pulse.
 
-    ``data``: a conditioned :class:`~jaxcrash.signal.Pulse`, or a Trace / list of Traces that
-    is conditioned here (bias removal and CFC ``cfc`` filter; the channels' mean). ``window``
-    (s): the part of the record fitted (default: 0 to 1.3·t_end). ``velocity_weight``,
-    ``crush_weight``: add velocity and crush residuals (see ``problem``). ``fixed``: parameters
-    held at given values; ``bounds``: narrower (low, high) per parameter; ``initial``: start
-    values overriding the physical guess. ``loss``: "linear" (least squares), "soft_l1" or
-    "cauchy" with knee ``loss_scale_g``, or a ``losses.Loss``. ``solver``: "lm"
-    (Levenberg–Marquardt), "lbfgs" or "adam" (optax), or a ``solvers.Solver`` such as
-    ``Optax(optax.lbfgs())``. ``v0`` (m/s) and ``mass`` (kg) default to the pulse's vehicle's.
     Only the model, the free parameters, the kind of each bound (finite or not), the loss and
     the solver select a compiled fit: new bounds, fixed values, windows, weights, knees,
     tolerances or step limits reuse it.
+
+    Args:
+        data: a conditioned :class:`~jaxcrash.signal.Pulse`, or a Trace / list of Traces that
+            is conditioned here (bias removal and CFC ``cfc`` filter; the channels' mean).
+        model: the model's registry name.
+        window: the part of the record fitted, (t0, t1) in s (default: 0 to 1.3·t_end).
+        cfc: the CFC filter class applied when ``data`` is traces (None: unfiltered).
+        velocity_weight: weight of velocity residuals added to the acceleration's (``problem``).
+        crush_weight: weight of crush residuals.
+        params: the parameter specification, name → :class:`~jaxcrash.fit.parameters.Parameter`
+            (value, bounds, fixed) or a start value (see :func:`~jaxcrash.fit.parameters.parameters`).
+        fixed: convenience, name → value a parameter is held at.
+        bounds: convenience, name → (low, high) narrowing the model's domain.
+        initial: convenience, name → start value overriding the physical guess.
+        loss: "linear" (least squares), "soft_l1" or "cauchy", or a ``losses.Loss``.
+        loss_scale_g: the robust loss's knee, in g.
+        solver: "lm" (Levenberg–Marquardt), "lbfgs" or "adam" (optax), or a
+            ``solvers.Solver`` such as ``Optax(optax.lbfgs())``.
+        max_steps: the solver's step limit.
+        tolerances: the convergence :class:`~jaxcrash.fit.solvers.Tolerances`.
+        v0: impact speed in m/s (default: the pulse's).
+        mass: vehicle mass in kg (default: the pulse's vehicle's).
+        multistart: also try a few starts around the physical one and keep the best.
+        rating: compute the ISO/TS 18571 rating of the fit.
+
+    Returns:
+        The :class:`FitResult` (its ``solution``, and the report).
+
+    Raises:
+        FitError: a fit that cannot be set up; ``error.kind`` (:class:`FitKind`) says why.
     """
     model_module, _, _ = _check_options(model, loss, solver)
     pulse = _as_pulse(data, cfc=cfc, v0=v0, mass=mass)
@@ -316,6 +340,7 @@ def fit(
         cfc=pulse.cfc,
         velocity_weight=velocity_weight,
         crush_weight=crush_weight,
+        params=params,
         fixed=fixed,
         bounds=bounds,
         initial=initial,
@@ -332,26 +357,43 @@ def fit(
 
 
 def fit_arrays(
-    t, accel, model: str, *, v0: float, mass: float | None = None, cfc: int | None = None, **options
+    t: Any,
+    accel: Any,
+    model: str,
+    *,
+    v0: float,
+    mass: float | None = None,
+    cfc: int | None = None,
+    **options: Any,
 ) -> FitResult:
-    """:func:`fit` for a pulse given as arrays: times ``t`` (s, uniform) and acceleration
-    ``accel`` (m/s², the sign convention of ``jaxcrash.models``), filtered with ``cfc`` first
-    when it is given."""
+    """:func:`fit` for a pulse given as arrays.
+
+    Args:
+        t: sample times in s (uniform).
+        accel: acceleration in m/s² (the sign convention of ``jaxcrash.models``).
+        model: the model's registry name.
+        v0: impact speed in m/s.
+        mass: vehicle mass in kg (for the models that need it).
+        cfc: the CFC filter class applied first (None: as given).
+        **options: the keyword arguments of :func:`fit` (window, params, fixed, bounds, ...).
+
+    Returns:
+        The :class:`FitResult`.
+    """
     model_module, _, _ = _check_options(model, options.get("loss", "linear"), options.get("solver", "lm"))
     t = np.asarray(t, float)
     accel = np.asarray(accel, float)
     if cfc is not None:
         accel = np.asarray(cfc_filter(accel, 1.0 / float(np.mean(np.diff(t))), cfc))
     _require(model_module, v0, mass, "arrays")
-    velocity, crush = kinematics(t, accel, v0=v0)
-    measured = {k: float(v) for k, v in pulse_metrics(t, accel, v0=v0, kinematics_=(velocity, crush)).items()}
-    velocity, crush = np.asarray(velocity), np.asarray(crush)
+    motion = kinematics(t, accel, v0=v0)
+    measured = {k: float(v) for k, v in pulse_metrics(t, accel, v0=v0, kinematics_=motion).items()}
     return _fit_arrays(
         model_module,
         t,
         accel,
-        velocity,
-        crush,
+        np.asarray(motion[0]),
+        np.asarray(motion[1]),
         measured,
         v0=v0,
         mass=mass,
@@ -369,50 +411,54 @@ def _describe(pulse: Pulse) -> str:
 
 
 def _fit_arrays(
-    model,
-    t,
-    accel,
-    velocity,
-    crush,
-    measured,
+    model: Any,
+    t: np.ndarray,
+    accel: np.ndarray,
+    velocity: np.ndarray,
+    crush: np.ndarray,
+    measured: dict,
     *,
-    v0,
-    mass,
-    where,
-    window=None,
-    cfc=None,
-    velocity_weight=0.0,
-    crush_weight=0.0,
-    fixed=None,
-    bounds=None,
-    initial=None,
-    loss="linear",
-    loss_scale_g=1.0,
-    solver="lm",
-    max_steps=200,
-    tolerances=Tolerances(),
-    multistart=True,
-    rating=True,
-    test=None,
-    channels=(),
-):
+    v0: float,
+    mass: float | None,
+    where: str,
+    window: Sequence[float] | None = None,
+    cfc: int | None = None,
+    velocity_weight: float = 0.0,
+    crush_weight: float = 0.0,
+    params: ParameterSpec | None = None,
+    fixed: Mapping[str, float] | None = None,
+    bounds: Mapping[str, tuple[float, float]] | None = None,
+    initial: Mapping[str, float] | None = None,
+    loss: str | Loss = "linear",
+    loss_scale_g: float = 1.0,
+    solver: str | Solver = "lm",
+    max_steps: int = 200,
+    tolerances: Tolerances = DEFAULT_TOLERANCES,
+    multistart: bool = True,
+    rating: bool = True,
+    test: Any = None,
+    channels: Sequence[int] = (),
+) -> FitResult:
     _require(model, v0, mass, where)
     inconsistent = pulse_check(measured, v0=v0, record_end_s=float(t[-1])).inconsistent
     if inconsistent:  # the input is wrong: a fit would only dress it up as a result
-        raise FitError(f"{where}: the measured pulse cannot be fitted: " + "; ".join(inconsistent))
+        raise FitError(
+            f"{where}: the measured pulse cannot be fitted: " + "; ".join(inconsistent), FitKind.DATA
+        )
     mask, window = _window_mask(t, window, measured["t_end"], where)
-    bounds_ = _bounds(model.NAME, bounds)
-    fixed = dict(fixed or {})
-    free = _free(model, fixed, where)
-    start = _start_params(model, measured, v0, mass, initial, fixed)
+    spec = parameters(model.NAME, params, bounds=bounds, fixed=fixed, initial=initial, where=where)
+    bounds_, free = spec.bounds, spec.free
+    start = _start_params(model, measured, v0, mass, spec)
     if not all(math.isfinite(value) for value in start):
         raise FitError(
             f"{where}: no physical start for {model.NAME}: the measured pulse gives "
-            f"{dict(start._asdict())} (does the record show a crash pulse?); pass initial="
+            f"{dict(start._asdict())} (does the record show a crash pulse?); pass initial=",
+            FitKind.DATA,
         )
     if not _inside(bounds_, start):
         raise FitError(
-            f"{where}: the start {dict(start._asdict())} lies outside the bounds {[b for b in bounds_]}"
+            f"{where}: the start {dict(start._asdict())} lies outside the bounds {[b for b in bounds_]}",
+            FitKind.PARAMETER,
         )
     structure, options = _settings(
         model.NAME,
@@ -458,7 +504,7 @@ def _fit_arrays(
         if better and math.isfinite(float(out["cost"])):
             best, best_start = out, candidate
     if best is None:
-        raise FitError(f"{where}: no start gave a finite {model.NAME} residual")
+        raise FitError(f"{where}: no start gave a finite {model.NAME} residual", FitKind.DATA)
     return _result(
         model,
         structure,
@@ -481,23 +527,23 @@ def _fit_arrays(
 
 
 def _result(
-    model,
-    structure,
-    out,
-    start,
-    t,
-    accel,
-    velocity,
-    crush,
-    mask,
-    window,
-    starts_tried,
-    cfc,
-    v0,
-    mass,
-    rating,
-    test,
-    channels,
+    model: Any,
+    structure: Structure,
+    out: dict,
+    start: Any,
+    t: np.ndarray,
+    accel: np.ndarray,
+    velocity: np.ndarray,
+    crush: np.ndarray,
+    mask: np.ndarray,
+    window: tuple[float, float],
+    starts_tried: int,
+    cfc: int | None,
+    v0: float,
+    mass: float | None,
+    rating: bool,
+    test: Any,
+    channels: Sequence[int],
 ) -> FitResult:
     params = model.Params(*(float(value) for value in out["params"]))
     covariance = np.asarray(out["covariance"], float)
@@ -516,9 +562,18 @@ def _result(
     )
     inside = mask > 0
     iso = iso18571_rating(t[inside], accel[inside], fitted[2][inside]) if rating else None
+    solution = Solution(
+        params=params,
+        status=Status(int(out["reason"])),
+        cost=float(out["cost"]),
+        steps=int(out["steps"]),
+        rmse_g=float(out["rmse_g"]),
+        r_squared=float(out["r_squared"]),
+    )
+    assert solution.converged == bool(out["converged"])  # converged ⇔ a positive reason
     return FitResult(
         model=model.NAME,
-        params=params,
+        solution=solution,
         free=structure.free,
         stderr=stderr,
         covariance=covariance,
@@ -526,13 +581,8 @@ def _result(
         rank=int(out["rank"]),
         at_bound=tuple(name for name, flag in zip(structure.free, out["at_bound"]) if flag),
         derived=derived,
-        rmse_g=float(out["rmse_g"]),
-        r_squared=float(out["r_squared"]),
         iso18571=iso,
-        converged=bool(out["converged"]),
-        reason=_reason(int(out["reason"]), params, stderr, derived, structure.free, t[-1]),
-        iterations=int(out["steps"]),
-        cost=float(out["cost"]),
+        reason=_reason(solution.status, params, stderr, derived, structure.free, float(t[-1])),
         starts_tried=starts_tried,
         start=start,
         window_s=window,
@@ -552,10 +602,12 @@ def _result(
     )
 
 
-def _reason(code: int, params, stderr: dict, derived: dict, free, record_end: float) -> str:
-    """``Status(code).message``, with the numbers of the broken plausibility rule (``problem``)."""
+def _reason(
+    status: Status, params: Any, stderr: dict, derived: dict, free: Sequence[str], record_end: float
+) -> str:
+    """``status.message``, with the numbers of the broken plausibility rule (``problem``)."""
     value = {key: v for key, (v, _) in derived.items()}
-    details = {
+    details: dict[Status, Callable[[], str]] = {
         Status.NONFINITE_PARAMS: lambda: f"{dict(params._asdict())}",
         Status.NONFINITE_ERRORS: lambda: ", ".join(
             f"σ({name}) = {stderr[name]:g}" for name in free if not math.isfinite(stderr[name])
@@ -573,11 +625,11 @@ def _reason(code: int, params, stderr: dict, derived: dict, free, record_end: fl
             f"the record ends at {record_end:.4g} s"
         ),
     }
-    return Status(code).message + (f": {details[code]()}" if code in details else "")
+    return status.message + (f": {details[status]()}" if status in details else "")
 
 
 @lru_cache(maxsize=CACHE_SIZE)
-def _compiled_response(model_name: str):
+def _compiled_response(model_name: str) -> Callable[..., Any]:
     model = get_model(model_name)
 
     def response(params, t, v0, mass):
@@ -587,51 +639,76 @@ def _compiled_response(model_name: str):
 
 
 def fit_batch(
-    t,
-    accel,
+    t: Any,
+    accel: Any,
     *,
-    v0,
-    mass=None,
+    v0: Any,
+    mass: Any = None,
     model: str,
     window: tuple[float, float] | None = None,
     cfc: int | None = None,
+    params: ParameterSpec | None = None,
     fixed: Mapping[str, float] | None = None,
     bounds: Mapping[str, tuple[float, float]] | None = None,
-    loss: str = "linear",
+    loss: str | Loss = "linear",
     loss_scale_g: float = 1.0,
     velocity_weight: float = 0.0,
     crush_weight: float = 0.0,
-    solver: str = "lm",
+    solver: str | Solver = "lm",
     max_steps: int = 200,
-    tolerances: Tolerances = Tolerances(),
+    tolerances: Tolerances = DEFAULT_TOLERANCES,
     chunk_size: int = 32,
     block_size: int = 4096,
     steps_per_round: int = 1,
-    dtype=None,
-    devices=None,
+    dtype: Any = None,
+    devices: Sequence[Any] | None = None,
     progress: bool | None = None,
 ) -> BatchFitResult:
     """Fits ``model`` to N equal-length traces, ``chunk_size`` traces per compiled, vmapped call.
 
-    ``t``: times (M,) in s, shared; ``accel``: (N, M) in m/s²; ``v0`` and ``mass``: scalars or
-    length N. Each trace gets its own physical start and (by default) its own window 0 to
-    1.3·t_end.
-
+    Each trace gets its own physical start and (by default) its own window 0 to 1.3·t_end.
     Levenberg–Marquardt runs in rounds of ``steps_per_round`` steps: after each round the traces
     that have converged are set aside and the rest are packed into fresh chunks, so a batch
     costs the sum of its members' steps rather than N × the slowest member's (a vmapped loop
     runs until its last member stops). Memory stays bounded: ``block_size`` traces are held at a
-    time. ``progress`` (default: when stderr is a terminal and N > block) draws a bar on stderr.
-
-    ``dtype``: the computation's float type, by default JAX's (float64 with jax_enable_x64,
-    else float32). ``dtype="float32"`` with x64 on halves the time of a batch; its tolerances
-    are floored at a few ulps, and its parameters agree with float64 fits to about 1e-4.
-    A physical start outside narrowed ``bounds`` is moved just inside them. As in :func:`fit`,
+    time. A physical start outside narrowed bounds is moved just inside them. As in :func:`fit`,
     bounds, fixed values, the window and the other numbers are traced: new values reuse the
-    compiled chunk functions.
-    ``devices``: where the chunks run, round-robin (default: ``jax.local_devices()``; a CPU
-    is one device unless JAX starts with XLA_FLAGS=--xla_force_host_platform_device_count=N;
-    on a 2-core CPU two such devices measured no faster than one, which already uses both).
+    compiled chunk functions. The chunks run through :func:`jaxcrash.batching.map_chunked`.
+
+    Args:
+        t: sample times (M,) in s, shared by the traces.
+        accel: accelerations (N, M) in m/s².
+        v0: impact speeds in m/s, a scalar or length N.
+        mass: vehicle masses in kg, a scalar or length N (for the models that need it).
+        model: the model's registry name.
+        window: the fit window (t0, t1) in s for every trace (default: each trace's own).
+        cfc: the CFC filter class applied first (None: as given).
+        params: the parameter specification (as in :func:`fit`; no start values: every trace
+            starts from its own physical guess).
+        fixed: convenience, name → value a parameter is held at.
+        bounds: convenience, name → (low, high) narrowing the model's domain.
+        loss: as in :func:`fit`.
+        loss_scale_g: the robust loss's knee, in g.
+        velocity_weight: weight of velocity residuals.
+        crush_weight: weight of crush residuals.
+        solver: as in :func:`fit`.
+        max_steps: the solver's step limit.
+        tolerances: the convergence tolerances.
+        chunk_size: traces per compiled call.
+        block_size: traces held at a time.
+        steps_per_round: Levenberg–Marquardt steps between repacking the running traces.
+        dtype: the computation's float type, by default JAX's (float64 with jax_enable_x64,
+            else float32); float32 tolerances are floored at a few ulps, and its parameters
+            agree with float64 fits to about 1e-4.
+        devices: where the chunks run, round-robin (default: ``jax.local_devices()``; a CPU
+            is one device unless JAX starts with XLA_FLAGS=--xla_force_host_platform_device_count=N).
+        progress: draw a progress bar on stderr (default: when stderr is a terminal and N > block).
+
+    Returns:
+        The :class:`BatchFitResult`, arrays over the traces.
+
+    Raises:
+        FitError: a batch that cannot be set up; ``error.kind`` (:class:`FitKind`) says why.
     """
     model_module, _, solver = _check_options(model, loss, solver)
     dtype = np.dtype(jnp.result_type(float) if dtype is None else dtype)
@@ -639,34 +716,42 @@ def fit_batch(
     accel = np.atleast_2d(np.asarray(accel, dtype))
     n, m = accel.shape
     if t.shape != (m,):
-        raise FitError(f"t has shape {t.shape} but accel has {m} samples per trace")
+        raise FitError(f"t has shape {t.shape} but accel has {m} samples per trace", FitKind.DATA)
     v0 = np.broadcast_to(np.asarray(v0, dtype), (n,))
     mass_array = np.broadcast_to(np.asarray(math.nan if mass is None else mass, dtype), (n,))
     bad = ~((v0 >= SPEED_RANGE_MPS[0]) & (v0 <= SPEED_RANGE_MPS[1]))
     if bad.any():
         raise FitError(
             f"fit_batch: impact speed v0 = {v0[np.argmax(bad)]!r} m/s (trace {int(np.argmax(bad))}) is "
-            f"outside the accepted range, {SPEED_RANGE_MPS[0]:.3g} to {SPEED_RANGE_MPS[1]:.4g} m/s"
+            f"outside the accepted range, {SPEED_RANGE_MPS[0]:.3g} to {SPEED_RANGE_MPS[1]:.4g} m/s",
+            FitKind.DATA,
         )
     if mass is None and model_module.NEEDS_MASS:
-        raise FitError(f"fit_batch: the {model} model needs a vehicle mass per trace (kg)")
+        raise FitError(f"fit_batch: the {model} model needs a vehicle mass per trace (kg)", FitKind.DATA)
     bad = ~((mass_array >= MASS_RANGE_KG[0]) & (mass_array <= MASS_RANGE_KG[1]))
     if mass is not None and bad.any():
         raise FitError(
             f"fit_batch: vehicle mass {mass_array[np.argmax(bad)]!r} kg (trace {int(np.argmax(bad))}) "
-            f"is outside the accepted range, {MASS_RANGE_KG[0]:g} to {MASS_RANGE_KG[1]:g} kg"
+            f"is outside the accepted range, {MASS_RANGE_KG[0]:g} to {MASS_RANGE_KG[1]:g} kg",
+            FitKind.DATA,
         )
     if cfc is not None:
         accel = np.asarray(cfc_filter(accel, 1.0 / float(np.mean(np.diff(t))), cfc), dtype)
 
-    fixed = dict(fixed or {})
-    free = _free(model_module, fixed, "fit_batch")
+    spec = parameters(model, params, bounds=bounds, fixed=fixed, where="fit_batch")
+    if spec.initial:
+        raise FitError(
+            f"fit_batch: start values {spec.initial} are not taken; every trace starts from its own "
+            "physical guess (fix the parameters instead, or fit them one by one)",
+            FitKind.PARAMETER,
+        )
+    free = spec.free
     if window is not None:
         _check_window(t, window, "fit_batch")
     structure, options = _settings(
         model,
         free,
-        _bounds(model, bounds),
+        spec.bounds,
         loss,
         loss_scale_g,
         velocity_weight,
@@ -676,65 +761,50 @@ def fit_batch(
         tolerances,
         dtype,
     )
-    fixed_values = np.array([fixed[name] for name in _fixed_names(structure)], dtype)
+    fixed_values = np.array([spec.fixed[name] for name in _fixed_names(structure)], dtype)
     chunk = max(1, min(int(chunk_size), n))
     block = max(chunk, int(block_size) // chunk * chunk)
     prepare = _compiled_prepare(structure, window is None)
     window_array = np.asarray(window if window is not None else (0.0, 0.0), dtype)
-    show = progress if progress is not None else (sys.stderr.isatty() and n > block)
-    t_device = _Shared(t)
     devices = list(devices) if devices is not None else jax.local_devices()
 
+    def prepare_chunk(t_device: Any, part: tuple) -> Any:
+        return prepare(options, fixed_values, t_device, *part, window_array)
+
     outputs, starts = [], []
-    for begin in range(0, n, block):
-        rows = np.arange(begin, min(begin + block, n))
-        scalars, start, state, refusal = _in_chunks(
-            lambda idx, device: prepare(
-                options,
-                fixed_values,
-                t_device.on(device),
-                *jax.device_put((accel[idx], v0[idx], mass_array[idx]), device),
-                window_array,
-            ),
-            rows,
-            chunk,
-            devices,
-        )
-        block_accel = accel[rows]
-        if isinstance(solver, LevenbergMarquardt):
-            out = _solve_in_rounds(
-                structure,
-                options,
-                t_device,
-                block_accel,
-                scalars,
-                start,
-                state,
-                chunk,
-                steps_per_round,
-                devices,
+    with progress_bar(n, "fit_batch", enabled=wants_progress(progress, n > block)) as bar:
+        for begin in range(0, n, block):
+            rows = np.arange(begin, min(begin + block, n))
+            scalars, start, state, refusal = map_chunked(
+                prepare_chunk, (accel, v0, mass_array), chunk, rows=rows, shared=t, devices=devices
             )
-        else:
-            solve = compiled_batch_solve(structure)
-            out = _in_chunks(
-                lambda i, device: solve(
+            block_accel = accel[rows]
+            if isinstance(solver, LevenbergMarquardt):
+                out = _solve_in_rounds(
+                    structure,
                     options,
-                    t_device.on(device),
-                    *jax.device_put((block_accel[i], scalars[i], start[i]), device),
-                ),
-                np.arange(rows.size),
-                chunk,
-                devices,
-            )
-        # A trace `fit` would refuse (no pulse, an impact speed the pulse contradicts, a window
-        # without pulse) is never converged; Levenberg–Marquardt already stopped it at its start.
-        refused = refusal != 0
-        out["converged"] = out["converged"] & ~refused
-        out["reason"] = np.where(refused, refusal, out["reason"])
-        outputs.append(out)
-        starts.append(start)
-        if show:
-            progress_bar("fit_batch", rows[-1] + 1, n, sys.stderr)
+                    t,
+                    (block_accel, scalars, start, state),
+                    chunk,
+                    steps_per_round,
+                    devices,
+                )
+            else:
+                out = map_chunked(
+                    _with_options(compiled_batch_solve(structure), options),
+                    (block_accel, scalars, start),
+                    chunk,
+                    shared=t,
+                    devices=devices,
+                )
+            # A trace `fit` would refuse (no pulse, an impact speed the pulse contradicts, a window
+            # without pulse) is never converged; Levenberg–Marquardt already stopped it at its start.
+            refused = refusal != 0
+            out["converged"] = out["converged"] & ~refused
+            out["reason"] = np.where(refused, refusal, out["reason"])
+            outputs.append(out)
+            starts.append(start)
+            bar.update(rows.size)
 
     out = {key: np.concatenate([o[key] for o in outputs]) for key in outputs[0]}
     start_all = dict(zip(model_module.Params._fields, np.concatenate(starts).T))
@@ -759,72 +829,48 @@ def fit_batch(
     )
 
 
-def _chunks(idx: np.ndarray, chunk: int):
-    """``idx`` in pieces of exactly ``chunk`` indices, the last padded by repeating its final
-    index (so one compilation serves every piece)."""
-    for begin in range(0, idx.size, chunk):
-        part = idx[begin : begin + chunk]
-        yield np.concatenate([part, np.repeat(part[-1:], chunk - part.size)])
+def _with_options(fn: Callable[..., Any], options: Options, *after: Any) -> Callable[[Any, tuple], Any]:
+    """``call(t, part) = fn(options, t, *part, *after)``: a compiled batch stage as
+    :func:`~jaxcrash.batching.map_chunked` calls it (``t`` shared, ``part`` one chunk)."""
 
+    def call(t: Any, part: tuple) -> Any:
+        return fn(options, t, *part, *after)
 
-class _Shared:
-    """An array copied once to each device that asks for it."""
-
-    def __init__(self, value):
-        self.value = np.asarray(value)
-        self.copies = {}
-
-    def on(self, device):
-        if device not in self.copies:
-            self.copies[device] = jax.device_put(self.value, device)
-        return self.copies[device]
-
-
-def _in_chunks(call, idx: np.ndarray, chunk: int, devices):
-    """``call(padded_idx, device)`` over the chunks of ``idx``, results trimmed and
-    concatenated on the host. Chunks go round-robin to ``devices``, and every chunk is
-    dispatched before any result is fetched, so JAX's asynchronous dispatch overlaps the
-    host's work with the computations."""
-    pending = [
-        (min(chunk, idx.size - begin), call(padded, devices[number % len(devices)]))
-        for number, (begin, padded) in enumerate(zip(range(0, idx.size, chunk), _chunks(idx, chunk)))
-    ]
-    parts = [
-        jax.tree_util.tree_map(lambda leaf, size=size: np.asarray(leaf)[:size], jax.device_get(result))
-        for size, result in pending
-    ]
-    return jax.tree_util.tree_map(lambda *leaves: np.concatenate(leaves), *parts)
+    return call
 
 
 def _solve_in_rounds(
     structure: Structure,
     options: Options,
-    t,
-    accel,
-    scalars,
-    start,
-    state,
+    t: np.ndarray,
+    block: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
     chunk: int,
     steps_per_round: int,
-    devices,
-):
-    """Advances the still-running members ``steps_per_round`` steps at a time, packing them
-    into full chunks; once they fit in one chunk, runs that chunk to completion in one call
-    (a few stragglers are not worth a round trip per step). All per-trace arrays are packed
-    (``problem.pack_*``): gathering and scattering are plain NumPy indexing."""
+    devices: Sequence[Any],
+) -> dict[str, np.ndarray]:
+    """Advances the still-running members of ``block`` (acceleration, scalars, start, state)
+    ``steps_per_round`` steps at a time, packing them into full chunks; once they fit in one
+    chunk, runs that chunk to completion in one call (a few stragglers are not worth a round
+    trip per step). All per-trace arrays are packed (``problem.pack_*``): gathering and
+    scattering are plain NumPy indexing."""
     advance, finish = compiled_batch_rounds(structure)
-    idx = np.arange(state.shape[0])
-    active = idx[state_reason(state) == 0]
-
-    def rows(i, device):
-        return (options, t.on(device), *jax.device_put((accel[i], scalars[i], start[i], state[i]), device))
-
+    accel, scalars, start, state = block
+    active = np.flatnonzero(state_reason(state) == 0)
     while active.size:
         steps = steps_per_round if active.size > chunk else int(options.max_steps)
-        advanced = _in_chunks(lambda i, device: advance(*rows(i, device), steps), active, chunk, devices)
+        advanced = map_chunked(
+            _with_options(advance, options, steps),
+            (accel, scalars, start, state),
+            chunk,
+            rows=active,
+            shared=t,
+            devices=devices,
+        )
         state = _scatter(state, active, advanced)
         active = active[state_reason(advanced) == 0]
-    return _in_chunks(lambda i, device: finish(*rows(i, device)), idx, chunk, devices)
+    return map_chunked(
+        _with_options(finish, options), (accel, scalars, start, state), chunk, shared=t, devices=devices
+    )
 
 
 def _scatter(whole: np.ndarray, idx: np.ndarray, part: np.ndarray) -> np.ndarray:
@@ -839,13 +885,13 @@ def _fixed_names(structure: Structure) -> tuple[str, ...]:
 
 
 @lru_cache(maxsize=CACHE_SIZE)
-def _compiled_prepare(structure: Structure, default_window: bool):
+def _compiled_prepare(structure: Structure, default_window: bool) -> Callable[..., Any]:
     """Per-chunk set-up under jit, ``(options, fixed_values, t, accel, v0, mass, window)``:
     measured kinematics, metrics, windows, physical starts (fixed values, traced, in
     :func:`_fixed_names` order), (Levenberg–Marquardt) the solver's start states, and the
     code of the reason ``fit`` would refuse each trace for (0 for none; its
     Levenberg–Marquardt state starts stopped there)."""
-    model = get_model(structure.model)
+    model = cast(FittableModel, get_model(structure.model))
     fixed_names = _fixed_names(structure)
 
     def one(options, fixed_values, t, accel, v0, mass, window):
@@ -853,7 +899,7 @@ def _compiled_prepare(structure: Structure, default_window: bool):
         measured = pulse_metrics(t, accel, v0=v0, kinematics_=(velocity, crush))
         end = jnp.where(jnp.isfinite(measured["t_end"]), WINDOW_END_FACTOR * measured["t_end"], t[-1])
         t0, t1 = (0.0, jnp.minimum(end, t[-1])) if default_window else (window[0], window[1])
-        start = model.initial_params(measured, v0=v0, mass=mass if model.NEEDS_MASS else None)
+        start: Any = model.initial_params(measured, v0=v0, mass=mass if model.NEEDS_MASS else None)
         start = start._replace(
             **{name: fixed_values[i].astype(accel.dtype) for i, name in enumerate(fixed_names)}
         )
@@ -881,10 +927,10 @@ def _compiled_prepare(structure: Structure, default_window: bool):
             [Status.NO_DECELERATION, Status.INCONSISTENT_PULSE, Status.EMPTY_WINDOW],
             0,
         ).astype(jnp.int32)
-        state = None
+        packed = None
         if isinstance(structure.solver, LevenbergMarquardt):
             state = lm_start(structure, options, t, data, start)
-            state = pack_state(state._replace(reason=jnp.where(refusal != 0, refusal, state.reason)))
-        return pack_measured(data)[1], jnp.stack(list(start)), state, refusal
+            packed = pack_state(state._replace(reason=jnp.where(refusal != 0, refusal, state.reason)))
+        return pack_measured(data)[1], jnp.stack(list(start)), packed, refusal
 
     return jax.jit(jax.vmap(one, in_axes=(None, None, None, 0, 0, 0, None)))

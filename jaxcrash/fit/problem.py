@@ -34,8 +34,9 @@ method, gᵀ cov g with g from ``jax.jacfwd``.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from functools import lru_cache, partial
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import jax
 import jax.numpy as jnp
@@ -48,6 +49,7 @@ from ..units import STANDARD_GRAVITY
 from .bijections import Bijection, kind_of
 from .losses import LOSSES_BY_NAME, Linear, Loss
 from .solvers import (
+    DEFAULT_TOLERANCES,
     SOLVERS_BY_NAME,
     LevenbergMarquardt,
     LMState,
@@ -61,6 +63,8 @@ from .solvers import (
 )
 
 Array = jax.Array
+#: A number array as the problem holds it: NumPy on the host, a (traced) JAX array inside jit.
+Numbers = Any
 
 #: The names of the losses and solvers (the command line's choices).
 LOSSES = tuple(LOSSES_BY_NAME)
@@ -99,12 +103,12 @@ class Options(NamedTuple):
     problem): bounds ``low``, ``high`` of every parameter (Params order), the robust loss's
     knee (g), the velocity and crush weights, the step limit and the tolerances."""
 
-    low: Array
-    high: Array
-    loss_scale_g: Array
-    velocity_weight: Array
-    crush_weight: Array
-    max_steps: Array
+    low: Numbers
+    high: Numbers
+    loss_scale_g: Numbers
+    velocity_weight: Numbers
+    crush_weight: Numbers
+    max_steps: Numbers
     tolerances: Tolerances
 
 
@@ -119,7 +123,7 @@ def settings(
     velocity_weight: float = 0.0,
     crush_weight: float = 0.0,
     max_steps: int = 200,
-    tolerances: Tolerances = Tolerances(),
+    tolerances: Tolerances = DEFAULT_TOLERANCES,
     dtype=float,
 ) -> tuple[Structure, Options]:
     """Splits a fit's settings into the static and the traced part.
@@ -144,7 +148,7 @@ def settings(
         velocity_weight=np.asarray(velocity_weight, dtype),
         crush_weight=np.asarray(crush_weight, dtype),
         max_steps=np.asarray(max_steps, np.int32),
-        tolerances=Tolerances(*(np.asarray(value, dtype) for value in tolerances)),
+        tolerances=Tolerances._make(np.asarray(value, dtype) for value in tolerances),
     )
     return structure, options
 
@@ -157,12 +161,17 @@ class Measured(NamedTuple):
     when their residuals are asked for; nothing else is stored per trace, so a batch moves
     one array per trace."""
 
-    accel: Array
-    v0: Array
-    mass: Array
-    peak: Array
-    dynamic_crush: Array
-    window: Array
+    accel: Numbers
+    v0: Numbers
+    mass: Numbers
+    peak: Numbers
+    dynamic_crush: Numbers
+    window: Numbers
+
+
+def _model(name: str) -> Any:
+    """The model module (typed loosely: its ``Params`` is a NamedTuple class of its own)."""
+    return get_model(name)
 
 
 def window_mask(t: Array, data: Measured) -> Array:
@@ -172,21 +181,23 @@ def window_mask(t: Array, data: Measured) -> Array:
 
 def default_bounds(model_name: str) -> tuple[tuple[str, float, float], ...]:
     """(name, low, high) of every parameter, in Params order, from the model's own ``BOUNDS``."""
-    model = get_model(model_name)
-    return tuple((name, *map(float, model.BOUNDS[name])) for name in model.Params._fields)
+    model = _model(model_name)
+    return tuple(
+        (name, float(model.BOUNDS[name][0]), float(model.BOUNDS[name][1])) for name in model.Params._fields
+    )
 
 
 def bijections(structure: Structure, options: Options) -> dict[str, Bijection]:
     """The reparametrisation of each parameter: its kind from ``structure``, its bounds from
     ``options``."""
-    names = get_model(structure.model).Params._fields
+    names = _model(structure.model).Params._fields
     return {
         name: Bijection(kind, options.low[i], options.high[i])
         for i, (name, kind) in enumerate(zip(names, structure.kinds))
     }
 
 
-def derived_quantities(model, params, *, v0, mass) -> dict[str, Array]:
+def derived_quantities(model: Any, params: Any, *, v0: Any, mass: Any) -> dict[str, Array]:
     """The model's characteristics, plus its ``extra_quantities`` where it defines them
     (e.g. Macmillan's β0, K, K_r; Kelvin's ζ and natural frequency)."""
     values = dict(model.characteristics(params, v0=v0, mass=mass))
@@ -234,7 +245,7 @@ def implausibility(
 
 def _physical(structure: Structure, options: Options, start, scales: dict, z: Array):
     """Params from the unknowns z of the free parameters; fixed ones stay at the start."""
-    model = get_model(structure.model)
+    model = _model(structure.model)
     maps = bijections(structure, options)
     values = dict(start._asdict())
     for i, name in enumerate(structure.free):
@@ -243,17 +254,17 @@ def _physical(structure: Structure, options: Options, start, scales: dict, z: Ar
 
 
 def _model_mass(structure: Structure, data: Measured):
-    return data.mass if get_model(structure.model).NEEDS_MASS else None
+    return data.mass if _model(structure.model).NEEDS_MASS else None
 
 
 def _accel_residuals(structure: Structure, t: Array, data: Measured, params) -> Array:
-    model = get_model(structure.model)
+    model = _model(structure.model)
     _, _, a = model.response(params, t, v0=data.v0, mass=_model_mass(structure, data))
     return window_mask(t, data) * (a - data.accel) / STANDARD_GRAVITY
 
 
 def _residuals(structure: Structure, options: Options, t: Array, data: Measured, params) -> Array:
-    model = get_model(structure.model)
+    model = _model(structure.model)
     x, v, a = model.response(params, t, v0=data.v0, mass=_model_mass(structure, data))
     mask = window_mask(t, data)
     parts = [mask * (a - data.accel) / STANDARD_GRAVITY]
@@ -270,7 +281,7 @@ def _residuals(structure: Structure, options: Options, t: Array, data: Measured,
 
 def _problem(structure: Structure, options: Options, t: Array, data: Measured, start):
     """(start as arrays, scales, z0, residual function of z) of one fit."""
-    model = get_model(structure.model)
+    model = _model(structure.model)
     maps = bijections(structure, options)
     start = model.Params(*(jnp.asarray(value, data.accel.dtype) for value in start))
     scales = {name: maps[name].scale_of(getattr(start, name)) for name in structure.free}
@@ -324,7 +335,7 @@ def summarise(
     characteristics and extra quantities, and their standard errors). A solver's convergence
     to an optimum that breaks a rule of :func:`implausibility` is no convergence: ``converged``
     is False and ``reason`` that rule's code."""
-    model = get_model(structure.model)
+    model = _model(structure.model)
     start, scales, _, residuals = _problem(structure, options, t, data, start)
     mask = window_mask(t, data)
     params = _physical(structure, options, start, scales, out.z)
@@ -405,14 +416,14 @@ def summarise(
 def derived_keys(model_name: str) -> list[str]:
     """The order of ``solve``'s ``derived`` entries: the keys of :func:`derived_quantities`,
     sorted."""
-    model = get_model(model_name)
+    model = _model(model_name)
     params = model.Params(*([0.5] * len(model.Params._fields)))
     shapes = jax.eval_shape(lambda p: derived_quantities(model, p, v0=10.0, mass=1000.0), params)
     return sorted(shapes)
 
 
 @lru_cache(maxsize=CACHE_SIZE)
-def compiled_solve(structure: Structure):
+def compiled_solve(structure: Structure) -> Callable[..., dict[str, Array]]:
     """``solve(options, t, data, start)`` for one problem, jitted (compiled once per structure,
     record length and dtype)."""
     return jax.jit(partial(solve, structure))
@@ -430,6 +441,7 @@ def pack_measured(data: Measured) -> tuple[Array, Array]:
 
 
 def unpack_measured(accel: Array, scalars: Array) -> Measured:
+    """The :class:`Measured` of :func:`pack_measured`'s two arrays."""
     return Measured(
         accel=accel,
         v0=scalars[0],
@@ -455,6 +467,7 @@ def pack_state(state: LMState) -> Array:
 
 
 def unpack_state(packed: Array, p: int) -> LMState:
+    """The :class:`LMState` of :func:`pack_state`'s array, for ``p`` free parameters."""
     z, a, g = packed[:p], packed[p : p + p * p].reshape(p, p), packed[p + p * p : 2 * p + p * p]
     cost, lam, nu, steps, reason = (packed[2 * p + p * p + i] for i in range(5))
     return LMState(
@@ -469,16 +482,16 @@ def unpack_state(packed: Array, p: int) -> LMState:
     )
 
 
-def state_reason(packed):
+def state_reason(packed: Any) -> np.ndarray:
     """The stop reasons of a batch of packed states (host side)."""
     return packed[:, -1].astype(int)
 
 
 @lru_cache(maxsize=CACHE_SIZE)
-def compiled_batch_solve(structure: Structure):
+def compiled_batch_solve(structure: Structure) -> Callable[..., dict[str, Array]]:
     """``solve`` vmapped over packed problems sharing ``options`` and ``t``, jitted:
     ``(options, t, accel, scalars, start) -> dict``."""
-    model = get_model(structure.model)
+    model = _model(structure.model)
 
     def one(options, t, accel, scalars, start):
         return solve(structure, options, t, unpack_measured(accel, scalars), model.Params(*start))
@@ -487,13 +500,15 @@ def compiled_batch_solve(structure: Structure):
 
 
 @lru_cache(maxsize=CACHE_SIZE)
-def compiled_batch_rounds(structure: Structure):
+def compiled_batch_rounds(
+    structure: Structure,
+) -> tuple[Callable[..., Array], Callable[..., dict[str, Array]]]:
     """The two vmapped, jitted stages of a batch solved in rounds (``api.fit_batch``), on
     packed arrays: ``advance(options, t, accel, scalars, start, state, steps) -> state`` takes
     up to ``steps`` (a runtime number, so one compilation serves short rounds and the final
     run to completion) more steps, and ``finish(options, t, accel, scalars, start, state) ->
     dict`` summarises. Start states come from :func:`lm_start` (packed with :func:`pack_state`)."""
-    model = get_model(structure.model)
+    model = _model(structure.model)
     p = len(structure.free)
 
     def advance(options, t, accel, scalars, start, state, steps):

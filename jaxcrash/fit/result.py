@@ -1,18 +1,21 @@
-"""Fitting layer, results: :class:`FitResult` (one fit, reporting itself as text and JSON) and
-:class:`BatchFitResult` (arrays over a batch). Values are SI; the JSON keys and the report
-carry units (g and km/h only where the key or column says so)."""
+"""Fitting layer, results: :class:`Solution` (what a fit found: parameters, status, cost,
+steps, goodness of fit), :class:`FitResult` (a solution with its report: uncertainties,
+derived quantities, the data and settings; text and JSON) and :class:`BatchFitResult` (arrays
+over a batch). Values are SI; the JSON keys and the report carry units (g and km/h only where
+the key or column says so)."""
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
 from ..models import CHARACTERISTIC_UNITS
 from ..models import get as get_model
 from ..units import to_g
+from .solvers import Status
 
 
 def _finite_or_none(value: Any) -> float | None:
@@ -24,6 +27,24 @@ def quantity_units(model_name: str) -> dict[str, str]:
     """Units of a model's derived quantities (characteristics and extra quantities)."""
     model = get_model(model_name)
     return {**CHARACTERISTIC_UNITS, **getattr(model, "EXTRA_UNITS", {})}
+
+
+class Solution(NamedTuple):
+    """What a fit found: the fitted ``params`` (a model ``Params``, fixed ones included), the
+    solver's ``status`` (positive: converged to a physical result), the ``cost`` ½Σr², the
+    solver ``steps``, and the acceleration fit's ``rmse_g`` and ``r_squared`` over the window."""
+
+    params: Any
+    status: Status
+    cost: float
+    steps: int
+    rmse_g: float
+    r_squared: float
+
+    @property
+    def converged(self) -> bool:
+        """Whether the solver converged to a physical result (``status`` positive)."""
+        return int(self.status) > 0
 
 
 @dataclass(frozen=True)
@@ -40,10 +61,15 @@ class FitResult:
     where the solver converged to a physical result (``problem.implausibility``: finite
     parameters and errors, 0 ≤ ε ≤ 1, C ≥ 0, |ΔV| ≤ 2·v0, a pulse that ends near the record);
     otherwise ``reason`` names what failed, with its numbers.
+
+    ``solution`` is the small part (:class:`Solution`: params, status, cost, steps, RMSE, R²);
+    ``params``, ``converged``, ``status``, ``iterations``, ``cost``, ``rmse_g`` and
+    ``r_squared`` read it. The rest is the report: :meth:`report` (also ``str()``) as text,
+    :meth:`as_dict` as JSON.
     """
 
     model: str
-    params: Any
+    solution: Solution
     free: tuple[str, ...]
     stderr: dict[str, float]
     covariance: np.ndarray
@@ -51,13 +77,8 @@ class FitResult:
     rank: int
     at_bound: tuple[str, ...]
     derived: dict[str, tuple[float, float]]
-    rmse_g: float
-    r_squared: float
     iso18571: Any
-    converged: bool
     reason: str
-    iterations: int
-    cost: float
     starts_tried: int
     start: Any
     window_s: tuple[float, float]
@@ -69,11 +90,46 @@ class FitResult:
     mass_kg: float | None
     test: Any = None
     channels: tuple[int, ...] = ()
-    time_s: np.ndarray = field(default=None, repr=False)
-    measured_accel_mps2: np.ndarray = field(default=None, repr=False)
-    measured_velocity_mps: np.ndarray = field(default=None, repr=False)
-    measured_crush_m: np.ndarray = field(default=None, repr=False)
-    fitted: tuple[np.ndarray, np.ndarray, np.ndarray] = field(default=None, repr=False)
+    time_s: np.ndarray = field(default_factory=lambda: np.zeros(0), repr=False)
+    measured_accel_mps2: np.ndarray = field(default_factory=lambda: np.zeros(0), repr=False)
+    measured_velocity_mps: np.ndarray = field(default_factory=lambda: np.zeros(0), repr=False)
+    measured_crush_m: np.ndarray = field(default_factory=lambda: np.zeros(0), repr=False)
+    fitted: tuple[np.ndarray, ...] = field(default=(), repr=False)
+
+    @property
+    def params(self) -> Any:
+        """The fitted parameters (a model ``Params``; fixed ones included)."""
+        return self.solution.params
+
+    @property
+    def status(self) -> Status:
+        """Why the fit stopped (:class:`~jaxcrash.fit.solvers.Status`)."""
+        return self.solution.status
+
+    @property
+    def converged(self) -> bool:
+        """Whether the solver converged to a physical result."""
+        return self.solution.converged
+
+    @property
+    def iterations(self) -> int:
+        """The solver's steps."""
+        return self.solution.steps
+
+    @property
+    def cost(self) -> float:
+        """½Σr² at the optimum."""
+        return self.solution.cost
+
+    @property
+    def rmse_g(self) -> float:
+        """RMS acceleration residual over the window, in g."""
+        return self.solution.rmse_g
+
+    @property
+    def r_squared(self) -> float:
+        """Coefficient of determination of the acceleration over the window."""
+        return self.solution.r_squared
 
     @property
     def identifiable(self) -> bool:
@@ -82,6 +138,7 @@ class FitResult:
 
     @property
     def param_units(self) -> dict[str, str]:
+        """The unit of each parameter."""
         return dict(get_model(self.model).PARAM_UNITS)
 
     def as_dict(self) -> dict[str, Any]:
@@ -129,8 +186,8 @@ class FitResult:
         lines = [
             f"{self.model} fit: {status} ({self.reason}) after {self.iterations} iterations, "
             f"{self.starts_tried} start(s); {self.solver}, {self.loss} loss",
-            f"  window {self.window_s[0] * 1e3:.1f}–{self.window_s[1] * 1e3:.1f} ms, {self.n_samples} samples, "
-            f"RMSE {self.rmse_g:.3f} g, R² {self.r_squared:.4f}",
+            f"  window {self.window_s[0] * 1e3:.1f}–{self.window_s[1] * 1e3:.1f} ms, "
+            f"{self.n_samples} samples, RMSE {self.rmse_g:.3f} g, R² {self.r_squared:.4f}",
         ]
         if self.iso18571 is not None:
             r = self.iso18571
@@ -180,7 +237,8 @@ class FitResult:
         )
         return "\n".join(lines)
 
-    __str__ = report
+    def __str__(self) -> str:
+        return self.report()
 
 
 @dataclass(frozen=True)

@@ -23,7 +23,7 @@ from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
-import optax
+import optax  # type: ignore[import-untyped]
 from jax import lax
 
 Array = jax.Array
@@ -34,13 +34,21 @@ class Status(IntEnum):
     """Why a fit stopped (``SolverOutput.reason``, ``FitResult.reason``): positive values are
     convergence, 0 is still running. The solvers set 1 to −2; the fitter sets −3 to −5 for a
     measured pulse it does not fit and −6 to −12 for a solver's optimum that is no physical
-    result (``problem.summarise``). Each member carries its one-line ``message``."""
+    result (``problem.summarise``). Each member carries its one-line ``message``
+    (``Status.SMALL_STEP.message``, ``Status(-3).message``)."""
 
-    def __new__(cls, code: int, message: str):
+    message: str
+
+    def __new__(cls, code: int, message: str = ""):
         member = int.__new__(cls, code)
         member._value_ = code
         member.message = message
         return member
+
+    @property
+    def converged(self) -> bool:
+        """Whether this is a convergence (a positive code)."""
+        return self.value > 0
 
     PREDICTED_DECREASE = 1, "predicted decrease below gtol"
     SMALL_GRADIENT = 4, "gradient below sqrt(gtol) x cost"
@@ -88,6 +96,10 @@ class Tolerances(NamedTuple):
     gtol: float = 1e-8
 
 
+#: The default tolerances (one shared instance: a NamedTuple of numbers, immutable).
+DEFAULT_TOLERANCES = Tolerances()
+
+
 class SolverOutput(NamedTuple):
     """What a solver returns: the unknowns, the cost ½Σr² there, the steps taken, the stop
     reason (a :class:`Status` code), whether it converged, and JᵀJ at the optimum when the solver
@@ -123,9 +135,9 @@ def _normal_equations(residuals: ResidualFunction, z: Array, fused: bool):
     """(JᵀJ, Jᵀr, ½rᵀr) at z.
 
     ``fused``: the products as sums of elementwise products (p is small and static), which XLA
-    fuses with the residual evaluation in one pass over the samples — twice as fast under
-    ``vmap`` over a chunk of traces. For one problem a matrix product is faster (2.5× for
-    Kelvin on 1500 samples here), so single fits use it."""
+    fuses with the residual evaluation in one pass over the samples, the faster form under
+    ``vmap`` over a chunk of traces. For one problem a matrix product is faster, so single fits
+    use it (``benchmarks/fit.py`` measures both)."""
     jacobian, r = jax.jacfwd(lambda z: (residuals(z),) * 2, has_aux=True)(z)
     if not fused:
         return jacobian.T @ jacobian, jacobian.T @ r, _cost(r)
@@ -157,7 +169,11 @@ def _newton_decrement(a: Array, g: Array) -> Array:
 
 
 def lm_init(
-    residuals: ResidualFunction, z0: Array, tolerances: Tolerances = Tolerances(), *, fused: bool = False
+    residuals: ResidualFunction,
+    z0: Array,
+    tolerances: Tolerances = DEFAULT_TOLERANCES,
+    *,
+    fused: bool = False,
 ) -> LMState:
     """The state before the first Levenberg–Marquardt step (already converged when the start
     is a minimum by the gtol test). ``fused``: see ``_normal_equations`` (True for batches)."""
@@ -189,8 +205,8 @@ def lm_run(
     state: LMState,
     *,
     until: Array,
-    max_steps: Array = 100,
-    tolerances: Tolerances = Tolerances(),
+    max_steps: Array | int = 100,
+    tolerances: Tolerances = DEFAULT_TOLERANCES,
     fused: bool = False,
 ) -> LMState:
     """Levenberg–Marquardt steps from ``state`` until it stops or has taken ``until`` steps in
@@ -265,6 +281,7 @@ def lm_run(
 
 
 def lm_output(state: LMState) -> SolverOutput:
+    """The :class:`SolverOutput` of a Levenberg–Marquardt state (converged: a positive reason)."""
     return SolverOutput(
         z=state.z,
         cost=state.cost,
@@ -297,7 +314,9 @@ class LevenbergMarquardt(Solver):
 
     name: str = "lm"
 
-    def minimise(self, residuals, z0, *, max_steps, tolerances):
+    def minimise(
+        self, residuals: ResidualFunction, z0: Array, *, max_steps: Array, tolerances: Tolerances
+    ) -> SolverOutput:
         state = lm_run(
             residuals,
             lm_init(residuals, z0, tolerances),
@@ -321,7 +340,9 @@ class Optax(Solver):
     transform: optax.GradientTransformation
     name: str = "optax"
 
-    def minimise(self, residuals, z0, *, max_steps, tolerances):
+    def minimise(
+        self, residuals: ResidualFunction, z0: Array, *, max_steps: Array, tolerances: Tolerances
+    ) -> SolverOutput:
         z0 = jnp.asarray(z0)
         tiny = jnp.finfo(z0.dtype).tiny
         gtol = jnp.sqrt(tolerances.gtol)
