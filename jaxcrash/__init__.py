@@ -7,16 +7,46 @@ dtype of its inputs.
 
 ``jaxcrash.fit(pulse, "kelvin")`` fits a model to a measured pulse; ``jaxcrash.fit_batch``
 fits thousands of traces in one compiled call (:mod:`jaxcrash.fit`).
+
+The names below are loaded on first use, so ``import jaxcrash`` (and the commands that need no
+JAX, such as ``jaxcrash info``) does not import JAX.
 """
+
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
 
 __version__ = "0.1.0"
 
-from . import (  # noqa: E402  (the version first: submodules report it)
-    fit,  # noqa: E402  (a callable package: jaxcrash.fit(...) fits)
-    models,
-    units,
-)
-from .fit import FitResult, fit_batch  # noqa: E402
-from .models import MODELS, get  # noqa: E402
+#: Each public name and the module that defines it (loaded on first access).
+_EXPORTS = {
+    "fit": "jaxcrash.fit",  # a callable package: jaxcrash.fit(...) fits
+    "models": "jaxcrash.models",
+    "units": "jaxcrash.units",
+    "FitResult": "jaxcrash.fit",
+    "fit_batch": "jaxcrash.fit",
+    "MODELS": "jaxcrash.models",
+    "get": "jaxcrash.models",
+}
+
+if TYPE_CHECKING:
+    from . import fit, models, units
+    from .fit import FitResult, fit_batch
+    from .models import MODELS, get
+
+
+def __getattr__(name: str) -> Any:
+    if name not in _EXPORTS:
+        raise AttributeError(f"module 'jaxcrash' has no attribute {name!r}")
+    module = importlib.import_module(_EXPORTS[name])
+    value = module if module.__name__ == f"jaxcrash.{name}" else getattr(module, name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted([*globals(), *_EXPORTS])
+
 
 __all__ = ["MODELS", "FitResult", "fit", "fit_batch", "get", "models", "units", "__version__"]

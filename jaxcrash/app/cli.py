@@ -31,12 +31,8 @@ import warnings
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
-import jax
-
 from .. import __version__
-from ..fit import FitError, fittable_models
-from ..fit.problem import LOSSES, SOLVERS
-from ..io import DataError
+from ..errors import JaxcrashError
 from ..limits import MASS_RANGE_KG, SPEED_RANGE_MPS
 from ..units import to_kmh
 from .inputs import InputFileError, UsageError
@@ -98,7 +94,10 @@ _mass_kg = _number_in(*MASS_RANGE_KG, "kg")
 _curve = _count(1, 1_000_000)
 
 
-def _build_parser() -> argparse.ArgumentParser:
+def _build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The parser; the arguments of ``fit``, whose help lists the models and solvers (and so
+    imports JAX), only when ``command`` is ``fit``: every other command, and ``--help``,
+    start without JAX."""
     parser = _Parser(
         prog="jaxcrash",
         description="Vehicle crash-pulse models in JAX.",
@@ -141,59 +140,8 @@ def _build_parser() -> argparse.ArgumentParser:
             "when a fit does not converge."
         ),
     )
-    fit.add_argument("path", metavar="PATH|CASE.toml")
-    fit.add_argument(
-        "--channel",
-        type=_curve,
-        action="append",
-        metavar="N",
-        help="curve number; repeat to average channels (needed unless PATH is a case)",
-    )
-    fit.add_argument(
-        "--model",
-        default=None,
-        metavar="NAME",
-        help=f"one of {', '.join(fittable_models())}, or all (default: all)",
-    )
-    fit.add_argument(
-        "--cfc",
-        choices=("60", "180", "600", "1000", "none"),
-        default=None,
-        help="filter class of the measurement (default: 60, or the case's)",
-    )
-    fit.add_argument(
-        "--window",
-        type=_finite,
-        nargs=2,
-        metavar=("T0", "T1"),
-        help="fit window in s (default: 0 to 1.3 x the measured end of the pulse)",
-    )
-    fit.add_argument("--loss", choices=LOSSES, default=None, help="least squares (linear) or robust")
-    fit.add_argument("--solver", choices=SOLVERS, default="lm", help="solver (default: %(default)s)")
-    fit.add_argument(
-        "--max-steps",
-        type=_count(1, MAX_SOLVER_STEPS),
-        default=200,
-        metavar="N",
-        help="solver step limit (default: %(default)s)",
-    )
-    fit.add_argument(
-        "--fix",
-        action="append",
-        default=[],
-        metavar="NAME=VALUE",
-        help="hold a parameter at a value (SI units); repeatable",
-    )
-    fit.add_argument(
-        "--speed-kmh", type=_speed_kmh, metavar="V", help="impact speed, km/h (default: the header's)"
-    )
-    fit.add_argument("--mass-kg", type=_mass_kg, metavar="M", help="vehicle mass, kg (default: the header's)")
-    fit.add_argument(
-        "--json", action="store_true", help="print JSON (SI, units in the keys) instead of the table"
-    )
-    fit.add_argument(
-        "--plot", metavar="FILE.png", help="overlay of measured and fitted pulses with residuals"
-    )
+    if command == "fit":
+        _fit_arguments(fit)
     fit.set_defaults(run="fitting:run_fit")
 
     demo = commands.add_parser(
@@ -226,7 +174,7 @@ def _build_parser() -> argparse.ArgumentParser:
     )
     info.add_argument("path", metavar="PATH")
     info.add_argument("--json", action="store_true", help="print JSON (SI, units in the keys) instead")
-    info.set_defaults(run="measured:run_info")
+    info.set_defaults(run="measured:run_info", uses_jax=False)
 
     pulse = commands.add_parser(
         "pulse",
@@ -306,6 +254,67 @@ def _build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _fit_arguments(parser: argparse.ArgumentParser) -> None:
+    from ..fit.problem import LOSSES, SOLVERS
+    from ..models import fittable_models
+
+    parser.add_argument("path", metavar="PATH|CASE.toml")
+    parser.add_argument(
+        "--channel",
+        type=_curve,
+        action="append",
+        metavar="N",
+        help="curve number; repeat to average channels (needed unless PATH is a case)",
+    )
+    parser.add_argument(
+        "--model",
+        default=None,
+        metavar="NAME",
+        help=f"one of {', '.join(fittable_models())}, or all (default: all)",
+    )
+    parser.add_argument(
+        "--cfc",
+        choices=("60", "180", "600", "1000", "none"),
+        default=None,
+        help="filter class of the measurement (default: 60, or the case's)",
+    )
+    parser.add_argument(
+        "--window",
+        type=_finite,
+        nargs=2,
+        metavar=("T0", "T1"),
+        help="fit window in s (default: 0 to 1.3 x the measured end of the pulse)",
+    )
+    parser.add_argument("--loss", choices=LOSSES, default=None, help="least squares (linear) or robust")
+    parser.add_argument("--solver", choices=SOLVERS, default="lm", help="solver (default: %(default)s)")
+    parser.add_argument(
+        "--max-steps",
+        type=_count(1, MAX_SOLVER_STEPS),
+        default=200,
+        metavar="N",
+        help="solver step limit (default: %(default)s)",
+    )
+    parser.add_argument(
+        "--fix",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="hold a parameter at a value (SI units); repeatable",
+    )
+    parser.add_argument(
+        "--speed-kmh", type=_speed_kmh, metavar="V", help="impact speed, km/h (default: the header's)"
+    )
+    parser.add_argument(
+        "--mass-kg", type=_mass_kg, metavar="M", help="vehicle mass, kg (default: the header's)"
+    )
+    parser.add_argument(
+        "--json", action="store_true", help="print JSON (SI, units in the keys) instead of the table"
+    )
+    parser.add_argument(
+        "--plot", metavar="FILE.png", help="overlay of measured and fitted pulses with residuals"
+    )
+
+
 def _command(target: str) -> Callable[[argparse.Namespace], int]:
     """The function of a command, ``"module:function"`` in this package, imported only when run."""
     module, name = target.split(":")
@@ -316,20 +325,33 @@ def _one_line(text: object) -> str:
     return " ".join(str(text).split())
 
 
+def _configure_jax() -> None:
+    """float64, and compiled programs kept between runs in JAXCRASH_CACHE."""
+    import jax
+
+    jax.config.update("jax_enable_x64", True)
+    cache = os.environ.get("JAXCRASH_CACHE") or str(Path.home() / ".cache" / "jaxcrash" / "jax")
+    jax.config.update("jax_compilation_cache_dir", cache)
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
+
+
+def _requested_command(argv: Sequence[str]) -> str | None:
+    """The first word of ``argv`` that is not an option: the command, when there is one."""
+    return next((word for word in argv if not word.startswith("-")), None)
+
+
 def _run(argv: Sequence[str] | None) -> int:
-    parser = _build_parser()
+    argv = [str(word) for word in (sys.argv[1:] if argv is None else argv)]
+    parser = _build_parser(_requested_command(argv))
     try:
         args = parser.parse_args(argv)
     except SystemExit as exit_request:  # --help, --version, or a usage error already reported
         return int(exit_request.code or 0)
-    jax.config.update("jax_enable_x64", True)
-    # Compiled fits are kept between runs, so a second `jaxcrash fit` starts in well under 5 s.
-    cache = os.environ.get("JAXCRASH_CACHE") or str(Path.home() / ".cache" / "jaxcrash" / "jax")
-    jax.config.update("jax_compilation_cache_dir", cache)
-    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
+    if getattr(args, "uses_jax", True):
+        _configure_jax()
     try:
         return _command(args.run)(args)
-    except (OutputPathError, DataError, FitError, UsageError, InputFileError) as error:
+    except (JaxcrashError, OutputPathError, UsageError, InputFileError) as error:
         problem = _one_line(error)
     except BrokenPipeError:  # stdout closed early (``| head``): nothing more to say
         sys.stderr.close()

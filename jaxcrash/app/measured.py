@@ -14,15 +14,19 @@ import argparse
 import math
 import sys
 import textwrap
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from matplotlib.figure import Figure
 
 from .. import __version__
 from ..io import Channel, Test, read_test
-from ..signal import BarrierForce, Pulse, force_crush
 from ..units import STANDARD_GRAVITY, from_kmh, to_g, to_kmh
+
+if TYPE_CHECKING:  # the signal layer (JAX) and matplotlib load only for `pulse`: `info` starts fast
+    from matplotlib.figure import Figure
+
+    from ..signal import BarrierForce, Pulse
+
 from .outputs import (
     check_outputs,
     given,
@@ -345,6 +349,10 @@ def plot_pulse(pulse: Pulse, barrier: BarrierForce | None = None) -> Figure:
     (mm) against time (ms), with the peak, t_X/X, t_end/C, ΔV and the OLC phases marked; with a
     load-cell barrier also the barrier force beside m·a and the force–crush curve F(x). Metrics
     the plausibility check leaves undefined are not marked; its findings head the figure."""
+    from matplotlib.figure import Figure
+
+    from ..signal import force_crush
+
     check = pulse.check
     m = check.shown(pulse.metrics)
     t_ms = pulse.time_s * 1e3
@@ -467,8 +475,6 @@ def plot_pulse(pulse: Pulse, barrier: BarrierForce | None = None) -> Figure:
 
 
 def run_info(args: argparse.Namespace) -> int:
-    from .measured import info_document, info_text
-
     test = read_test(args.path)
     show(json_text(info_document(test)) if args.json else info_text(test))
     return 0
@@ -480,7 +486,6 @@ def speed_mps(args: argparse.Namespace) -> float | None:
 
 def run_pulse(args: argparse.Namespace) -> int:
     from ..signal import barrier_force, condition
-    from .measured import plot_pulse, pulse_document, pulse_text
 
     plot = optional(args.plot, "--plot", ".png")
     check_outputs(given(plot), protected(*test_inputs(args.path)))
