@@ -26,13 +26,14 @@ _EXPORTS = {
     "units": "jaxcrash.units",
     "FitResult": "jaxcrash.fit",
     "fit_batch": "jaxcrash.fit",
+    "Parameter": "jaxcrash.fit",
     "MODELS": "jaxcrash.models",
     "get": "jaxcrash.models",
 }
 
 if TYPE_CHECKING:
     from . import fit, models, units
-    from .fit import FitResult, fit_batch
+    from .fit import FitResult, Parameter, fit_batch
     from .models import MODELS, get
 
 
@@ -49,4 +50,4 @@ def __dir__() -> list[str]:
     return sorted([*globals(), *_EXPORTS])
 
 
-__all__ = ["MODELS", "FitResult", "fit", "fit_batch", "get", "models", "units", "__version__"]
+__all__ = ["MODELS", "FitResult", "Parameter", "fit", "fit_batch", "get", "models", "units", "__version__"]

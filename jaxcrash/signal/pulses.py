@@ -19,6 +19,7 @@ import os
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+import jax
 import numpy as np
 
 from ..io import DataError, Test, Trace
@@ -153,6 +154,16 @@ def _valid_part(trace: Trace) -> Trace:
     )
 
 
+@jax.jit
+def _measure(
+    t: jax.Array, accel: jax.Array, v0: jax.Array
+) -> tuple[jax.Array, jax.Array, dict[str, jax.Array]]:
+    """Velocity, displacement and metrics of a conditioned pulse, as one compiled program
+    (eagerly, each of their few dozen operations would compile on its own)."""
+    velocity, displacement = kinematics(t, accel, v0=v0)
+    return velocity, displacement, pulse_metrics(t, accel, v0=v0)
+
+
 def _filtered(trace: Trace, values: np.ndarray, cfc: int | None, standard: str) -> np.ndarray:
     if cfc is None:
         return values
@@ -253,7 +264,7 @@ def condition(
     t = t - shift
     if not t[0] <= 0.0 < t[-1]:
         raise DataError(name, f"the record ({t[0]:g} to {t[-1]:g} s) does not contain t = 0")
-    velocity, displacement = (np.asarray(q) for q in kinematics(t, filtered, v0=v0))
+    velocity, displacement, measured = jax.device_get(_measure(t, filtered, v0))
     # Finite samples may still overflow here (the bias sum, the filter, the integrals): never
     # pass inf or NaN on as a metric.
     if not (math.isfinite(bias) and np.all(np.isfinite(filtered)) and np.all(np.isfinite(displacement))):
@@ -263,8 +274,7 @@ def condition(
             f"{np.max(np.abs(raw)):g} {combined.unit}); check the channel's unit",
         )
     metrics = {
-        key: (bool(value) if key == "pulse_complete" else float(value))
-        for key, value in pulse_metrics(t, filtered, v0=v0).items()
+        key: (bool(value) if key == "pulse_complete" else float(value)) for key, value in measured.items()
     }
     return Pulse(
         test_id=combined.test_id,
