@@ -243,16 +243,19 @@ def main():
         )
     print(f"{'    simulate() with input checks':<34}{'':>12}{1e3 * single['float64']['public_call_s']:11.1f}")
     for name, row in batch.items():
+        per_step_us = 1e6 * row["warm_s"] / (256 * STEPS)
         print(
             f"{'(b) batch of 256, ' + name:<34}{row['compile_s']:12.2f}{1e3 * row['warm_s']:11.0f}"
-            f"{1e6 * row['warm_s'] / (256 * STEPS):9.2f}{row['runs_per_s']:9.1f}{row['throughput_vs_numpy']:9.1f}x"
+            f"{per_step_us:9.2f}{row['runs_per_s']:9.1f}{row['throughput_vs_numpy']:9.1f}x"
         )
     print(
-        f"{'(c) NumPy loop, float64':<34}{'':>12}{1e3 * numpy_s:11.0f}{1e6 * numpy_s / STEPS:9.1f}{numpy_rate:9.2f}{1.0:9.1f}x"
+        f"{'(c) NumPy loop, float64':<34}{'':>12}{1e3 * numpy_s:11.0f}"
+        f"{1e6 * numpy_s / STEPS:9.1f}{numpy_rate:9.2f}{1.0:9.1f}x"
     )
     one_core = f" / {1e3 * pinned['float64']['warm_s']:.0f} ms on 1 core" if pinned else ""
     print(
-        f"targets: one float64 run {1e3 * single['float64']['warm_s']:.0f} ms{one_core} <= {1e3 * TARGET_SINGLE_S:.0f} ms "
+        f"targets: one float64 run {1e3 * single['float64']['warm_s']:.0f} ms{one_core} "
+        f"<= {1e3 * TARGET_SINGLE_S:.0f} ms "
         f"{'met' if targets['single_met'] else 'NOT met'}; batch {targets['batch_ratio_float64']:.1f}x >= "
         f"{TARGET_BATCH_RATIO:.0f}x NumPy {'met' if targets['batch_met'] else 'NOT met'}"
     )

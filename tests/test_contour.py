@@ -150,7 +150,7 @@ def test_full_width_frontal_elastic_is_the_campbell_half_sine():
 @pytest.mark.parametrize("unloading", [0.49, 0.25])
 def test_bilinear_unloading_restitution(unloading):
     """Load along k to X = V/ω, unload along k/u to C = (1 − u)X: Er/Ea = u, so ε = √u, the
-    unloading lasts π/(2ω/√u), and the absorbed energy is (1 − u)·½mV²."""
+    unloading lasts π/(2ω/√u), and the dissipated energy is (1 − u)·½mV²."""
     vehicle = flat_vehicle(unloading)
     omega = np.sqrt(front_stiffness(vehicle) / MASS)
     run = simulate_barrier(vehicle, speed=SPEED, dt=1e-4, steps=1200)
@@ -163,12 +163,12 @@ def test_bilinear_unloading_restitution(unloading):
     crush = SPEED / omega
     np.testing.assert_allclose(run.max_deflection[front_plane(vehicle)], crush, rtol=1e-4)
     np.testing.assert_allclose(run.residual_crush[front_plane(vehicle)], (1 - unloading) * crush, rtol=1e-4)
-    np.testing.assert_allclose(run.absorbed_energy[-1], (1 - unloading) * 0.5 * MASS * SPEED**2, rtol=1e-4)
+    np.testing.assert_allclose(run.dissipated_energy[-1], (1 - unloading) * 0.5 * MASS * SPEED**2, rtol=1e-4)
     assert float(run.stored_energy[-1]) == 0.0 and bool(run.separated[-1])
 
 
 def test_energy_balance_and_impulse():
-    """kinetic + stored + absorbed = ½mV² at every sample (to O(Δt²)); ∫F dt = mΔV, ∫M dt = IΔω."""
+    """kinetic + stored + dissipated = ½mV² at every sample (to O(Δt²)); ∫F dt = mΔV, ∫M dt = IΔω."""
     vehicle = rounded_vehicle()
     ke0 = 0.5 * MASS * SPEED**2
     errors = []
@@ -177,7 +177,7 @@ def test_energy_balance_and_impulse():
             vehicle, speed=SPEED, dt=dt, steps=int(0.2 / dt), heading=0.35, initial_gap=0.05
         )
         errors.append(float(np.max(np.abs(energy_error(run)))) / ke0)
-        assert float(run.absorbed_energy[-1]) > 0.1 * ke0 and abs(float(run.delta_omega)) > 0.1
+        assert float(run.dissipated_energy[-1]) > 0.1 * ke0 and abs(float(run.delta_omega)) > 0.1
         impulse = np.trapezoid(np.asarray(run.contact_force), dx=dt, axis=0)
         np.testing.assert_allclose(impulse, MASS * np.asarray(run.delta_v), rtol=1e-10, atol=1e-9)
         angular = np.trapezoid(np.asarray(run.yaw_acceleration) * float(vehicle.yaw_inertia), dx=dt)

@@ -12,6 +12,7 @@ import re
 import tracemalloc
 
 import jax
+import jax.numpy as jnp
 import numpy as np
 import pytest
 from data_root import nhtsa_test_dir
@@ -23,8 +24,13 @@ from jaxcrash.app.cli import main
 from jaxcrash.app.scenarios import ScenarioError, load_scenario, run_scenario, run_sweep
 from jaxcrash.contour import (
     ContourError,
+    ContourKind,
     body,
+    checked,
+    checked_vmap,
     scenario,
+    simulate_barrier,
+    tyres_at_axles,
     vehicle_from_dimensions,
     vehicle_from_polygon,
 )
@@ -33,6 +39,7 @@ from jaxcrash.contour.collision import (
     MAX_STEP_TRAVEL,
     check_node_count,
     check_scenario,
+    check_sweep,
     collision_time_step_bound,
     history_bytes,
     simulate,
@@ -40,6 +47,7 @@ from jaxcrash.contour.collision import (
 from jaxcrash.contour.from_test import vehicle_from_test
 from jaxcrash.contour.geometry import _touches, is_simple_polygon, polygon_edges, segments_intersect
 from jaxcrash.contour.vehicle import MIN_NODES, _rounded_rectangle, validate
+from jaxcrash.errors import JaxcrashError
 from jaxcrash.io import read_ev5
 from jaxcrash.limits import MASS_RANGE_KG, SPEED_RANGE_MPS
 
@@ -526,3 +534,127 @@ def test_vehicles_passing_through_each_other_are_refused(tmp_path, capsys):
         "smallest node spacing",
         "use a time step <=",
     )
+
+
+# --------------------------------------------------------------------------- 7. checks under jit and vmap
+
+
+def _stacked(*scenarios):
+    return jax.tree_util.tree_map(lambda *leaves: jnp.stack(leaves), *scenarios)
+
+
+def _single_error(function, *args, **kwargs) -> ContourError:
+    with pytest.raises(ContourError) as error:
+        function(*args, **kwargs)
+    return error.value
+
+
+def _reads_well(message: str) -> None:
+    """One line, plain numbers: no array reprs and no checkify suffix."""
+    assert "\n" not in message and "Array(" not in message and "check` failed" not in message, message
+    assert "np.float" not in message, message
+
+
+def test_a_vmapped_sweep_refuses_a_bad_member_as_its_single_run_does():
+    good = _car_pair(10.0)
+    bad_mass = good._replace(vehicle_b=good.vehicle_b._replace(mass=jnp.asarray(-5.0)))
+    single = _single_error(check_scenario, bad_mass, 1e-4, 1)
+    assert str(single) == "vehicle B: mass must be positive and finite, got -5.0"
+    assert single.kind is ContourKind.VEHICLE and single.member is None
+    swept = _single_error(check_sweep, _stacked(good, good, good, bad_mass, good), 1e-4, 1)
+    assert str(swept) == f"sweep member 3: {single}"
+    assert swept.kind is single.kind and swept.member == 3 and swept.detail == str(single)
+    _reads_well(str(swept))
+    # The first failing member is named, counted from a chunk's start.
+    swept = _single_error(check_sweep, _stacked(good, bad_mass, bad_mass), 1e-4, 1, first_member=32)
+    assert swept.member == 33 and str(swept) == f"sweep member 33: {single}"
+    check_sweep(_stacked(good, good), 1e-4, 1)  # all good: nothing raised
+
+
+def test_a_vmapped_simulate_refuses_a_time_step_over_the_bound_as_a_single_run_does():
+    sc = _car_pair(0.0)
+    bound = collision_time_step_bound(sc)
+    single = _single_error(simulate, sc, dt=1.5 * bound, steps=2)
+    assert single.kind is ContourKind.TIME_STEP
+    assert str(single).startswith(f"time step {1.5 * bound:.3g} s exceeds the explicit stability bound")
+    _reads_well(str(single))
+    # The checks inside simulate, traced under vmap, enforced for every member.
+    batched = checked_vmap(lambda dt: simulate(sc, dt=dt, steps=2).delta_v)
+    dts = jnp.array([0.5 * bound, 0.9 * bound, 1.5 * bound, 0.2 * bound])
+    swept = _single_error(batched, dts)
+    assert swept.kind is ContourKind.TIME_STEP and swept.member == 2
+    assert str(swept) == f"sweep member 2: {single}"
+    assert batched(dts[:2]).shape == (2, 2, 2)
+
+
+def test_tyre_values_are_checked_per_member():
+    tyres = tyres_at_axles(mass=MASS, cg_from_front=2.0, axles=(0.9, 3.1), track=1.5)
+    good = _car_pair(10.0)._replace(tyres_a=tyres, tyres_b=tyres)
+    bad = good._replace(tyres_a=tyres._replace(mu=jnp.full(4, -0.2)))
+    single = _single_error(check_scenario, bad, 1e-4, 1)
+    assert single.kind is ContourKind.TYRES
+    assert str(single) == "vehicle A: mu must be finite and >= 0 at every wheel, smallest is -0.2"
+    swept = _single_error(check_sweep, _stacked(good, bad), 1e-4, 1)
+    assert str(swept) == f"sweep member 1: {single}"
+
+
+def test_checks_fire_under_jit():
+    sc = _car_pair(10.0)
+    bad = sc._replace(contact_friction=jnp.asarray(-0.3))
+    single = _single_error(simulate, bad, dt=1e-4, steps=2)
+    assert single.kind is ContourKind.FRICTION and str(single) == "contact friction must be ≥ 0, got -0.3"
+    jitted = checked(jax.jit(lambda s: simulate(s, dt=1e-4, steps=2).delta_v))
+    error = _single_error(jitted, bad)
+    assert error.kind is single.kind and str(error) == str(single)
+    assert jitted(sc).shape == (2, 2)
+    # The barrier run's checks too, the speed traced.
+    vehicle = sc.vehicle_a
+    barrier = checked(jax.jit(lambda v: simulate_barrier(vehicle, speed=v, dt=1e-4, steps=2).delta_v))
+    error = _single_error(barrier, -3.0)
+    assert error.kind is ContourKind.SPEED and str(error) == "impact speed must be positive, got -3.0 m/s"
+    assert str(_single_error(simulate_barrier, vehicle, speed=-3.0, dt=1e-4, steps=2)) == str(error)
+
+
+@pytest.mark.parametrize(
+    "make, kind",
+    [
+        (lambda sc: check_scenario(sc, 1e-4, 0), ContourKind.STEPS),
+        (lambda sc: check_scenario(sc, -1e-4, 1), ContourKind.TIME_STEP),
+        (lambda sc: check_scenario(sc, 1.0, 1), ContourKind.TIME_STEP),
+        (
+            lambda sc: check_scenario(sc._replace(contact_friction=jnp.asarray(-1.0)), 1e-4, 1),
+            ContourKind.FRICTION,
+        ),
+        (
+            lambda sc: check_scenario(sc._replace(initial_b=sc.initial_a), 1e-4, 1),
+            ContourKind.OVERLAP,
+        ),
+        (
+            lambda sc: check_scenario(
+                sc._replace(vehicle_b=sc.vehicle_b._replace(unloading=jnp.zeros(16))), 1e-4, 1
+            ),
+            ContourKind.VEHICLE,
+        ),
+        (
+            lambda sc: check_scenario(
+                sc._replace(vehicle_b=vehicle_from_dimensions(4.0, 1.7, mass=MASS, n_nodes=20)), 1e-4, 1
+            ),
+            ContourKind.NODE_COUNT,
+        ),
+        (lambda sc: check_node_count(MAX_NODES + 1), ContourKind.NODE_COUNT),
+        (lambda sc: vehicle_from_dimensions(4.0, 1.7, mass=MASS, n_nodes=3), ContourKind.NODE_COUNT),
+        (lambda sc: vehicle_from_polygon([[0, 0], [2, 1], [2, 0], [0, 1]], mass=MASS), ContourKind.POLYGON),
+        (lambda sc: validate(sc.vehicle_a._replace(k_long=jnp.ones(3))), ContourKind.SHAPE),
+        (lambda sc: validate(sc.vehicle_a._replace(mass=jnp.asarray(np.nan))), ContourKind.VEHICLE),
+        (
+            lambda sc: tyres_at_axles(mass=MASS, cg_from_front=0.5, axles=(0.9, 3.1), track=1.5),
+            ContourKind.TYRES,
+        ),
+        (lambda sc: vehicle_from_test(read_ev5(nhtsa_test_dir(10146)), 2), ContourKind.HEADER),
+    ],
+)
+def test_errors_carry_their_kind(make, kind):
+    error = _single_error(make, _car_pair(10.0))
+    assert isinstance(error, JaxcrashError) and isinstance(error, ValueError)
+    assert error.kind is kind, (error.kind, str(error))
+    _reads_well(str(error))

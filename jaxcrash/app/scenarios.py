@@ -53,7 +53,9 @@ Units are in the key names; inside, everything is SI (km/h and degrees are conve
 Unknown keys are errors, so a typo is never silently ignored. Every problem raises
 :class:`ScenarioError`, one line ``"<file>: <where>: <problem>"`` naming the key; the checks of
 :func:`jaxcrash.contour.collision.check_scenario` (the stability bound of dt, a step short enough
-for contact to be seen, overlap at t = 0) run here too, on every scenario of a sweep.
+for contact to be seen, overlap at t = 0) run here too, on every scenario of a sweep at once
+(``check_sweep``, vmapped: the error names the first failing value); the key a failure points to
+comes from the error's ``kind``.
 
 Limits, each refused with its reason before anything is computed: ``n_nodes`` (or the points
 of ``polygon_m``) at most ``collision.MAX_NODES`` (a step costs n²) and at least enough for the
@@ -76,7 +78,7 @@ import sys
 from dataclasses import dataclass
 from functools import partial
 from pathlib import Path
-from typing import Any, NamedTuple
+from typing import Any, NamedTuple, TypeVar
 
 import jax
 import jax.numpy as jnp
@@ -85,6 +87,7 @@ import numpy as np
 from ..contour import (
     CLASS_NAMES,
     ContourError,
+    ContourKind,
     Scenario,
     body,
     no_tyres,
@@ -100,6 +103,7 @@ from ..contour.collision import (
     CollisionRun,
     check_node_count,
     check_scenario,
+    check_sweep,
     history_bytes,
 )
 from ..contour.vehicle import check_axles, polygon_centroid
@@ -120,6 +124,8 @@ from .inputs import (
     table_of,
     vector,
 )
+
+_Tree = TypeVar("_Tree")
 
 TOP_KEYS = ("title", "simulation", "vehicle", "sweep")
 SIMULATION_KEYS = ("dt_s", "duration_s", "steps", "max_steps", "contact_friction", "rod_tolerance")
@@ -181,7 +187,7 @@ SWEEPABLE_SIMULATION = ("contact_friction",)
 #: The most runs one [sweep] may ask for.
 MAX_SWEEP = 100_000
 #: The default of ``[simulation] max_steps``, the most steps a run may take (at 50 nodes, some
-#: 260 MB of histories and a minute or more on one CPU core).
+#: 260 MB of histories).
 MAX_STEPS = 1_000_000
 
 
@@ -254,7 +260,7 @@ def _unloading(value, where: str):
 
 def _law(table: dict, where: str) -> dict:
     """The keyword arguments of the stiffness and unloading laws common to every construction."""
-    law = {}
+    law: dict[str, Any] = {}
     if "stiffness_N_per_m" in table:
         law["stiffness"] = _stiffness(table["stiffness_N_per_m"], f"{where}: stiffness_N_per_m")
     if "front_stiffness_N_per_m" in table:
@@ -299,6 +305,7 @@ def _n_nodes(value, where: str) -> int:
 
 
 def _build_vehicle(table: dict, where: str, base: Path, tests: dict) -> _Built:
+    allowed: tuple[str, ...]
     if "test" in table:
         mode, allowed = "a test vehicle", TEST_KEYS
     elif "polygon_m" in table:
@@ -312,7 +319,7 @@ def _build_vehicle(table: dict, where: str, base: Path, tests: dict) -> _Built:
         inertia = number(table["yaw_inertia_kgm2"], f"{where}: yaw_inertia_kgm2", positive=True)
 
     if "test" in table:
-        return _test_vehicle(table, where, base, tests, law, inertia)
+        return _test_vehicle(table, where, base=base, tests=tests, law=law, inertia=inertia)
 
     if "mass_kg" not in table:
         raise Problem(f"{where}: mass_kg is required")
@@ -406,11 +413,11 @@ def _axles(table: dict, where: str, length: float):
         raise Problem(f"{where}: axles_m: {error}") from None
 
 
-def _test_vehicle(table, where, base, tests, law, inertia) -> _Built:
+def _test_vehicle(table: dict, where: str, *, base: Path, tests: dict, law: dict, inertia) -> _Built:
     reference = string(table["test"], f"{where}: test")
     vehicle_number = integer(table.get("vehicle_number", 1), f"{where}: vehicle_number")
     path = resolve_data_path(reference, base, beside_as_fallback=True)
-    overrides = {}
+    overrides: dict[str, Any] = {}
     for key in (
         "length_m",
         "width_m",
@@ -430,7 +437,7 @@ def _test_vehicle(table, where, base, tests, law, inertia) -> _Built:
             )
     if inertia is not None:
         overrides["yaw_inertia_kgm2"] = inertia
-    options = {}
+    options: dict[str, Any] = {}
     if "n_nodes" in table:
         options["n_nodes"] = _n_nodes(table["n_nodes"], where)
     if "corner_radius_m" in table:
@@ -475,7 +482,7 @@ def _tyres(value, where, mass, built: _Built):
             f"{where}: tyres.track_m {track:g} m must be at most the vehicle's width {built.width:g} m "
             "(the wheels lie within it)"
         )
-    values = {}
+    values: dict[str, Any] = {}
     for key, default in (("mu", 0.8), ("braking", 0.0)):
         raw = table.get(key, default)
         if isinstance(raw, list):
@@ -535,7 +542,7 @@ def _initial_state(table: dict, where: str):
     return body(position, heading, velocity, yaw_rate)
 
 
-def _one(table: dict, where: str, base: Path, tests: dict, cache: dict | None = None):
+def _one(table: dict, where: str, *, base: Path, tests: dict, cache: dict | None = None):
     """(Vehicle, Body, Tyres, info) of one [[vehicle]] table. ``cache`` keeps the vehicle and
     tyres built from the same construction keys (the initial state is not one of them), so a
     sweep of an initial state builds each contour once."""
@@ -584,24 +591,30 @@ def _simulation(table, where: str = "[simulation]"):
     return dt, steps, friction, tolerance
 
 
-def _check(sc: Scenario, dt: float, steps: int, context: str = "") -> None:
+def _context(error: ContourError) -> str:
+    """A contour check's failure in the scenario file's words, by its kind: the key to change."""
+    message = error.detail  # without the "sweep member i: " of a batch
+    if error.kind in (ContourKind.TIME_STEP, ContourKind.STEP_TRAVEL):
+        return f"[simulation] dt_s: {message}"
+    if error.kind is ContourKind.OVERLAP:
+        return f"{message}: move them apart (position_m, heading_deg)"
+    if error.kind is ContourKind.NODE_COUNT:
+        return f"{message} (n_nodes)"
+    return message
+
+
+def _check(sc: Scenario, dt: float, steps: int) -> None:
     try:
         check_scenario(sc, dt, steps)
     except ContourError as error:
-        message = str(error)
-        if "time step" in message:
-            message = f"[simulation] dt_s: {message}"
-        elif "overlap" in message:
-            message = f"{message}: move them apart (position_m, heading_deg)"
-        elif "contour nodes" in message:
-            message = f"{message} (n_nodes)"
-        raise Problem(f"{context}{message}") from None
+        raise Problem(_context(error)) from None
 
 
-def _build(tables, names, friction, base: Path, tests: dict, cache: dict | None = None):
+def _build(tables, names, *, friction: float, base: Path, tests: dict, cache: dict | None = None):
     """The Scenario of two vehicle tables, and each vehicle's info (``cache``: see :func:`_one`)."""
     (va, sa, ta, ia), (vb, sb, tb, ib) = (
-        _one(table, f"vehicle {name}", base, tests, cache) for table, name in zip(tables, names)
+        _one(table, f"vehicle {name}", base=base, tests=tests, cache=cache)
+        for table, name in zip(tables, names)
     )
     return scenario(va, vb, sa, sb, tyres_a=ta, tyres_b=tb, contact_friction=friction), (ia, ib)
 
@@ -655,7 +668,12 @@ def _set(table: dict, key: str, value: float) -> dict:
     return table
 
 
-def _sweep(table, tables, names, friction, base: Path, tests: dict, dt, steps):
+def _label(target: str | None, parameter: str, value: float) -> str:
+    """The words that name one value of a sweep in an error."""
+    return f"[sweep] {target + ' ' if target else ''}{parameter} = {value:g}: "
+
+
+def _sweep(table, tables, names, *, friction: float, base: Path, tests: dict, dt: float, steps: int):
     """The Sweep, and the vehicles' info at its first value."""
     table = table_of(table, "[sweep]")
     check_keys(table, SWEEP_KEYS, "[sweep]")
@@ -664,7 +682,7 @@ def _sweep(table, tables, names, friction, base: Path, tests: dict, dt, steps):
         raise Problem(f"[sweep]: parameter is required (one of {choices})")
     parameter = string(table["parameter"], "[sweep] parameter")
     values = _sweep_values(table)
-    index = None
+    index = 0  # of the swept vehicle (when there is one)
     if parameter in SWEEPABLE_SIMULATION:
         if "vehicle" in table:
             raise Problem(f"[sweep]: {parameter} is a [simulation] key; drop vehicle = {table['vehicle']!r}")
@@ -686,27 +704,43 @@ def _sweep(table, tables, names, friction, base: Path, tests: dict, dt, steps):
     else:
         raise Problem(f"[sweep] parameter: {parameter!r} cannot be swept (choose from {choices})")
 
-    scenarios, first_info, cache = [], None, {}
+    scenarios: list[Scenario] = []
+    first_info: tuple[dict, dict] | None = None
+    cache: dict[str, Any] = {}
     for value in values:
-        label = f"[sweep] {target + ' ' if target else ''}{parameter} = {value:g}: "
+        label = _label(target, parameter, value)
         run_tables, run_friction = list(tables), friction
         if target is None:
             run_friction = number(float(value), f"[sweep] {parameter}", nonnegative=True)
         else:
             run_tables[index] = _set(tables[index], parameter, float(value))
         try:
-            sc, info = _build(run_tables, names, run_friction, base, tests, cache)
-            _check(sc, dt, steps)
+            sc, info = _build(run_tables, names, friction=run_friction, base=base, tests=tests, cache=cache)
         except Problem as problem:
             raise Problem(f"{label}{problem}") from None
         scenarios.append(sc)
         first_info = first_info or info
     stacked = jax.tree_util.tree_map(lambda *leaves: jnp.stack(leaves), *scenarios)
+    try:  # every member's checks at once (vmapped): the first failing member is named
+        check_sweep(stacked, dt, steps)
+    except ContourError as error:
+        member = error.member or 0
+        raise Problem(f"{_label(target, parameter, float(values[member]))}{_context(error)}") from None
     return Sweep(vehicle=target, parameter=parameter, values=values, scenarios=stacked), first_info
 
 
-def load_scenario(path) -> ScenarioFile:
-    """Reads and checks a scenario file (see the module docstring); :class:`ScenarioError`."""
+def load_scenario(path: str | os.PathLike) -> ScenarioFile:
+    """Read and check a scenario file (see the module docstring).
+
+    Args:
+        path: the TOML file.
+
+    Returns:
+        The parsed file.
+
+    Raises:
+        ScenarioError: one line naming the file and the key.
+    """
     return load_toml(path, ScenarioError, "scenario", _load)
 
 
@@ -723,7 +757,8 @@ def _load(path: Path, document: dict) -> ScenarioFile:
         raise Problem(f"needs exactly two [[vehicle]] tables, got {len(vehicles)}")
     names = _names(vehicles)
     tables = (dict(vehicles[0]), dict(vehicles[1]))
-    base, tests = path.parent, {}
+    base: Path = path.parent
+    tests: dict[Path, Any] = {}
     sweep = None
     if "sweep" in document:
         # Each vehicle's own keys first (unknown keys, bad values), so that an error in a key the
@@ -731,11 +766,13 @@ def _load(path: Path, document: dict) -> ScenarioFile:
         spec = document["sweep"] if isinstance(document["sweep"], dict) else {}
         for table, name in zip(tables, names):
             if not (name == spec.get("vehicle") and spec.get("parameter") in SWEEPABLE):
-                _one(table, f"vehicle {name}", base, tests)
-        sweep, infos = _sweep(document["sweep"], tables, names, friction, base, tests, dt, steps)
+                _one(table, f"vehicle {name}", base=base, tests=tests)
+        sweep, infos = _sweep(
+            document["sweep"], tables, names, friction=friction, base=base, tests=tests, dt=dt, steps=steps
+        )
         sc = jax.tree_util.tree_map(lambda leaf: leaf[0], sweep.scenarios)
     else:
-        sc, infos = _build(tables, names, friction, base, tests)
+        sc, infos = _build(tables, names, friction=friction, base=base, tests=tests)
         _check(sc, dt, steps)
     infos = tuple({"name": name, **info} for name, info in zip(names, infos))
     return ScenarioFile(
@@ -776,7 +813,8 @@ def _check_memory(scenario_file: ScenarioFile, run_bytes: int, runs: int) -> Non
         raise ScenarioError(
             scenario_file.path,
             (
-                f"[simulation]: {what} would need {need / 2**30:.1f} GiB ({scenario_file.steps} steps of dt_s = "
+                f"[simulation]: {what} would need {need / 2**30:.1f} GiB "
+                f"({scenario_file.steps} steps of dt_s = "
                 f"{scenario_file.dt_s:g} s), more than half this machine's memory ({limit / 2**30:.1f} GiB); "
                 "shorten duration_s (or steps), raise dt_s" + (", or sweep fewer values" if runs > 1 else "")
             ),
@@ -784,8 +822,18 @@ def _check_memory(scenario_file: ScenarioFile, run_bytes: int, runs: int) -> Non
 
 
 def run_scenario(scenario_file: ScenarioFile, *, record_nodes: bool = False) -> CollisionRun:
-    """The single run of a scenario file (for a sweep: its first value). Refused first
-    (:class:`ScenarioError`) when its history would not fit in half the machine's memory."""
+    """The single run of a scenario file (for a sweep: its first value).
+
+    Args:
+        scenario_file: the parsed file.
+        record_nodes: keep the node histories (for plots).
+
+    Returns:
+        The run.
+
+    Raises:
+        ScenarioError: before running, when its history would not fit in half the machine's memory.
+    """
     _check_memory(
         scenario_file,
         history_bytes(scenario_file.scenario, scenario_file.steps, record_nodes=record_nodes),
@@ -801,8 +849,15 @@ def run_scenario(scenario_file: ScenarioFile, *, record_nodes: bool = False) -> 
 
 
 @partial(jax.jit, static_argnames=("steps",))
-def _batch(scenarios: Scenario, dt, rod_tolerance, *, steps: int) -> CollisionRun:
+def _run_batch(scenarios: Scenario, dt, rod_tolerance, *, steps: int) -> CollisionRun:
     return jax.vmap(lambda sc: simulate(sc, dt=dt, steps=steps, rod_tolerance=rod_tolerance))(scenarios)
+
+
+def _batch(scenarios: Scenario, dt, rod_tolerance, *, steps: int, first_member: int = 0) -> CollisionRun:
+    """One chunk of a sweep: every member's checks (``check_sweep``: ContourError naming the
+    first failing member, counted from ``first_member``), then the vmapped runs."""
+    check_sweep(scenarios, dt, steps, first_member=first_member)
+    return _run_batch(scenarios, dt, rod_tolerance, steps=steps)
 
 
 def run_sweep(
@@ -811,9 +866,21 @@ def run_sweep(
     """Every run of the file's [sweep], ``jax.vmap`` over the stacked scenarios in chunks of
     ``chunk_size`` (one compiled shape: the last chunk is padded); a :class:`CollisionRun` of
     NumPy arrays with a leading axis of one row per value. ``progress`` (default: when stderr is
-    a terminal and there is more than one chunk) draws a bar on stderr. Refused first
-    (:class:`ScenarioError`) when the rows and a running chunk would not fit in half the
-    machine's memory."""
+    a terminal and there is more than one chunk) draws a bar on stderr.
+
+    Args:
+        scenario_file: a parsed file with a [sweep].
+        chunk_size: runs per vmapped call.
+        progress: draw a progress bar (default: when stderr is a terminal, for several chunks).
+
+    Returns:
+        The batch.
+
+    Raises:
+        ScenarioError: before running, when the rows and a running chunk would not fit in half
+            the machine's memory.
+        ContourError: a member fails its checks (``check_sweep``; the loader checks them first).
+    """
     sweep = scenario_file.sweep
     if sweep is None:
         raise ValueError(f"{scenario_file.path} has no [sweep] table")
@@ -821,12 +888,16 @@ def run_sweep(
     chunk = max(1, min(int(chunk_size), n))
     _check_memory(scenario_file, history_bytes(scenario_file.scenario, scenario_file.steps), n + chunk)
     show = progress if progress is not None else (sys.stderr.isatty() and n > chunk)
-    batch = None
+    batch: CollisionRun | None = None
     for begin in range(0, n, chunk):
         index = np.minimum(np.arange(begin, begin + chunk), n - 1)  # pad with the last row
         chunk_scenarios = jax.tree_util.tree_map(operator.itemgetter(index), sweep.scenarios)
         run = _batch(
-            chunk_scenarios, scenario_file.dt_s, scenario_file.rod_tolerance, steps=scenario_file.steps
+            chunk_scenarios,
+            scenario_file.dt_s,
+            scenario_file.rod_tolerance,
+            steps=scenario_file.steps,
+            first_member=begin,
         )
         if batch is None:  # the rows are filled in place: memory for them and one chunk, as checked
             batch = jax.tree_util.tree_map(lambda leaf: np.empty((n, *leaf.shape[1:]), leaf.dtype), run)
@@ -835,11 +906,20 @@ def run_sweep(
             rows[begin : begin + keep] = np.asarray(leaf)[:keep]
         if show:
             progress_bar("simulate", begin + keep, n, sys.stderr)
+    assert batch is not None  # n >= 1: at least one chunk ran
     return batch
 
 
-def sweep_row(batch: CollisionRun, index: int) -> CollisionRun:
-    """Row ``index`` of a :func:`run_sweep` batch, as one run."""
+def sweep_row(batch: _Tree, index: int) -> _Tree:
+    """Row ``index`` of a batch (a :func:`run_sweep` batch, or a sweep's stacked scenarios).
+
+    Args:
+        batch: a pytree whose leaves have a leading batch axis.
+        index: the row.
+
+    Returns:
+        That row, as one run (or one scenario).
+    """
     return jax.tree_util.tree_map(lambda leaf: leaf[index], batch)
 
 

@@ -15,6 +15,11 @@ PDOF (``pdof_deg``) is the direction of the force of A on B at the peak contact 
 frame; per vehicle ``force_direction_deg`` is the direction of the force on that vehicle at
 the same instant in its own frame (anticlockwise from its forward axis: 180 pushes it straight
 back, as in a frontal impact; 90 pushes it to its left).
+
+Energy (``energy``, J at the end of the run): ``absorbed_J`` the work done on the structures in
+compression (``CollisionRun.absorbed_energy``), ``recovered_J`` the work they gave back,
+``stored_J`` what the springs still hold; absorbed − recovered − stored is what the crush
+dissipated.
 """
 
 from __future__ import annotations
@@ -29,7 +34,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from .. import __version__
-from ..contour import CollisionRun, deformed_contour, point_acceleration
+from ..contour import CollisionRun, Scenario, deformed_contour, point_acceleration
 from ..contour.collision import energy_error
 from ..signal import cfc_filter
 from ..units import STANDARD_GRAVITY, to_kmh
@@ -69,9 +74,19 @@ def _cfc60_peak(acceleration, time) -> float:
     return float(np.max(np.linalg.norm(filtered, axis=0)) / STANDARD_GRAVITY)
 
 
-def run_summary(scenario_file: ScenarioFile, run: CollisionRun, scenario=None) -> dict[str, Any]:
-    """The per-run part of the document (one run: no leading batch axis). ``scenario``: the
-    run's Scenario (default: the file's)."""
+def run_summary(
+    scenario_file: ScenarioFile, run: CollisionRun, scenario: Scenario | None = None
+) -> dict[str, Any]:
+    """The per-run part of the document.
+
+    Args:
+        scenario_file: the parsed file.
+        run: one run (no leading batch axis).
+        scenario: the run's Scenario (default: the file's).
+
+    Returns:
+        The JSON-ready summary.
+    """
     sc = scenario if scenario is not None else scenario_file.scenario
     arrays = {name: np.asarray(value) for name, value in run._asdict().items() if value is not None}
     force = arrays["contact_force"]
@@ -142,7 +157,15 @@ def _header(scenario_file: ScenarioFile) -> dict[str, Any]:
 
 
 def simulate_document(scenario_file: ScenarioFile, run: CollisionRun) -> dict[str, Any]:
-    """The JSON document of one run."""
+    """The JSON document of one run.
+
+    Args:
+        scenario_file: the parsed file.
+        run: its run.
+
+    Returns:
+        The document.
+    """
     document = _header(scenario_file)
     document["contact_friction"] = float(scenario_file.scenario.contact_friction)
     document.update(run_summary(scenario_file, run))
@@ -151,8 +174,18 @@ def simulate_document(scenario_file: ScenarioFile, run: CollisionRun) -> dict[st
 
 def sweep_document(scenario_file: ScenarioFile, batch: CollisionRun) -> dict[str, Any]:
     """The JSON document of a sweep: ``sweep`` (vehicle, parameter, values) and ``rows``, one per
-    value, each keyed by the parameter's own name and holding :func:`run_summary`."""
+    value, each keyed by the parameter's own name and holding :func:`run_summary`.
+
+    Args:
+        scenario_file: the parsed file (with a [sweep]).
+        batch: :func:`~jaxcrash.app.scenarios.run_sweep`'s batch.
+
+    Returns:
+        The document.
+    """
     sweep = scenario_file.sweep
+    if sweep is None:
+        raise ValueError(f"{scenario_file.path} has no [sweep] table")
     document = _header(scenario_file)
     document.pop("contact_friction")
     if sweep.parameter != "contact_friction":
@@ -180,10 +213,18 @@ def _fmt(value, fmt: str) -> str:
 
 
 def simulate_text(document: dict[str, Any]) -> str:
-    """A short table of one run."""
+    """A short table of one run.
+
+    Args:
+        document: :func:`simulate_document`'s.
+
+    Returns:
+        The text.
+    """
     lines = [
         document["title"],
-        f"dt {document['dt_s'] * 1e6:.0f} µs × {document['steps']} steps ({document['duration_s'] * 1e3:.1f} ms), "
+        f"dt {document['dt_s'] * 1e6:.0f} µs × {document['steps']} steps "
+        f"({document['duration_s'] * 1e3:.1f} ms), "
         f"contact friction {document['contact_friction']:g}: " + _ending(document),
     ]
     lines.append(
@@ -199,7 +240,8 @@ def simulate_text(document: dict[str, Any]) -> str:
             f"{v['name']:<10}{v['mass_kg']:>8.0f}{v['initial_speed_kmh']:>8.1f}{v['delta_v_kmh']:>8.1f}"
             f"{to_kmh(v['delta_v_mps'][0]):>8.1f}{to_kmh(v['delta_v_mps'][1]):>8.1f}"
             f"{math.degrees(v['delta_omega_radps']):>9.1f}{v['peak_acceleration_g']:>7.1f}"
-            f"{_fmt(v['peak_acceleration_cfc60_g'], '{:.1f}'):>7}{v['max_crush_m'] * 1e3:>8.0f}{v['residual_crush_m'] * 1e3:>8.0f}"
+            f"{_fmt(v['peak_acceleration_cfc60_g'], '{:.1f}'):>7}{v['max_crush_m'] * 1e3:>8.0f}"
+            f"{v['residual_crush_m'] * 1e3:>8.0f}"
         )
     if document["time_of_peak_contact_force_s"] is None:
         lines.append("no contact")
@@ -226,13 +268,21 @@ def _ending(document) -> str:
 
 
 def sweep_text(document: dict[str, Any]) -> str:
-    """One line per swept value."""
+    """One line per swept value.
+
+    Args:
+        document: :func:`sweep_document`'s.
+
+    Returns:
+        The text.
+    """
     sweep = document["sweep"]
     parameter = sweep["parameter"] + (f" ({sweep['vehicle']})" if sweep["vehicle"] else "")
     names = [v["name"] for v in document["rows"][0]["vehicles"]]
     lines = [
         document["title"],
-        f"dt {document['dt_s'] * 1e6:.0f} µs × {document['steps']} steps ({document['duration_s'] * 1e3:.1f} ms); "
+        f"dt {document['dt_s'] * 1e6:.0f} µs × {document['steps']} steps "
+        f"({document['duration_s'] * 1e3:.1f} ms); "
         f"sweep of {parameter}, {len(document['rows'])} runs",
     ]
     head = f"{sweep['parameter']:>16}"
@@ -277,7 +327,16 @@ def _instants(run_arrays, count: int = 5) -> list[int]:
 def plot_simulation(scenario_file: ScenarioFile, run: CollisionRun, document: dict | None = None) -> Figure:
     """PNG of one run (needs ``record_nodes=True``): top view with the CG trajectories and the
     deformed contours at several instants; the CG pulses in each vehicle's frame (g); the contact
-    force (kN) and the PDOF (deg)."""
+    force (kN) and the PDOF (deg).
+
+    Args:
+        scenario_file: the parsed file.
+        run: its run, with node histories.
+        document: its :func:`simulate_document` (computed when None).
+
+    Returns:
+        The figure.
+    """
     sc = scenario_file.scenario
     document = document or simulate_document(scenario_file, run)
     arrays = {name: np.asarray(value) for name, value in run._asdict().items() if value is not None}
@@ -384,7 +443,15 @@ def plot_simulation(scenario_file: ScenarioFile, run: CollisionRun, document: di
 
 def plot_sweep(scenario_file: ScenarioFile, document: dict[str, Any]) -> Figure:
     """PNG of a sweep: each vehicle's ΔV (km/h) and peak CG acceleration (g) against the swept
-    value; runs that had not separated by the end are hollow."""
+    value; runs that had not separated by the end are hollow.
+
+    Args:
+        scenario_file: the parsed file.
+        document: its :func:`sweep_document`.
+
+    Returns:
+        The figure.
+    """
     sweep = document["sweep"]
     values = np.array(sweep["values"])
     figure = Figure(figsize=(8.5, 7.0), dpi=110, layout="constrained")
@@ -422,6 +489,14 @@ def plot_sweep(scenario_file: ScenarioFile, document: dict[str, Any]) -> Figure:
 
 
 def run_simulate(args: argparse.Namespace) -> int:
+    """The ``jaxcrash simulate`` command.
+
+    Args:
+        args: the parsed command line (``scenario``, ``plot``, ``json``).
+
+    Returns:
+        The exit status (0).
+    """
     from ..contour import ContourError
     from .scenarios import ScenarioError, load_scenario, run_scenario, run_sweep
     from .simulate import (

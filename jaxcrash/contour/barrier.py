@@ -18,11 +18,12 @@ u = ``unloading`` = γ² ∈ (0, 1],
     F = (k/u)·max(0, δ − C),  C = (1 − u)·X,
 
 i.e. loading along F = kδ while δ = X, unloading from (X, kX) along the stiffer line of slope
-k/u down to zero at the permanent set C. Energy: absorbed (dissipated) D = (1 − u)·kX²/2, stored
-(recoverable) E = F²/(2k/u); a mass rebounding from one such spring keeps the energy fraction
-Er/Ea = u, so ε = √u = γ, as McHenry's γ² = k2/k1 (3.36–3.38) with C = 0. u = 1 is elastic
-(Campbell's linear spring, same line back). The force is continuous at the turning point (no
-drop), which keeps the explicit integration and the gradients smooth.
+k/u down to zero at the permanent set C. Energy: dissipated D = (1 − u)·kX²/2 (the work absorbed
+while loading, kX²/2, less what unloading recovers), stored (recoverable) E = F²/(2k/u); a mass
+rebounding from one such spring keeps the energy fraction Er/Ea = u, so ε = √u = γ, as McHenry's
+γ² = k2/k1 (3.36–3.38) with C = 0. u = 1 is elastic (Campbell's linear spring, same line back).
+The force is continuous at the turning point (no drop), which keeps the explicit integration
+and the gradients smooth.
 
 Rigid body: the wall force −F on the body acts at the node's reference point; moment about the
 CG F·r_y (r the lever arm in the global frame). The kick–drift–kick leapfrog of
@@ -37,7 +38,7 @@ away from the wall, contact is switched off for the rest of the run.
 from __future__ import annotations
 
 from functools import partial
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import jax
 import jax.numpy as jnp
@@ -45,9 +46,10 @@ import numpy as np
 from jax import lax
 from jax.typing import ArrayLike
 
-from .geometry import explicit_time_step, rotate, stiffest_branch
+from .checks import ContourKind, enforce, require
+from .geometry import explicit_time_step, is_simple_polygon, rotate, stiffest_branch
 from .leapfrog import Body, Motion, energy_error, kinetic_energy, leapfrog
-from .vehicle import ContourError, Vehicle, concrete, validate
+from .vehicle import ContourError, Vehicle, check_vehicle_shapes, concrete, vehicle_checks
 
 
 class BarrierRun(NamedTuple):
@@ -56,10 +58,11 @@ class BarrierRun(NamedTuple):
     Histories have ``steps + 1`` samples (t = 0 included): time (s), position, velocity,
     acceleration of the CG (…, 2), heading (rad), yaw_rate (rad/s), yaw_acceleration (rad/s²),
     contact_force (…, 2): the wall's force on the vehicle, in_contact and separated (bool),
-    kinetic_energy, stored_energy (recoverable, in the node springs), absorbed_energy (dissipated
-    by the unloading law), all J. Per node (n,): max_deflection X_i (the dynamic crush profile,
-    along the wall normal) and residual_crush C_i = (1 − u_i)X_i. delta_v (2,) and delta_omega at
-    the end of the run; separation_time (NaN if the vehicle never separates).
+    kinetic_energy, stored_energy (recoverable, in the node springs), dissipated_energy (lost to
+    the unloading law: the work absorbed by the springs less what they gave back), all J. Per
+    node (n,): max_deflection X_i (the dynamic crush profile, along the wall normal) and
+    residual_crush C_i = (1 − u_i)X_i. delta_v (2,) and delta_omega at the end of the run;
+    separation_time (NaN if the vehicle never separates).
     """
 
     time: jax.Array
@@ -74,7 +77,7 @@ class BarrierRun(NamedTuple):
     separated: jax.Array
     kinetic_energy: jax.Array
     stored_energy: jax.Array
-    absorbed_energy: jax.Array
+    dissipated_energy: jax.Array
     max_deflection: jax.Array
     residual_crush: jax.Array
     delta_v: jax.Array
@@ -83,24 +86,45 @@ class BarrierRun(NamedTuple):
 
     @property
     def energy_total(self) -> jax.Array:
-        """kinetic + stored + absorbed at each sample, J: the initial kinetic energy, to O(Δt²)
+        """kinetic + stored + dissipated at each sample, J: the initial kinetic energy, to O(Δt²)
         (:func:`~jaxcrash.contour.leapfrog.energy_error`)."""
-        return self.kinetic_energy + self.stored_energy + self.absorbed_energy
+        return self.kinetic_energy + self.stored_energy + self.dissipated_energy
 
 
 # --------------------------------------------------------------------------- one node
 
 
 def normal_stiffness(k_long: ArrayLike, k_trans: ArrayLike, psi: ArrayLike) -> jax.Array:
-    """The two node springs in series along the wall normal at heading ψ (node free along the wall)."""
+    """The two node springs in series along the wall normal at heading ψ (node free along the wall).
+
+    Args:
+        k_long: N/m.
+        k_trans: N/m.
+        psi: the heading, rad.
+
+    Returns:
+        N/m.
+    """
     c, s = jnp.cos(psi), jnp.sin(psi)
     return 1.0 / (c**2 / k_long + s**2 / k_trans)
 
 
-def bilinear_force(delta: ArrayLike, x_max: ArrayLike, k: ArrayLike, unloading: ArrayLike):
-    """(F, stored, absorbed) of one node at deflection δ ≥ 0 with past maximum X ≥ δ.
+def bilinear_force(
+    delta: ArrayLike, x_max: ArrayLike, k: ArrayLike, unloading: ArrayLike
+) -> tuple[jax.Array, jax.Array, jax.Array]:
+    """The bilinear law of one node at deflection δ ≥ 0 with past maximum X ≥ δ.
 
-    F = (k/u)·max(0, δ − (1 − u)X); stored = F²u/(2k); absorbed = (1 − u)kX²/2."""
+    Args:
+        delta: the deflection δ (m).
+        x_max: the largest past deflection X (m).
+        k: the loading stiffness (N/m).
+        unloading: the ratio u = γ² ∈ (0, 1].
+
+    Returns:
+        (F, stored, dissipated): F = (k/u)·max(0, δ − (1 − u)X) N; stored = F²u/(2k) J;
+        dissipated = (1 − u)kX²/2 J.
+    """
+    delta, x_max, k, unloading = (jnp.asarray(value) for value in (delta, x_max, k, unloading))
     k_unload = k / unloading
     force = k_unload * jnp.maximum(delta - (1.0 - unloading) * x_max, 0.0)
     return force, 0.5 * force**2 / k_unload, 0.5 * (1.0 - unloading) * k * x_max**2
@@ -116,13 +140,13 @@ def _loads(vehicle: Vehicle, k, x_max, at: Body, *, wall_x, active):
         arm = rotate(at.heading, ref)
         delta = jnp.where(active, jnp.maximum(at.position[0] + arm[0] - wall_x, 0.0), 0.0)
         new_max = jnp.maximum(x_max, delta)
-        force, stored, absorbed = bilinear_force(delta, new_max, k, unloading)
-        return force, new_max, arm, stored, absorbed
+        force, stored, dissipated = bilinear_force(delta, new_max, k, unloading)
+        return force, new_max, arm, stored, dissipated
 
-    force, new_max, arm, stored, absorbed = jax.vmap(node)(vehicle.nodes, k, vehicle.unloading, x_max)
+    force, new_max, arm, stored, dissipated = jax.vmap(node)(vehicle.nodes, k, vehicle.unloading, x_max)
     total = jnp.stack([-jnp.sum(force), jnp.zeros_like(jnp.sum(force))])
     moment = jnp.sum(force * arm[:, 1])
-    return total, moment, (new_max, arm, jnp.sum(stored), jnp.sum(absorbed), jnp.any(force > 0.0))
+    return total, moment, (new_max, arm, jnp.sum(stored), jnp.sum(dissipated), jnp.any(force > 0.0))
 
 
 class _State(NamedTuple):
@@ -131,7 +155,7 @@ class _State(NamedTuple):
     separated: jax.Array
 
 
-def _record(vehicle: Vehicle, motion: Motion, *, force, contact, separated, stored, absorbed):
+def _record(vehicle: Vehicle, motion: Motion, *, force, contact, separated, stored, dissipated):
     b = motion.body
     return (
         b.position,
@@ -145,7 +169,7 @@ def _record(vehicle: Vehicle, motion: Motion, *, force, contact, separated, stor
         separated,
         kinetic_energy(b, vehicle.mass, vehicle.yaw_inertia),
         stored,
-        absorbed,
+        dissipated,
     )
 
 
@@ -156,13 +180,19 @@ def _step(state: _State, _, *, vehicle, k, wall_x, dt):
         force, moment, aux = _loads(vehicle, k, state.x_max, at, wall_x=wall_x, active=~state.separated)
         return force, moment, (force, *aux)  # the force is recorded too
 
-    motion, (force, new_max, arm, stored, absorbed, contact) = leapfrog(
+    motion, (force, new_max, arm, stored, dissipated, contact) = leapfrog(
         state.motion, loads, dt=dt, mass=vehicle.mass, yaw_inertia=vehicle.yaw_inertia
     )
     node_vx = motion.body.velocity[0] - motion.body.yaw_rate * arm[:, 1]
     separated = state.separated | (~contact & jnp.all(node_vx < 0.0))
     return _State(motion, new_max, separated), _record(
-        vehicle, motion, force=force, contact=contact, separated=separated, stored=stored, absorbed=absorbed
+        vehicle,
+        motion,
+        force=force,
+        contact=contact,
+        separated=separated,
+        stored=stored,
+        dissipated=dissipated,
     )
 
 
@@ -176,7 +206,7 @@ def _simulate(vehicle: Vehicle, *, speed, dt, heading, wall_x, initial_gap, step
     front = jnp.max(rotate(heading, vehicle.nodes)[:, 0])
     zero = jnp.zeros_like(speed)
     start = Body(jnp.stack([wall_x - initial_gap - front, zero]), heading, jnp.stack([speed, zero]), zero)
-    force, moment, (x_max, _, stored, absorbed, contact) = _loads(
+    force, moment, (x_max, _, stored, dissipated, contact) = _loads(
         vehicle, k, jnp.zeros_like(vehicle.k_long), start, wall_x=wall_x, active=True
     )
     state = _State(
@@ -189,13 +219,13 @@ def _simulate(vehicle: Vehicle, *, speed, dt, heading, wall_x, initial_gap, step
         contact=contact,
         separated=state.separated,
         stored=stored,
-        absorbed=absorbed,
+        dissipated=dissipated,
     )
     final, history = lax.scan(
         partial(_step, vehicle=vehicle, k=k, wall_x=wall_x, dt=dt), state, None, length=steps
     )
     history = jax.tree_util.tree_map(lambda a, b: jnp.concatenate([a[None], b]), first, history)
-    pos, vel, acc, theta, omega, alpha, force, contact, separated, kinetic, stored, absorbed = history
+    pos, vel, acc, theta, omega, alpha, force, contact, separated, kinetic, stored, dissipated = history
     time = dt * jnp.arange(steps + 1, dtype=dtype)
     t_sep = jnp.where(jnp.any(separated), time[jnp.argmax(separated)], jnp.nan)
     return BarrierRun(
@@ -211,7 +241,7 @@ def _simulate(vehicle: Vehicle, *, speed, dt, heading, wall_x, initial_gap, step
         separated=separated,
         kinetic_energy=kinetic,
         stored_energy=stored,
-        absorbed_energy=absorbed,
+        dissipated_energy=dissipated,
         max_deflection=final.x_max,
         residual_crush=(1.0 - vehicle.unloading) * final.x_max,
         delta_v=final.motion.body.velocity - start.velocity,
@@ -223,36 +253,64 @@ def _simulate(vehicle: Vehicle, *, speed, dt, heading, wall_x, initial_gap, step
 # --------------------------------------------------------------------------- checks and entry
 
 
-def stable_time_step(vehicle: Vehicle, xp=jnp):
+def stable_time_step(vehicle: Vehicle, xp: Any = jnp) -> Any:
     """The explicit stability bound 2/ω_max of :func:`simulate_barrier` (3.161), in s
     (:func:`~jaxcrash.contour.geometry.explicit_time_step`): each node spring acts between the
     wall and the body with lever arm |r_i| ≥ its own, ω_max² = Σ_i (k_i/u_i)(1/m + |r_i|²/I).
-    ``xp=numpy`` evaluates it eagerly (the check of concrete inputs, also inside a trace)."""
+
+    Args:
+        vehicle: the vehicle.
+        xp: ``jax.numpy`` (traced-safe, the default) or ``numpy`` (eager).
+
+    Returns:
+        The bound (s), a scalar of ``xp``.
+    """
     v = vehicle if xp is jnp else jax.tree_util.tree_map(np.asarray, vehicle)
     mobility = 1.0 / v.mass + xp.sum(v.nodes**2, axis=-1) / v.yaw_inertia
     return explicit_time_step(stiffest_branch(v, xp), mobility, xp)
 
 
-def _check(vehicle, *, speed, dt, steps, initial_gap):
+def barrier_checks(vehicle: Vehicle, speed: ArrayLike, dt: ArrayLike, initial_gap: ArrayLike) -> None:
+    """The value checks of a barrier run, traced (``checks.require``): a positive speed, no
+    overlap at t = 0, a valid vehicle, dt > 0 and below :func:`stable_time_step`.
+
+    Args:
+        vehicle: the vehicle.
+        speed: the impact speed (m/s).
+        dt: the time step (s).
+        initial_gap: the foremost node's distance before the wall (m).
+    """
+    speed, dt, initial_gap = (jnp.asarray(value) for value in (speed, dt, initial_gap))
+    require(speed > 0.0, ContourKind.SPEED, "impact speed must be positive, got {!r} m/s", speed)
+    require(
+        initial_gap >= 0.0,
+        ContourKind.OVERLAP,
+        "the vehicle overlaps the wall at t = 0 (initial_gap = {!r} m < 0)",
+        initial_gap,
+    )
+    vehicle_checks(vehicle)
+    require(dt > 0.0, ContourKind.TIME_STEP, "time step must be positive, got {!r} s", dt)
+    bound = stable_time_step(vehicle)
+    require(
+        ~(dt > bound),
+        ContourKind.TIME_STEP,
+        "time step {:.3g} s exceeds the explicit stability bound 2/ω_max = {:.3g} s "
+        "(ω_max² = Σ k_i/u_i·(1/m + r_i²/I) over the node springs)",
+        dt,
+        bound,
+    )
+
+
+def _check(vehicle: Vehicle, *, speed, dt, steps, initial_gap) -> None:
+    """Structural checks eagerly, then :func:`barrier_checks` (``checks.enforce``)."""
     if int(steps) < 1:
-        raise ContourError(f"steps must be at least 1, got {steps}")
-    if concrete(speed) and not float(speed) > 0.0:
-        raise ContourError(f"impact speed must be positive, got {float(speed)!r} m/s")
-    if concrete(initial_gap) and float(initial_gap) < 0.0:
+        raise ContourError(f"steps must be at least 1, got {steps}", ContourKind.STEPS)
+    check_vehicle_shapes(vehicle)
+    enforce(barrier_checks, vehicle, speed, dt, initial_gap)
+    if concrete(vehicle.nodes) and not is_simple_polygon(np.asarray(vehicle.nodes)):
         raise ContourError(
-            f"the vehicle overlaps the wall at t = 0 (initial_gap = {float(initial_gap)!r} m < 0)"
+            "the contour is not a simple polygon (its edges intersect or a node repeats)", ContourKind.POLYGON
         )
-    if concrete(vehicle):
-        validate(vehicle)
-    if concrete(dt) and not float(dt) > 0.0:
-        raise ContourError(f"time step must be positive, got {float(dt)!r} s")
-    if concrete(vehicle, dt):
-        bound = float(stable_time_step(vehicle, xp=np))
-        if float(dt) > bound:
-            raise ContourError(
-                f"time step {float(dt):.3g} s exceeds the explicit stability bound 2/ω_max = {bound:.3g} s "
-                "(ω_max² = Σ k_i/u_i·(1/m + r_i²/I) over the node springs)"
-            )
 
 
 def simulate_barrier(
@@ -271,9 +329,26 @@ def simulate_barrier(
     partner; see the module docstring for the node law, the integrator and the bound on ``dt``.
 
     Jit-compiled with ``steps`` static; differentiable in the vehicle's arrays, ``speed``,
-    ``heading``, ``wall_x`` and ``initial_gap``; vmap-able. Concrete inputs are checked
-    (``ContourError``): positive speed and dt, dt below :func:`stable_time_step`, no overlap at
-    t = 0, a valid vehicle; traced inputs skip the checks that need their values.
+    ``heading``, ``wall_x`` and ``initial_gap``; vmap-able. Checked (``ContourError``): steps and
+    shapes eagerly, then :func:`barrier_checks` (positive speed and dt, dt below
+    :func:`stable_time_step`, no overlap at t = 0, a valid vehicle), enforced at once for concrete
+    inputs and left in the trace otherwise (``jaxcrash.contour.checks.checked_vmap`` enforces
+    them for every member of a batch).
+
+    Args:
+        vehicle: the contour vehicle.
+        speed: impact speed (m/s), along +x.
+        dt: the time step (s).
+        steps: the number of steps (static).
+        heading: the heading (rad).
+        wall_x: the wall's x (m).
+        initial_gap: the foremost node's distance before the wall at t = 0 (m).
+
+    Returns:
+        The :class:`BarrierRun`.
+
+    Raises:
+        ContourError: the first check that fails.
     """
     _check(vehicle, speed=speed, dt=dt, steps=steps, initial_gap=initial_gap)
     return _simulate(
@@ -283,6 +358,7 @@ def simulate_barrier(
 
 __all__ = [
     "BarrierRun",
+    "barrier_checks",
     "bilinear_force",
     "energy_error",
     "normal_stiffness",

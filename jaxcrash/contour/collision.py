@@ -43,9 +43,10 @@ means something) and independent of node numbering:
     angular momentum are exchanged exactly), plus the tyre forces of ``jaxcrash.contour.tyres``;
     the kick–drift–kick leapfrog of ``jaxcrash.contour.leapfrog`` over Δt. The run lasts its
     fixed number of steps, so a second contact (a side slap after the rotation) belongs to the
-    impact, which ends at the sample after the last contact: ΔV and Δω are taken there. At rest (both vehicles, out of contact)
-    the bodies are frozen (masked). Both vehicles are one stacked (A, B) state throughout (bodies,
-    node histories, vehicles and tyres), so they need the same number of nodes.
+    impact, which ends at the sample after the last contact: ΔV and Δω are taken there. At rest
+    (both vehicles, out of contact) the bodies are frozen (masked). Both vehicles are one stacked
+    (A, B) state throughout (bodies, node histories, vehicles and tyres), so they need the same
+    number of nodes.
 
 Energy bookkeeping (J): the power R·v_rel(C) leaving the bodies is split into deformation
 (R_n·v_n; its positive part is absorbed, its negative part recovered) and inter-vehicle friction
@@ -61,6 +62,7 @@ relative, 10⁻⁷ for headings).
 
 from __future__ import annotations
 
+import functools
 from functools import partial
 from typing import NamedTuple
 
@@ -70,10 +72,12 @@ import numpy as np
 from jax import lax
 from jax.typing import ArrayLike
 
+from .checks import ContourError, ContourKind, checked_vmap, concrete, enforce, require
 from .geometry import (
     cross,
     explicit_time_step,
     in_or_on,
+    is_simple_polygon,
     outward_normals,
     perp,
     point_in_polygon,
@@ -84,8 +88,8 @@ from .geometry import (
     unit,
 )
 from .leapfrog import Body, Motion, body, energy_error, kinetic_energy, leapfrog
-from .tyres import Tyres, no_tyres, tyre_forces
-from .vehicle import ContourError, Vehicle, concrete, validate
+from .tyres import Tyres, check_tyre_shapes, no_tyres, tyre_forces, tyre_pair_checks
+from .vehicle import Vehicle, check_vehicle_shapes, vehicle_pair_checks
 
 #: Default rod tolerance ε as a fraction of each rod's length (3.157).
 ROD_TOLERANCE = 0.1
@@ -103,9 +107,10 @@ PLANE_RELAXATION_S = 1e-3
 REST_SPEED = 0.05
 #: The most contour nodes per vehicle: every step tests each node of either vehicle against
 #: every edge of the other (point in polygon, then the intrusion ray's exit), (n, n) arrays, so
-#: a step's time and memory grow as n² — ~12 ms a step on one CPU core at 1000 nodes, 4 times
-#: that at 2000 (0.2 ms at 50).
+#: a step's time and memory grow as n² (benchmarks/contour.py measures it).
 MAX_NODES = 1000
+#: The members :func:`check_sweep` checks at once (vmapped).
+SWEEP_CHECK_BLOCK = 32
 #: The most a vehicle may move relative to the other in one step, as a fraction of the smallest
 #: node spacing: contact is found at the nodes once a step, so a longer step could carry a node
 #: past the other's edge, or the vehicles through each other, unseen.
@@ -128,9 +133,29 @@ class Scenario(NamedTuple):
 
 
 def scenario(
-    vehicle_a, vehicle_b, initial_a, initial_b, *, tyres_a=None, tyres_b=None, contact_friction=0.0
+    vehicle_a: Vehicle,
+    vehicle_b: Vehicle,
+    initial_a: Body,
+    initial_b: Body,
+    *,
+    tyres_a: Tyres | None = None,
+    tyres_b: Tyres | None = None,
+    contact_friction: ArrayLike = 0.0,
 ) -> Scenario:
-    """A :class:`Scenario`; tyres default to none (``no_tyres``: zero friction)."""
+    """A :class:`Scenario` (checked when run, :func:`check_scenario`).
+
+    Args:
+        vehicle_a: vehicle A.
+        vehicle_b: vehicle B (as many nodes as A).
+        initial_a: A's state at t = 0.
+        initial_b: B's state at t = 0.
+        tyres_a: A's tyres (default none: ``no_tyres``, zero friction).
+        tyres_b: B's tyres (default none).
+        contact_friction: μ between the vehicles.
+
+    Returns:
+        The scenario.
+    """
     dtype = vehicle_a.nodes.dtype
     return Scenario(
         vehicle_a,
@@ -152,8 +177,12 @@ class CollisionRun(NamedTuple):
     contact_force (T, 2) N, the force of A on B (−that on A); impact_centre (T, 2) m; pdof (T,)
     rad, the direction of the force on B (NaN out of contact); in_contact (T,) bool, done (T,)
     bool: at rest (frozen);
-    kinetic_energy (T, 2), tyre_energy (T, 2) cumulative tyre dissipation, absorbed_energy,
-    recovered_energy, friction_energy (T,) cumulative J, stored_energy (T,) J elastic in the springs.
+    kinetic_energy (T, 2), tyre_energy (T, 2) cumulative tyre dissipation; cumulative J (T,):
+    absorbed_energy, the work the contact's normal force did on the structures while they were
+    compressed (the positive part of R_n·v_n: McHenry's absorbed energy Ea, §3.1.2),
+    recovered_energy the work they gave back (its negative part, Er), friction_energy; stored_energy
+    (T,) J elastic in the springs. absorbed − recovered is what the crush dissipated plus what is
+    still stored (the barrier run books the dissipated part alone, ``BarrierRun.dissipated_energy``).
     deflection (T, 2, n, 2) the node displacements in each vehicle's frame (m), only when run with
     ``record_nodes=True`` (else None). Per node at the end (2, n): max_deflection X and
     residual_crush (1 − u)X (m); residual_direction (2, n, 2) the unit direction of that crush in the
@@ -204,13 +233,38 @@ class CollisionRun(NamedTuple):
 # --------------------------------------------------------------------------- one node
 
 
-def pair_pressure(h, *, c_node, set_node, u_node, c_partner, set_partner, u_partner):
+def pair_pressure(
+    h: ArrayLike,
+    *,
+    c_node: ArrayLike,
+    set_node: ArrayLike,
+    u_node: ArrayLike,
+    c_partner: ArrayLike,
+    set_partner: ArrayLike,
+    u_partner: ArrayLike,
+) -> tuple[jax.Array, jax.Array, jax.Array]:
     """Contact pressure p ≥ 0 (N/m of width) that shares the intrusion h between a node's spring
     and its partner's, δ_node(p) + δ_partner(p) = h (congruence, 3.159), and the two deflections.
 
     Each spring deflects δ(p) = max(p·c, S + u·p·c) (loading line, or the stiffer unloading line
     down to the permanent set S), so the sum is the largest of four lines in p and the root is the
-    least of their four roots; no force while h is within the permanent sets."""
+    least of their four roots; no force while h is within the permanent sets.
+
+    Args:
+        h: the intrusion (m).
+        c_node: the node's compliance per unit width c = w/k (m²/N).
+        set_node: its permanent set S (m).
+        u_node: its unloading ratio u.
+        c_partner: the partner point's compliance.
+        set_partner: its permanent set.
+        u_partner: its unloading ratio.
+
+    Returns:
+        (p, the node's deflection, the partner's deflection).
+    """
+    h, c_node, set_node, u_node, c_partner, set_partner, u_partner = (
+        jnp.asarray(value) for value in (h, c_node, set_node, u_node, c_partner, set_partner, u_partner)
+    )
     slopes = jnp.stack(
         [
             c_node + c_partner,
@@ -690,88 +744,204 @@ def _simulate(sc: Scenario, dt, tolerance, *, steps: int, record_nodes: bool) ->
 # --------------------------------------------------------------------------- checks and entry
 
 
+def _time_step_bound(vehicles: Vehicle) -> jax.Array:
+    """:func:`collision_time_step_bound` of the stacked (A, B) vehicles, traced."""
+    radius2 = jnp.max(jnp.sum(vehicles.nodes**2, axis=-1), axis=-1)
+    mobility = jnp.sum(1.0 / vehicles.mass + radius2 / vehicles.yaw_inertia)
+    return explicit_time_step(stiffest_branch(vehicles, jnp), mobility, jnp)
+
+
 def collision_time_step_bound(sc: Scenario) -> float:
-    """The explicit stability bound 2/ω_max of :func:`simulate` (3.161), s, from concrete values
+    """The explicit stability bound 2/ω_max of :func:`simulate` (3.161), s
     (:func:`~jaxcrash.contour.geometry.explicit_time_step`).
 
     Every node spring of either vehicle, on its stiffest branch, can act between the two bodies,
     so ω_max² ≤ Σ over both vehicles' nodes of (k_i/u_i)·Σ_bodies (1/m + R²/I), R each body's
-    largest node radius: the barrier bound of each vehicle with the partner's mobility added."""
-    vehicles = [jax.tree_util.tree_map(np.asarray, v) for v in (sc.vehicle_a, sc.vehicle_b)]
-    mobility = sum(1.0 / v.mass + np.max(np.sum(v.nodes**2, axis=-1)) / v.yaw_inertia for v in vehicles)
-    stiffness = np.concatenate([stiffest_branch(v, np) for v in vehicles])
-    return float(explicit_time_step(stiffness, mobility, np))
+    largest node radius: the barrier bound of each vehicle with the partner's mobility added.
+
+    Args:
+        sc: the scenario (concrete values).
+
+    Returns:
+        The bound (s).
+    """
+    return float(_time_step_bound(_stack(sc.vehicle_a, sc.vehicle_b)))
 
 
 def check_node_count(n_nodes: int) -> None:
-    """``ContourError`` if a vehicle of ``n_nodes`` contour nodes is more than a collision run
-    takes (:data:`MAX_NODES`, with the reason)."""
+    """Refuse a vehicle of more contour nodes than a collision run takes (:data:`MAX_NODES`).
+
+    Args:
+        n_nodes: the number of contour nodes of one vehicle.
+
+    Raises:
+        ContourError: kind ``NODE_COUNT``, with the reason.
+    """
     if n_nodes > MAX_NODES:
         raise ContourError(
-            f"{n_nodes} contour nodes: at most {MAX_NODES} per vehicle, as every step tests each node against every "
-            f"edge of the other vehicle, so its time and memory grow as n² ({n_nodes**2:.3g} node–edge pairs per "
-            f"step, {MAX_NODES**2:.3g} at {MAX_NODES})"
+            f"{n_nodes} contour nodes: at most {MAX_NODES} per vehicle, as every step tests each node "
+            f"against every edge of the other vehicle, so its time and memory grow as n² "
+            f"({n_nodes**2:.3g} node–edge pairs per step, {MAX_NODES**2:.3g} at {MAX_NODES})",
+            ContourKind.NODE_COUNT,
         )
 
 
-def step_travel(sc: Scenario, dt) -> tuple[float, float, float]:
-    """From concrete values: (the most a node of either vehicle moves relative to the other in
-    the first step, m; the relative speed bounding it, m/s; the smallest node spacing, m). The
-    speed is |v_A − v_B| + Σ |ω|·R over both bodies, R a body's largest node radius."""
-    nodes = [np.asarray(v.nodes, dtype=float) for v in (sc.vehicle_a, sc.vehicle_b)]
-    speed = float(np.linalg.norm(np.asarray(sc.initial_a.velocity) - np.asarray(sc.initial_b.velocity)))
-    for state, points in zip((sc.initial_a, sc.initial_b), nodes):
-        speed += abs(float(state.yaw_rate)) * float(np.max(np.linalg.norm(points, axis=-1)))
-    spacing = min(float(np.min(np.linalg.norm(np.roll(p, -1, axis=0) - p, axis=-1))) for p in nodes)
-    return speed * float(dt), speed, spacing
+def _step_travel(vehicles: Vehicle, bodies: Body, dt) -> tuple[jax.Array, jax.Array, jax.Array]:
+    """:func:`step_travel` of the stacked (A, B) vehicles and bodies, traced."""
+    radius = jnp.max(jnp.sqrt(jnp.sum(vehicles.nodes**2, axis=-1)), axis=-1)
+    relative = bodies.velocity[0] - bodies.velocity[1]
+    speed = jnp.sqrt(jnp.sum(relative**2)) + jnp.sum(jnp.abs(bodies.yaw_rate) * radius)
+    edges = jnp.roll(vehicles.nodes, -1, axis=-2) - vehicles.nodes
+    spacing = jnp.min(jnp.sqrt(jnp.sum(edges**2, axis=-1)))
+    return speed * dt, speed, spacing
 
 
-def check_scenario(sc: Scenario, dt, steps) -> None:
-    """The checks of concrete inputs (``ContourError``, one line): at most :data:`MAX_NODES`
-    nodes and valid vehicles, a positive dt below the stability bound and short enough for
-    contact to be seen (:data:`MAX_STEP_TRAVEL`), at least one step, friction ≥ 0, no overlap at t = 0."""
+def step_travel(sc: Scenario, dt: ArrayLike) -> tuple[float, float, float]:
+    """How far one step may carry a node relative to the other vehicle (concrete values).
+
+    Args:
+        sc: the scenario.
+        dt: the time step (s).
+
+    Returns:
+        (the most a node of either vehicle moves relative to the other in the first step, m;
+        the relative speed bounding it, m/s: |v_A − v_B| + Σ |ω|·R over both bodies, R a body's
+        largest node radius; the smallest node spacing, m).
+    """
+    vehicles, bodies = _stack(sc.vehicle_a, sc.vehicle_b), _stack(sc.initial_a, sc.initial_b)
+    travel, speed, spacing = _step_travel(vehicles, bodies, jnp.asarray(dt))
+    return float(travel), float(speed), float(spacing)
+
+
+def scenario_checks(sc: Scenario, dt: ArrayLike) -> None:
+    """The value checks of a collision run, traced (``checks.require``), on the stacked (A, B)
+    state: valid vehicles and tyres (vmapped over the vehicle axis), a positive dt below the
+    stability bound and short enough for contact to be seen (:data:`MAX_STEP_TRAVEL`), contact
+    friction ≥ 0, no overlap at t = 0.
+
+    Args:
+        sc: the scenario (concrete or traced).
+        dt: the time step (s).
+    """
+    vehicles, bodies = _stack(sc.vehicle_a, sc.vehicle_b), _stack(sc.initial_a, sc.initial_b)
+    dt = jnp.asarray(dt)
+    vehicle_pair_checks(vehicles)
+    require(dt > 0.0, ContourKind.TIME_STEP, "time step must be positive, got {!r} s", dt)
+    friction = sc.contact_friction
+    require(friction >= 0.0, ContourKind.FRICTION, "contact friction must be ≥ 0, got {!r}", friction)
+    tyre_pair_checks(_stack(sc.tyres_a, sc.tyres_b))
+    bound = _time_step_bound(vehicles)
+    require(
+        ~(dt > bound),
+        ContourKind.TIME_STEP,
+        "time step {:.3g} s exceeds the explicit stability bound 2/ω_max = {:.3g} s "
+        "(ω_max² = Σ k_i/u_i over both vehicles' nodes × Σ (1/m + R²/I) over both bodies)",
+        dt,
+        bound,
+    )
+    travel, speed, spacing = _step_travel(vehicles, bodies, dt)
+    require(
+        ~(travel > MAX_STEP_TRAVEL * spacing),
+        ContourKind.STEP_TRAVEL,
+        "time step {:.3g} s lets a node move {:.3g} m relative to the other vehicle in one step "
+        "(relative speed {:.3g} m/s, with yaw rate × node radius), more than {:g} of the smallest "
+        "node spacing {:.3g} m, so contact could be missed; use a time step <= {:.3g} s",
+        dt,
+        travel,
+        speed,
+        MAX_STEP_TRAVEL,
+        spacing,
+        MAX_STEP_TRAVEL * spacing / speed,
+    )
+    points = jax.vmap(lambda v, b: b.position + rotate(b.heading, v.nodes))(vehicles, bodies)
+    overlap = jnp.sum(jax.vmap(point_in_polygon)(points, _other(points)))
+    require(
+        overlap == 0,
+        ContourKind.OVERLAP,
+        "the vehicles overlap at t = 0 ({} contour nodes lie inside the other vehicle)",
+        overlap,
+    )
+
+
+def _check_structure(sc: Scenario, steps: int, *, lead: int = 0) -> None:
+    """The structural checks (shapes, counts, steps): eager, also under jit and vmap."""
     if int(steps) < 1:
-        raise ContourError(f"steps must be at least 1, got {steps}")
-    for vehicle in (sc.vehicle_a, sc.vehicle_b):
-        check_node_count(vehicle.n_nodes)
-    if sc.vehicle_a.n_nodes != sc.vehicle_b.n_nodes:
+        raise ContourError(f"steps must be at least 1, got {steps}", ContourKind.STEPS)
+    counts = [
+        jnp.shape(v.nodes)[lead] if jnp.ndim(v.nodes) > lead else 0 for v in (sc.vehicle_a, sc.vehicle_b)
+    ]
+    for count in counts:
+        check_node_count(int(count))
+    for name, vehicle, tyres in (
+        ("vehicle A", sc.vehicle_a, sc.tyres_a),
+        ("vehicle B", sc.vehicle_b, sc.tyres_b),
+    ):
+        try:
+            check_vehicle_shapes(vehicle, lead=lead)
+            check_tyre_shapes(tyres, lead=lead)
+        except ContourError as error:
+            raise ContourError(f"{name}: {error}", error.kind) from None
+    if counts[0] != counts[1]:
         raise ContourError(
-            f"both vehicles need the same number of contour nodes, got {sc.vehicle_a.n_nodes} and {sc.vehicle_b.n_nodes}"
+            f"both vehicles need the same number of contour nodes, got {counts[0]} and {counts[1]}",
+            ContourKind.NODE_COUNT,
         )
+
+
+def check_scenario(sc: Scenario, dt: ArrayLike, steps: int) -> None:
+    """Check a collision run's inputs: the structure eagerly (at least one step, at most
+    :data:`MAX_NODES` nodes, the same count for A and B, shapes), then :func:`scenario_checks`
+    (``checks.enforce``: at once for concrete values, left in the trace for traced ones) and,
+    with concrete nodes, simple polygons.
+
+    Args:
+        sc: the scenario.
+        dt: the time step (s).
+        steps: the number of steps.
+
+    Raises:
+        ContourError: one line, the first check that fails (its ``kind`` says which).
+    """
+    _check_structure(sc, steps)
+    enforce(scenario_checks, sc, dt)
     for name, vehicle in (("vehicle A", sc.vehicle_a), ("vehicle B", sc.vehicle_b)):
-        if concrete(vehicle):
-            try:
-                validate(vehicle)
-            except ContourError as error:
-                raise ContourError(f"{name}: {error}") from None
-    if concrete(dt) and not float(dt) > 0.0:
-        raise ContourError(f"time step must be positive, got {float(dt)!r} s")
-    if concrete(sc.contact_friction) and not float(sc.contact_friction) >= 0.0:
-        raise ContourError(f"contact friction must be ≥ 0, got {float(sc.contact_friction)!r}")
-    if concrete(sc.vehicle_a, sc.vehicle_b, dt):
-        bound = collision_time_step_bound(sc)
-        if float(dt) > bound:
+        if concrete(vehicle.nodes) and not is_simple_polygon(np.asarray(vehicle.nodes)):
             raise ContourError(
-                f"time step {float(dt):.3g} s exceeds the explicit stability bound 2/ω_max = {bound:.3g} s "
-                "(ω_max² = Σ k_i/u_i over both vehicles' nodes × Σ (1/m + R²/I) over both bodies)"
+                f"{name}: the contour is not a simple polygon (its edges intersect or a node repeats)",
+                ContourKind.POLYGON,
             )
-    if concrete(sc, dt):
-        travel, speed, spacing = step_travel(sc, dt)
-        if travel > MAX_STEP_TRAVEL * spacing:
-            raise ContourError(
-                f"time step {float(dt):.3g} s lets a node move {travel:.3g} m relative to the other vehicle in one step "
-                f"(relative speed {speed:.3g} m/s, with yaw rate × node radius), more than {MAX_STEP_TRAVEL:g} of the "
-                f"smallest node spacing {spacing:.3g} m, so contact could be missed; use a time step <= "
-                f"{MAX_STEP_TRAVEL * spacing / speed:.3g} s"
-            )
-    if concrete(sc):
-        a = sc.initial_a.position + rotate(sc.initial_a.heading, sc.vehicle_a.nodes)
-        b = sc.initial_b.position + rotate(sc.initial_b.heading, sc.vehicle_b.nodes)
-        overlap = int(jnp.sum(point_in_polygon(a, b)) + jnp.sum(point_in_polygon(b, a)))
-        if overlap:
-            raise ContourError(
-                f"the vehicles overlap at t = 0 ({overlap} contour nodes lie inside the other vehicle)"
-            )
+
+
+@functools.cache
+def _sweep_checks():
+    return checked_vmap(scenario_checks, (0, None), quick_compile=True)
+
+
+def check_sweep(scenarios: Scenario, dt: ArrayLike, steps: int, *, first_member: int = 0) -> None:
+    """:func:`check_scenario` for every member of a batch (every leaf with a leading axis), the
+    value checks vmapped (``checks.checked_vmap``); a failure reads as the member's own
+    :func:`check_scenario` error behind ``"sweep member i: "``.
+
+    Args:
+        scenarios: the stacked scenarios.
+        dt: the time step (s), shared.
+        steps: the number of steps.
+        first_member: the index of the batch's first member (a chunk's start in a longer sweep).
+
+    Raises:
+        ContourError: the first failing member's first failure (``member`` set).
+    """
+    try:
+        _check_structure(scenarios, steps, lead=1)
+    except ContourError as error:
+        raise ContourError(str(error), error.kind, member=first_member) from None
+    # In blocks of SWEEP_CHECK_BLOCK members (the last padded with its last member): one compiled
+    # shape for every sweep of these vehicles, however many members.
+    count = int(jnp.shape(scenarios.contact_friction)[0])
+    for begin in range(0, count, SWEEP_CHECK_BLOCK):
+        index = np.minimum(np.arange(begin, begin + SWEEP_CHECK_BLOCK), count - 1)
+        block = jax.tree_util.tree_map(lambda leaf, index=index: leaf[index], scenarios)
+        _sweep_checks()(block, jnp.asarray(dt), first_member=first_member + begin)
 
 
 def simulate(
@@ -783,13 +953,28 @@ def simulate(
     record_nodes: bool = False,
 ) -> CollisionRun:
     """Run ``steps`` leapfrog steps of the two-vehicle impact ``sc``, MODELS.md §3.4 (3.155–3.161);
-    the module docstring gives each stage. ``rod_tolerance``: the rods' allowed stretch ε as a
-    fraction of their length (3.157). ``record_nodes`` keeps every node's displacement at every
-    step (memory T·n·2 per vehicle) for deformed contours; without it only the final crush is kept.
+    the module docstring gives each stage.
 
     Jit-compiled with ``steps`` and ``record_nodes`` static; differentiable in the scenario's
-    arrays (stiffnesses, masses, initial conditions, friction); vmap-able over scenarios. Concrete
-    inputs are checked (:func:`check_scenario`)."""
+    arrays (stiffnesses, masses, initial conditions, friction); vmap-able over scenarios. The
+    inputs are checked (:func:`check_scenario`): at once for concrete values; traced (inside a
+    caller's jit or vmap) the value checks stay in the trace, for
+    ``jaxcrash.contour.checks.checked`` / ``checked_vmap`` to enforce.
+
+    Args:
+        sc: the scenario.
+        dt: the time step (s).
+        steps: the number of steps (static).
+        rod_tolerance: the rods' allowed stretch ε as a fraction of their length (3.157).
+        record_nodes: keep every node's displacement at every step (memory T·n·2 per vehicle)
+            for deformed contours; without it only the final crush is kept.
+
+    Returns:
+        The :class:`CollisionRun`.
+
+    Raises:
+        ContourError: the first check that fails.
+    """
     check_scenario(sc, dt, steps)
     return _simulate(sc, dt, rod_tolerance, steps=int(steps), record_nodes=bool(record_nodes))
 
@@ -797,7 +982,16 @@ def simulate(
 def history_bytes(sc: Scenario, steps: int, *, record_nodes: bool = False) -> int:
     """The bytes of the :class:`CollisionRun` that ``simulate(sc, steps=steps, record_nodes=...)``
     returns (its histories: ``steps + 1`` samples, and T·n·2 node displacements per vehicle with
-    ``record_nodes``), from the shapes alone (``jax.eval_shape``: nothing is computed)."""
+    ``record_nodes``), from the shapes alone (``jax.eval_shape``: nothing is computed).
+
+    Args:
+        sc: the scenario.
+        steps: the number of steps.
+        record_nodes: as :func:`simulate`'s.
+
+    Returns:
+        Bytes.
+    """
     # dt and ε as the Python floats simulate gets: the trace is then the one its run reuses.
     shapes = jax.eval_shape(
         partial(_simulate, steps=int(steps), record_nodes=bool(record_nodes)), sc, 1.0, ROD_TOLERANCE
@@ -807,7 +1001,16 @@ def history_bytes(sc: Scenario, steps: int, *, record_nodes: bool = False) -> in
 
 def point_acceleration(run: CollisionRun, vehicle: int, point: ArrayLike) -> jax.Array:
     """Acceleration (T, 2) in the vehicle's own frame (x forward, y left, m/s²) of the body point
-    ``point`` (vehicle frame, m from the CG; e.g. a crossmember accelerometer): a_CG + α × r − ω² r."""
+    ``point`` (e.g. a crossmember accelerometer): a_CG + α × r − ω² r.
+
+    Args:
+        run: the run.
+        vehicle: 0 = A, 1 = B.
+        point: (2,) in the vehicle frame, m from the CG.
+
+    Returns:
+        (T, 2) m/s², vehicle frame (x forward, y left).
+    """
     point = jnp.asarray(point)
     heading = run.heading[:, vehicle]
     arm = rotate(heading, point)
@@ -818,14 +1021,30 @@ def point_acceleration(run: CollisionRun, vehicle: int, point: ArrayLike) -> jax
 
 
 def deformed_contour(vehicle: Vehicle, run: CollisionRun, index: int, step: int | None = None) -> jax.Array:
-    """Global node positions (n, 2) of vehicle ``index`` (0 = A, 1 = B) at ``step`` (needs a run
-    with ``record_nodes=True``), or its residual (permanent) contour at the end when step is None."""
+    """Global node positions of vehicle ``index`` at ``step`` (needs a run with
+    ``record_nodes=True``), or its residual (permanent) contour at the end when step is None.
+
+    Args:
+        vehicle: the vehicle.
+        run: its run.
+        index: 0 = A, 1 = B.
+        step: the sample, or None for the residual contour.
+
+    Returns:
+        (n, 2) m, global frame.
+
+    Raises:
+        ContourError: a step asked of a run without node histories (``RECORDING``).
+    """
     if step is None:
         displacement = run.residual_crush[index][:, None] * run.residual_direction[index]
         step = -1
     else:
         if run.deflection is None:
-            raise ContourError("deformed contours at chosen steps need simulate(..., record_nodes=True)")
+            raise ContourError(
+                "deformed contours at chosen steps need simulate(..., record_nodes=True)",
+                ContourKind.RECORDING,
+            )
         displacement = run.deflection[step, index]
     local = vehicle.nodes + displacement
     return run.position[step, index] + rotate(run.heading[step, index], local)
@@ -840,6 +1059,7 @@ __all__ = [
     "body",
     "check_node_count",
     "check_scenario",
+    "check_sweep",
     "collision_time_step_bound",
     "deformed_contour",
     "energy_error",
@@ -848,6 +1068,7 @@ __all__ = [
     "pair_pressure",
     "point_acceleration",
     "scenario",
+    "scenario_checks",
     "simulate",
     "step_travel",
 ]

@@ -41,7 +41,8 @@ from os import PathLike
 from pathlib import Path
 
 from ..io.trace import Test
-from .vehicle import ContourError, Vehicle, vehicle_from_dimensions
+from .checks import ContourError, ContourKind
+from .vehicle import Vehicle, vehicle_from_dimensions
 
 __all__ = ["OVERRIDE_KEYS", "vehicle_from_test"]
 
@@ -71,6 +72,7 @@ _HEADER = {
 }
 _REQUIRED = ("length_m", "width_m", "mass_kg")
 _DEFAULT_CORNER_RADIUS = inspect.signature(vehicle_from_dimensions).parameters["corner_radius"].default
+_DEFAULT_WHEEL_RADIUS = inspect.signature(vehicle_from_dimensions).parameters["wheel_radius"].default
 _NAMES = {"length_m": "length", "width_m": "width", "mass_kg": "test mass"}
 
 
@@ -84,9 +86,9 @@ def _number(where: str, key: str, value) -> float:
     try:
         x = float(value)
     except (TypeError, ValueError):
-        raise ContourError(f"{where}: {key} must be a number, got {value!r}") from None
+        raise ContourError(f"{where}: {key} must be a number, got {value!r}", ContourKind.HEADER) from None
     if not math.isfinite(x):
-        raise ContourError(f"{where}: {key} must be finite, got {value!r}")
+        raise ContourError(f"{where}: {key} must be finite, got {value!r}", ContourKind.HEADER)
     return x
 
 
@@ -99,7 +101,7 @@ def vehicle_from_test(
     stiffness: Mapping[str, tuple[float, float]] | None = None,
     front_stiffness: float | None = None,
     unloading: float | Mapping[str, float] = 1.0,
-    **overrides,
+    **overrides: float | None,
 ) -> tuple[Vehicle, dict]:
     """The contour vehicle of VEHICLE record ``vehicle`` of ``test``, and what it was built from.
 
@@ -118,9 +120,24 @@ def vehicle_from_test(
     value came from (``"header VEHLEN"``, ``"override"``, ``"assumed: …"``, ``"derived: …"``,
     ``"not given"``).
 
-    Raises :class:`ContourError` (one line, naming the header file and the field) when the
-    length, width or test mass is missing, the vehicle number is not in the header, or the
-    dimensions are inconsistent; ``TypeError`` for an unknown override.
+    Args:
+        test: the test, or a path to read.
+        vehicle: the VEHICLE record's number.
+        n_nodes: the number of contour nodes.
+        corner_radius: m (None: a sharp rectangle).
+        stiffness: (k_long, k_trans) N/m per node, by class name.
+        front_stiffness: the front class's total longitudinal stiffness, N/m.
+        unloading: γ² for every node, or by class name.
+        overrides: header values replaced (keys in :data:`OVERRIDE_KEYS`; None removes one).
+
+    Returns:
+        (vehicle, info), as above.
+
+    Raises:
+        ContourError: one line naming the header file and the field (kind ``HEADER``, or the
+            vehicle construction's kind) when the length, width or test mass is missing, the
+            vehicle number is not in the header, or the dimensions are inconsistent.
+        TypeError: an unknown override.
     """
     unknown = sorted(set(overrides) - set(OVERRIDE_KEYS))
     if unknown:
@@ -131,12 +148,14 @@ def vehicle_from_test(
     if not isinstance(test, Test):
         from ..io import read_test
 
-        test = read_test(test)
+        test = read_test(test if isinstance(test, str) else Path(test))
     fname = _file_name(test)
     record = test.vehicle(vehicle)
     if record is None:
         numbers = ", ".join(str(v.number) for v in test.vehicles) or "none"
-        raise ContourError(f"{fname}: no vehicle {vehicle} in the header (vehicles: {numbers})")
+        raise ContourError(
+            f"{fname}: no vehicle {vehicle} in the header (vehicles: {numbers})", ContourKind.HEADER
+        )
     where = f"{fname}: vehicle {vehicle}"
 
     values: dict[str, float | None] = {}
@@ -164,17 +183,23 @@ def vehicle_from_test(
                 if key in overrides
                 else f"is missing from the header ({code}, Vehicle.{attr})"
             )
-            raise ContourError(f"{where}: the {_NAMES[key]} {how}; pass {key}= to give it")
-    length, width, mass = values["length_m"], values["width_m"], values["mass_kg"]
-    for key in _REQUIRED:
-        if values[key] <= 0:
-            raise ContourError(f"{where}: {key} must be positive, got {values[key]:g} ({source[key]})")
+            raise ContourError(
+                f"{where}: the {_NAMES[key]} {how}; pass {key}= to give it", ContourKind.HEADER
+            )
+    required = {key: float(values[key] or 0.0) for key in _REQUIRED}  # each given, checked above
+    for key, value in required.items():
+        if value <= 0:
+            raise ContourError(
+                f"{where}: {key} must be positive, got {value:g} ({source[key]})", ContourKind.HEADER
+            )
+    length, width, mass = required["length_m"], required["width_m"], required["mass_kg"]
 
     wheelbase = values["wheelbase_m"]
     if wheelbase is not None and not 0.0 < wheelbase < length:
         raise ContourError(
             f"{where}: wheelbase_m {wheelbase:g} ({source['wheelbase_m']}) must "
-            f"lie in (0, length_m {length:g})"
+            f"lie in (0, length_m {length:g})",
+            ContourKind.HEADER,
         )
     overhang = values["front_overhang_m"]
     if overhang is None and wheelbase is not None and "front_overhang_m" not in overrides:
@@ -186,17 +211,23 @@ def vehicle_from_test(
         )
     if overhang is not None:
         if overhang < 0.0 or overhang >= length:
-            raise ContourError(f"{where}: front_overhang_m {overhang:g} must lie in [0, length_m {length:g})")
+            raise ContourError(
+                f"{where}: front_overhang_m {overhang:g} must lie in [0, length_m {length:g})",
+                ContourKind.HEADER,
+            )
         if wheelbase is not None and overhang + wheelbase > length:
             raise ContourError(
                 f"{where}: front overhang {overhang:g} m + wheelbase {wheelbase:g} m "
-                f"exceeds the length {length:g} m"
+                f"exceeds the length {length:g} m",
+                ContourKind.HEADER,
             )
 
     cg_axle = values["cg_behind_front_axle_m"]
     if "cg_from_front_m" in overrides and overrides["cg_from_front_m"] is not None:
         if "cg_behind_front_axle_m" in overrides and overrides["cg_behind_front_axle_m"] is not None:
-            raise ContourError(f"{where}: give cg_from_front_m or cg_behind_front_axle_m, not both")
+            raise ContourError(
+                f"{where}: give cg_from_front_m or cg_behind_front_axle_m, not both", ContourKind.HEADER
+            )
         cg_front = _number(where, "cg_from_front_m", overrides["cg_from_front_m"])
         source["cg_from_front_m"] = "override"
         if overhang is not None:
@@ -215,7 +246,8 @@ def vehicle_from_test(
     if not 0.0 < cg_front < length:
         raise ContourError(
             f"{where}: the CG, {cg_front:g} m behind the front "
-            f"({source['cg_from_front_m']}), is outside the length {length:g} m"
+            f"({source['cg_from_front_m']}), is outside the length {length:g} m",
+            ContourKind.HEADER,
         )
 
     if wheelbase is not None and overhang is not None:
@@ -225,7 +257,7 @@ def vehicle_from_test(
         axles = None
         source["axles_m"] = "not given (no wheelbase or front overhang): no wheel nodes"
 
-    options = {}
+    options: dict[str, float] = {}
     if corner_radius is not None:
         options["corner_radius"] = corner_radius
     if overrides.get("yaw_inertia_kgm2") is not None:
@@ -237,7 +269,8 @@ def vehicle_from_test(
         if axles is None:
             raise ContourError(
                 f"{where}: wheel_radius_m sizes the wheels at the axles, and there are none "
-                f"({source['axles_m']})"
+                f"({source['axles_m']})",
+                ContourKind.HEADER,
             )
         options["wheel_radius"] = _number(where, "wheel_radius_m", overrides["wheel_radius_m"])
     try:
@@ -251,10 +284,12 @@ def vehicle_from_test(
             stiffness=stiffness,
             front_stiffness=front_stiffness,
             unloading=unloading,
-            **options,
+            corner_radius=options.get("corner_radius", _DEFAULT_CORNER_RADIUS),
+            yaw_inertia=options.get("yaw_inertia"),
+            wheel_radius=options.get("wheel_radius", _DEFAULT_WHEEL_RADIUS),
         )
     except ContourError as exc:
-        raise ContourError(f"{where}: {exc}") from None
+        raise ContourError(f"{where}: {exc}", exc.kind) from None
 
     info = {
         "test": fname,

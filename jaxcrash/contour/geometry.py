@@ -9,6 +9,8 @@ against.
 
 from __future__ import annotations
 
+from typing import Any
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -17,39 +19,87 @@ from jax.typing import ArrayLike
 # --------------------------------------------------------------------------- vectors (JAX)
 
 
-def rotate(theta, points):
-    """Points (..., 2) turned by θ anticlockwise (θ broadcasts against the leading axes)."""
+def rotate(theta: ArrayLike, points: ArrayLike) -> jax.Array:
+    """Points turned by θ anticlockwise.
+
+    Args:
+        theta: the angle (rad); broadcasts against the points' leading axes.
+        points: (..., 2).
+
+    Returns:
+        The turned points (..., 2).
+    """
+    theta, points = jnp.asarray(theta), jnp.asarray(points)
     c, s = jnp.cos(theta), jnp.sin(theta)
     return jnp.stack(
         [c * points[..., 0] - s * points[..., 1], s * points[..., 0] + c * points[..., 1]], axis=-1
     )
 
 
-def cross(a, b):
-    """The 2D cross product a × b (the z component)."""
+def cross(a: jax.Array, b: jax.Array) -> jax.Array:
+    """The 2D cross product a × b.
+
+    Args:
+        a: (..., 2).
+        b: (..., 2).
+
+    Returns:
+        The z component (...).
+    """
     return a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
 
 
-def perp(v):
-    """v turned +90°."""
+def perp(v: jax.Array) -> jax.Array:
+    """v turned +90°.
+
+    Args:
+        v: (..., 2).
+
+    Returns:
+        (−v_y, v_x), (..., 2).
+    """
     return jnp.stack([-v[..., 1], v[..., 0]], axis=-1)
 
 
-def ratio(numerator, denominator):
-    """numerator/denominator, 0 where the denominator is 0 (a double where: finite gradients)."""
+def ratio(numerator: ArrayLike, denominator: ArrayLike) -> jax.Array:
+    """numerator/denominator, 0 where the denominator is 0 (a double where: finite gradients).
+
+    Args:
+        numerator: an array.
+        denominator: an array broadcasting against it.
+
+    Returns:
+        The safe quotient.
+    """
+    numerator, denominator = jnp.asarray(numerator), jnp.asarray(denominator)
     ok = denominator != 0.0
     return jnp.where(ok, numerator / jnp.where(ok, denominator, 1.0), 0.0)
 
 
-def unit(v, fallback):
-    """v/|v|, or ``fallback`` where |v| = 0 (a double where keeps the gradient finite)."""
+def unit(v: jax.Array, fallback: ArrayLike) -> jax.Array:
+    """v/|v|, or ``fallback`` where |v| = 0 (a double where keeps the gradient finite).
+
+    Args:
+        v: (..., 2).
+        fallback: what a zero vector becomes (broadcasts against ``v``).
+
+    Returns:
+        The unit vectors (..., 2).
+    """
     norm2 = jnp.sum(v**2, axis=-1, keepdims=True)
     ok = norm2 > 0.0
     return jnp.where(ok, v / jnp.sqrt(jnp.where(ok, norm2, 1.0)), fallback)
 
 
-def outward_normals(nodes):
-    """Unit outward normal at each node of a counter-clockwise contour (n, 2), from its neighbours."""
+def outward_normals(nodes: jax.Array) -> jax.Array:
+    """The unit outward normal at each node of a counter-clockwise contour, from its neighbours.
+
+    Args:
+        nodes: (n, 2).
+
+    Returns:
+        (n, 2) unit normals (zero where a node's neighbours coincide).
+    """
     chord = jnp.roll(nodes, -1, axis=0) - jnp.roll(nodes, 1, axis=0)
     return unit(jnp.stack([chord[:, 1], -chord[:, 0]], axis=-1), jnp.zeros_like(nodes))
 
@@ -79,17 +129,32 @@ def _edges_seen(points, polygon):
 
 
 def point_in_polygon(points: ArrayLike, polygon: ArrayLike) -> jax.Array:
-    """Whether each point (..., 2) lies inside the closed polygon (n, 2): an odd crossing number
-    of the +x ray (the half-open vertex rule of :func:`_edges_seen`). Pure JAX, vectorised over
-    points and edges."""
+    """Whether each point lies inside the closed polygon: an odd crossing number of the +x ray
+    (the half-open vertex rule of :func:`_edges_seen`). Pure JAX, vectorised over points and edges.
+
+    Args:
+        points: (..., 2).
+        polygon: (n, 2).
+
+    Returns:
+        (...) bools.
+    """
     crossed, _ = _edges_seen(jnp.asarray(points), jnp.asarray(polygon))
     return jnp.sum(crossed, axis=-1) % 2 == 1
 
 
-def in_or_on(points, polygon):
+def in_or_on(points: jax.Array, polygon: jax.Array) -> jax.Array:
     """Point in polygon (:func:`point_in_polygon`) or on its boundary (within 1e-9 of its size):
     a node exactly on the other contour's edge — the corners of two aligned fronts — counts as
-    touching from either side, which the half-open crossing rule alone would decide by rounding."""
+    touching from either side, which the half-open crossing rule alone would decide by rounding.
+
+    Args:
+        points: (m, 2).
+        polygon: (n, 2).
+
+    Returns:
+        (m,) bools.
+    """
     crossed, (ex, ey, ox, oy, z) = _edges_seen(points, polygon)
     inside = jnp.sum(crossed, axis=-1) % 2 == 1
     length2 = ex**2 + ey**2
@@ -99,9 +164,20 @@ def in_or_on(points, polygon):
     return inside | jnp.any(on_edge, axis=-1)
 
 
-def ray_exits(points, direction, polygon):
-    """For each point (inside): the distance along ``direction`` to the polygon's boundary, the
-    edge crossed there and the position λ ∈ [0, 1] along it (from its first node)."""
+def ray_exits(
+    points: jax.Array, direction: jax.Array, polygon: jax.Array
+) -> tuple[jax.Array, jax.Array, jax.Array]:
+    """Where a ray from each point (inside) along ``direction`` leaves the polygon.
+
+    Args:
+        points: (m, 2).
+        direction: (2,) the ray's direction.
+        polygon: (n, 2).
+
+    Returns:
+        (distance (m,) to the boundary, the edge (m,) crossed there, the position λ ∈ [0, 1]
+        along it from its first node (m,)).
+    """
     ax, ay = polygon[:, 0], polygon[:, 1]
     ex, ey = jnp.roll(ax, -1) - ax, jnp.roll(ay, -1) - ay
     dx, dy = direction[0], direction[1]
@@ -127,17 +203,34 @@ def ray_exits(points, direction, polygon):
 # --------------------------------------------------------------------------- the stability bound
 
 
-def stiffest_branch(vehicle, xp=jnp):
-    """Per node (…, n), N/m: max(k_long, k_trans)/u, at least the node's stiffness along any
-    direction, on its stiffer (unloading) branch."""
+def stiffest_branch(vehicle: Any, xp: Any = jnp) -> Any:
+    """Each node's stiffest branch, max(k_long, k_trans)/u (N/m): at least the node's stiffness
+    along any direction, on its stiffer (unloading) branch.
+
+    Args:
+        vehicle: a contour vehicle (its k_long, k_trans, unloading (…, n)).
+        xp: ``jax.numpy`` or ``numpy``.
+
+    Returns:
+        (…, n) N/m.
+    """
     return xp.maximum(vehicle.k_long, vehicle.k_trans) / vehicle.unloading
 
 
-def explicit_time_step(stiffness, mobility, xp=jnp):
-    """The explicit stability bound 2/ω_max of the leapfrog (3.161), s, with ω_max² = Σ_i k_i·μ_i:
+def explicit_time_step(stiffness: Any, mobility: Any, xp: Any = jnp) -> Any:
+    """The explicit stability bound 2/ω_max of the leapfrog (3.161), with ω_max² = Σ_i k_i·μ_i:
     k_i a node spring's stiffest branch (:func:`stiffest_branch`) and μ_i = Σ (1/m + r²/I) over
     the bodies it acts on, r a lever arm at least the spring's (the trace of M⁻¹K, which bounds
-    its largest eigenvalue). ``xp=numpy`` evaluates it eagerly (the checks of concrete inputs)."""
+    its largest eigenvalue).
+
+    Args:
+        stiffness: the springs' stiffest branches k_i (N/m).
+        mobility: μ_i, broadcasting against them (1/kg).
+        xp: ``jax.numpy`` (traced-safe) or ``numpy``.
+
+    Returns:
+        The bound (s).
+    """
     return 2.0 / xp.sqrt(xp.sum(stiffness * mobility))
 
 
@@ -145,13 +238,27 @@ def explicit_time_step(stiffness, mobility, xp=jnp):
 
 
 def signed_area(points: np.ndarray) -> float:
-    """The signed area of a closed polygon (n, 2): positive when counter-clockwise."""
+    """The signed area of a closed polygon: positive when counter-clockwise.
+
+    Args:
+        points: (n, 2).
+
+    Returns:
+        The area (m² for points in m).
+    """
     x, y = points[:, 0], points[:, 1]
     return 0.5 * float(np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y))
 
 
 def polygon_centroid(points: np.ndarray) -> np.ndarray:
-    """The area centroid (2,) of a closed polygon (n, 2)."""
+    """The area centroid of a closed polygon.
+
+    Args:
+        points: (n, 2).
+
+    Returns:
+        (2,).
+    """
     x, y = points[:, 0], points[:, 1]
     cross = x * np.roll(y, -1) - np.roll(x, -1) * y
     area = 0.5 * np.sum(cross)
@@ -184,9 +291,21 @@ def _touches(p, q, r, scale):
     return (_orientation(p, q, r, scale) == 0) & _on_segment(p, q, r)
 
 
-def segments_intersect(a0, a1, b0, b1, *, scale) -> np.ndarray:
-    """Whether segments a0–a1 and b0–b1 meet (touching and collinear overlap count), vectorised;
-    ``scale`` is the size of the coordinates (the collinearity tolerance is 1e-12·scale²)."""
+def segments_intersect(
+    a0: np.ndarray, a1: np.ndarray, b0: np.ndarray, b1: np.ndarray, *, scale: float
+) -> np.ndarray:
+    """Whether segments a0–a1 and b0–b1 meet (touching and collinear overlap count), vectorised.
+
+    Args:
+        a0: (..., 2) the first segments' starts.
+        a1: (..., 2) their ends.
+        b0: (..., 2) the second segments' starts.
+        b1: (..., 2) their ends.
+        scale: the size of the coordinates (the collinearity tolerance is 1e-12·scale²).
+
+    Returns:
+        (...) bools.
+    """
     o1, o2 = _orientation(a0, a1, b0, scale), _orientation(a0, a1, b1, scale)
     o3, o4 = _orientation(b0, b1, a0, scale), _orientation(b0, b1, a1, scale)
     proper = (o1 * o2 < 0) & (o3 * o4 < 0)
@@ -207,10 +326,16 @@ PAIR_BLOCK = 1 << 16
 _SWEEP_AXIS = np.array([np.cos(0.4), np.sin(0.4)])
 
 
-def polygon_edges(points: ArrayLike):
-    """(start, end, scale) of the closed polygon's edges (n, 2) each, ``scale`` the size of the
-    coordinates (at least 1), or None when it cannot be simple on its face: fewer than 3
-    vertices or an edge of zero length."""
+def polygon_edges(points: ArrayLike) -> tuple[np.ndarray, np.ndarray, float] | None:
+    """The closed polygon's edges, or None when it cannot be simple on its face (fewer than 3
+    vertices or an edge of zero length).
+
+    Args:
+        points: (n, 2).
+
+    Returns:
+        (start (n, 2), end (n, 2), scale: the size of the coordinates, at least 1), or None.
+    """
     pts = np.asarray(points, dtype=float)
     if len(pts) < 3:
         return None
@@ -228,7 +353,15 @@ def is_simple_polygon(points: ArrayLike, *, block: int = PAIR_BLOCK) -> bool:
     Only pairs of edges whose bounding boxes overlap can meet. The edges are sorted by their
     boxes' projections onto a skew axis, and the pairs whose projections overlap (found by
     binary search: O(n log n), plus the pairs themselves, O(n) for a vehicle outline) are tested
-    ``block`` pairs at a time, so the memory stays bounded whatever n."""
+    ``block`` pairs at a time, so the memory stays bounded whatever n.
+
+    Args:
+        points: (n, 2) the vertices.
+        block: the edge pairs tested at once.
+
+    Returns:
+        Whether the polygon is simple.
+    """
     edges = polygon_edges(points)
     if edges is None:
         return False

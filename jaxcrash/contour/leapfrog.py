@@ -9,11 +9,12 @@ stack of them (leading axes, e.g. (2, 2) and (2,) for the two vehicles of a coll
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any, NamedTuple
 
 import jax
 import jax.numpy as jnp
+from jax.typing import ArrayLike
 
 
 class Body(NamedTuple):
@@ -26,8 +27,26 @@ class Body(NamedTuple):
     yaw_rate: jax.Array
 
 
-def body(position=(0.0, 0.0), heading=0.0, velocity=(0.0, 0.0), yaw_rate=0.0, *, dtype=None) -> Body:
-    """A :class:`Body` from plain numbers (dtype: the JAX default float unless given)."""
+def body(
+    position: ArrayLike | Sequence[float] = (0.0, 0.0),
+    heading: ArrayLike = 0.0,
+    velocity: ArrayLike | Sequence[float] = (0.0, 0.0),
+    yaw_rate: ArrayLike = 0.0,
+    *,
+    dtype: Any = None,
+) -> Body:
+    """A :class:`Body` from plain numbers.
+
+    Args:
+        position: the CG (2,), m.
+        heading: rad, anticlockwise from x.
+        velocity: the CG's (2,), m/s.
+        yaw_rate: rad/s.
+        dtype: the arrays' dtype (default: JAX's default float).
+
+    Returns:
+        The body.
+    """
     dtype = dtype or jnp.asarray(0.0).dtype
     return Body(
         jnp.asarray(position, dtype),
@@ -47,12 +66,27 @@ class Motion(NamedTuple):
 
 
 def leapfrog(
-    motion: Motion, loads: Callable[[Body], tuple[jax.Array, jax.Array, Any]], *, dt, mass, yaw_inertia
-):
+    motion: Motion,
+    loads: Callable[[Body], tuple[jax.Array, jax.Array, Any]],
+    *,
+    dt: ArrayLike,
+    mass: ArrayLike,
+    yaw_inertia: ArrayLike,
+) -> tuple[Motion, Any]:
     """One kick–drift–kick step of (3.161): half a kick, a drift over Δt, the loads at the moved
     body (which carries the half-step velocities, for forces that depend on them: friction,
-    tyres), half a kick. ``loads(body)`` returns (force, moment, aux); ``mass`` and
-    ``yaw_inertia`` have the shape of ``body.yaw_rate``. Returns (the new Motion, aux)."""
+    tyres), half a kick.
+
+    Args:
+        motion: the state.
+        loads: ``loads(body)`` returns (force, moment, aux).
+        dt: the step (s).
+        mass: kg, the shape of ``body.yaw_rate``.
+        yaw_inertia: kg·m², the shape of ``body.yaw_rate``.
+
+    Returns:
+        (the new Motion, aux).
+    """
     b = motion.body
     half_v = b.velocity + 0.5 * dt * motion.acceleration
     half_w = b.yaw_rate + 0.5 * dt * motion.yaw_acceleration
@@ -66,15 +100,32 @@ def leapfrog(
     return Motion(new, acceleration, yaw_acceleration), aux
 
 
-def kinetic_energy(b: Body, mass, yaw_inertia) -> jax.Array:
-    """½m|v|² + ½Jω² of each body, J."""
+def kinetic_energy(b: Body, mass: ArrayLike, yaw_inertia: ArrayLike) -> jax.Array:
+    """½m|v|² + ½Jω² of each body.
+
+    Args:
+        b: the body (or a stack).
+        mass: kg.
+        yaw_inertia: kg·m².
+
+    Returns:
+        J, the shape of ``b.yaw_rate``.
+    """
+    mass, yaw_inertia = jnp.asarray(mass), jnp.asarray(yaw_inertia)
     return 0.5 * mass * jnp.sum(b.velocity**2, axis=-1) + 0.5 * yaw_inertia * b.yaw_rate**2
 
 
-def energy_error(run) -> jax.Array:
-    """The energy balance's error at each sample (J) of a barrier or collision run: its
+def energy_error(run: Any) -> jax.Array:
+    """The energy balance's error at each sample of a barrier or collision run: its
     ``energy_total`` (kinetic energy plus all the energy the run books as having left the
-    bodies) minus that at t = 0. Zero to O(Δt²) (tested)."""
+    bodies) minus that at t = 0. Zero to O(Δt²) (tested).
+
+    Args:
+        run: a ``BarrierRun`` or ``CollisionRun``.
+
+    Returns:
+        (T,) J.
+    """
     total = run.energy_total
     return total - total[..., :1]
 

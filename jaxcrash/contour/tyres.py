@@ -46,22 +46,24 @@ global frame, F = R(θ)·Σ F_q; the moment about the CG is Σ r_q × F_q (a 2D 
 same in either frame); the power dissipated is −Σ F_q·u_q ≥ 0 (each wheel's force opposes its
 own slip components), which equals −(F·v + M·ω) by rigid-body kinematics.
 
-Pure JAX (jit, vmap, grad); dtype follows the inputs. Construction checks concrete values and
-raises :class:`ContourError` with a one-line message; traced values skip the checks that need
-them.
+Pure JAX (jit, vmap, grad); dtype follows the inputs. Shapes are checked eagerly (they are
+static); the values (finite wheel positions, loads >= 0, μ >= 0, braking shares in [0, 1], a
+positive mass, track and g, the CG between the axles) are the traced checks of
+``jaxcrash.contour.checks``: enforced at once for concrete inputs (``ContourError``, kind
+``TYRES``, one line), left in the trace for ``checks.checked`` / ``checks.checked_vmap`` otherwise.
 """
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
 
+from .checks import ContourError, ContourKind, concrete, enforce, require, require_each
 from .geometry import rotate
-from .vehicle import ContourError, concrete
 
 #: Standard gravity, m/s² (as ``jaxcrash.units``; repeated so this layer needs no import from above).
 G = 9.80665
@@ -85,52 +87,131 @@ class Tyres(NamedTuple):
 
     @property
     def n_wheels(self) -> int:
-        return self.wheels.shape[-2]
+        """The number of wheels."""
+        return int(self.wheels.shape[-2])
 
 
 # --------------------------------------------------------------------------- validation
 
 
-def _check_shapes(tyres: Tyres) -> None:
-    """Shapes are static, so this runs under jit too."""
-    shape = jnp.shape(tyres.wheels)
+def check_tyre_shapes(tyres: Tyres, *, lead: int = 0) -> None:
+    """The structural checks of tyres: wheels (w, 2), one load, μ and braking share per wheel.
+    Shapes are static, so this runs under jit and vmap too.
+
+    Args:
+        tyres: the tyres; with ``lead`` leading batch axes on every field.
+        lead: the number of leading batch axes (2 for a stacked (A, B) pair).
+
+    Raises:
+        ContourError: kind ``SHAPE``.
+    """
+    shape = tuple(jnp.shape(tyres.wheels))[lead:]
     if len(shape) != 2 or shape[1] != 2:
-        raise ContourError(f"wheels must have shape (w, 2), got {shape}")
+        raise ContourError(f"wheels must have shape (w, 2), got {shape}", ContourKind.SHAPE)
     for name in ("normal_load", "mu", "braking"):
-        got = jnp.shape(getattr(tyres, name))
+        got = tuple(jnp.shape(getattr(tyres, name)))[lead:]
         if got != (shape[0],):
-            raise ContourError(f"{name} needs one value per wheel ({shape[0]}), got shape {got}")
+            raise ContourError(
+                f"{name} needs one value per wheel ({shape[0]}), got shape {got}", ContourKind.SHAPE
+            )
+
+
+#: The value checks of one vehicle's tyres, in order (kind, message); :func:`_tyre_facts` gives
+#: each one's (ok, values).
+_TYRE_RULES = (
+    (ContourKind.TYRES, "wheel positions must be finite"),
+    (ContourKind.TYRES, "normal loads must be finite and >= 0 at every wheel, smallest is {!r} N"),
+    (ContourKind.TYRES, "mu must be finite and >= 0 at every wheel, smallest is {!r}"),
+    (ContourKind.TYRES, "braking shares must lie in [0, 1] at every wheel, got range [{!r}, {!r}]"),
+)
+
+
+def _tyre_facts(t: Tyres) -> list[tuple[jax.Array, tuple[jax.Array, ...]]]:
+    def nonnegative(x):
+        return jnp.all(jnp.isfinite(x) & (x >= 0.0))
+
+    return [
+        (jnp.all(jnp.isfinite(t.wheels)), ()),
+        (nonnegative(t.normal_load), (jnp.min(t.normal_load),)),
+        (nonnegative(t.mu), (jnp.min(t.mu),)),
+        (jnp.all((t.braking >= 0.0) & (t.braking <= 1.0)), (jnp.min(t.braking), jnp.max(t.braking))),
+    ]
+
+
+def tyre_checks(tyres: Tyres) -> None:
+    """The value checks of one vehicle's tyres, traced (``checks.require``).
+
+    Args:
+        tyres: the tyres (concrete or traced).
+    """
+    for (kind, message), (ok, values) in zip(_TYRE_RULES, _tyre_facts(tyres)):
+        require(ok, kind, message, *values)
+
+
+def tyre_pair_checks(tyres: Tyres) -> None:
+    """The value checks of the stacked (A, B) tyres, vmapped over the vehicle axis; a failure
+    names the first vehicle at fault.
+
+    Args:
+        tyres: both vehicles' tyres, every field with a leading axis of 2.
+    """
+    facts = jax.vmap(_tyre_facts)(tyres)
+    for (kind, message), (ok, values) in zip(_TYRE_RULES, facts):
+        require_each(ok, kind, message, *values)
 
 
 def validate_tyres(tyres: Tyres) -> Tyres:
-    """Check tyres made by hand: shapes (w, 2) and (w,); with concrete values also finite
-    positions, normal loads ≥ 0, μ ≥ 0 and braking shares in [0, 1]. Returns them unchanged."""
-    _check_shapes(tyres)
-    if not concrete(tyres):
-        return tyres
-    if not np.all(np.isfinite(np.asarray(tyres.wheels))):
-        raise ContourError("wheel positions must be finite")
-    load = np.asarray(tyres.normal_load, dtype=float)
-    if not np.all(np.isfinite(load) & (load >= 0.0)):
-        raise ContourError(
-            f"normal loads must be finite and >= 0 at every wheel, smallest is {float(load.min())!r} N"
-        )
-    mu = np.asarray(tyres.mu, dtype=float)
-    if not np.all(np.isfinite(mu) & (mu >= 0.0)):
-        raise ContourError(f"mu must be finite and >= 0 at every wheel, smallest is {float(mu.min())!r}")
-    braking = np.asarray(tyres.braking, dtype=float)
-    if not np.all((braking >= 0.0) & (braking <= 1.0)):
-        raise ContourError(
-            f"braking shares must lie in [0, 1] at every wheel, got range [{float(braking.min())!r}, {float(braking.max())!r}]"
-        )
+    """Check tyres made by hand: shapes (w, 2) and (w,), then finite positions, normal loads
+    >= 0, μ >= 0 and braking shares in [0, 1] (traced checks, enforced for concrete values).
+
+    Args:
+        tyres: the tyres.
+
+    Returns:
+        The tyres, unchanged.
+
+    Raises:
+        ContourError: the first check that fails.
+    """
+    check_tyre_shapes(tyres)
+    enforce(tyre_checks, tyres)
     return tyres
 
 
 def _positive(name: str, value) -> None:
+    """A scalar setting (not a state): a Python check when concrete, else a traced one."""
     if concrete(value):
         number = float(value)
         if not np.isfinite(number) or number <= 0.0:
-            raise ContourError(f"{name} must be positive and finite, got {number!r}")
+            raise ContourError(f"{name} must be positive and finite, got {number!r}", ContourKind.TYRES)
+    else:
+        require(
+            jnp.isfinite(value) & (value > 0.0),
+            ContourKind.TYRES,
+            f"{name} must be positive, got {{!r}}",
+            value,
+        )
+
+
+def _axle_checks(mass, cg_from_front, axles, track, g) -> None:
+    """The value checks of :func:`tyres_at_axles`' arguments, traced."""
+    for name, value in (("mass", mass), ("track", track), ("g", g)):
+        require(
+            jnp.isfinite(value) & (value > 0.0),
+            ContourKind.TYRES,
+            f"{name} must be positive and finite, got {{!r}}",
+            value,
+        )
+    front, rear = axles[0], axles[1]
+    between = jnp.isfinite(front) & jnp.isfinite(rear) & jnp.isfinite(cg_from_front)
+    require(
+        between & (front < cg_from_front) & (cg_from_front < rear),
+        ContourKind.TYRES,
+        "the CG ({!r} m behind the front) must lie strictly between the axles ({!r}, {!r}) m",
+        cg_from_front,
+        front,
+        rear,
+    )
 
 
 # --------------------------------------------------------------------------- construction
@@ -155,30 +236,41 @@ def tyres_at_axles(
     m·g·b/(a + b), the rear m·g·a/(a + b) (they sum to m·g and have no moment about the CG),
     split equally left/right. ``mu`` and ``braking``: scalars or one value per wheel (4,).
 
-    Concrete inputs are checked (``ContourError``): positive mass, track and g, the CG strictly
-    between the axles, μ ≥ 0, braking in [0, 1]. Built with jnp, so it is differentiable in every
-    argument (e.g. a fit of μ); traced values skip the checks that need them.
+    Built with jnp, so it is differentiable in every argument (e.g. a fit of μ). Checked: shapes
+    eagerly; positive mass, track and g, the CG strictly between the axles, μ ≥ 0, braking in
+    [0, 1] as traced checks (enforced at once for concrete values, see ``jaxcrash.contour.checks``).
+
+    Args:
+        mass: kg.
+        cg_from_front: the CG's distance behind the front, m.
+        axles: (front, rear) distances behind the front, m.
+        track: m.
+        mu: tyre–road μ, a scalar or (4,).
+        braking: braking shares in [0, 1], a scalar or (4,).
+        g: m/s².
+
+    Returns:
+        The four wheels' tyres.
+
+    Raises:
+        ContourError: the first check that fails (``SHAPE`` or ``TYRES``).
     """
     mu, braking, axles = jnp.asarray(mu), jnp.asarray(braking), jnp.asarray(axles)
     if axles.shape != (2,):
-        raise ContourError(f"axles must be (front, rear) distances behind the front, got shape {axles.shape}")
-    _positive("mass", mass)
-    _positive("track", track)
-    _positive("g", g)
-    if concrete(cg_from_front, axles):
-        front, rear, cg = float(axles[0]), float(axles[1]), float(cg_from_front)
-        if not (np.isfinite(front) and np.isfinite(rear) and np.isfinite(cg) and front < cg < rear):
-            raise ContourError(
-                f"the CG ({cg!r} m behind the front) must lie strictly between the axles ({front!r}, {rear!r}) m"
-            )
+        raise ContourError(
+            f"axles must be (front, rear) distances behind the front, got shape {axles.shape}",
+            ContourKind.SHAPE,
+        )
     for name, value in (("mu", mu), ("braking", braking)):
         if value.shape not in ((), (4,)):
             raise ContourError(
-                f"{name} must be a scalar or one value per wheel (4,), got shape {value.shape}"
+                f"{name} must be a scalar or one value per wheel (4,), got shape {value.shape}",
+                ContourKind.SHAPE,
             )
     values = [jnp.asarray(value) for value in (mass, cg_from_front, axles, track, mu, braking, g)]
     dtype = jnp.result_type(*values, 0.0)  # floating, else the inputs' type
     mass, cg, axles, track, mu, braking, g = (value.astype(dtype) for value in values)
+    enforce(_axle_checks, mass, cg, axles, track, g)
     a = cg - axles[0]
     b = axles[1] - cg
     x = jnp.stack([a, a, -b, -b])
@@ -193,13 +285,20 @@ def tyres_at_axles(
     return validate_tyres(tyres)
 
 
-def no_tyres(dtype=float) -> Tyres:
+def no_tyres(dtype: Any = float) -> Tyres:
     """Tyres that exert nothing: four wheels at the CG with no load and μ = 0.
 
     Four wheels rather than none so that the pytree has the same shapes as
     :func:`tyres_at_axles`: a run, a ``lax.scan`` or a vmap over scenes with and without tyre
     forces traces once. :func:`tyre_forces` returns exact zeros (force, moment and power) and
-    finite (zero) gradients for it."""
+    finite (zero) gradients for it.
+
+    Args:
+        dtype: the arrays' dtype.
+
+    Returns:
+        The tyres.
+    """
     zeros = jnp.zeros(4, dtype)
     return Tyres(wheels=jnp.zeros((4, 2), dtype), normal_load=zeros, mu=zeros, braking=zeros)
 
@@ -215,7 +314,17 @@ def friction_circle_force(
     ``slip_velocity`` (..., 2): the contact point's velocity u in the vehicle frame (m/s);
     ``capacity`` P = μN (N); ``braking`` b ∈ [0, 1]; ``slip_speed`` v_s > 0 (m/s). The
     braked share −b·P·u/q (locked-wheel sliding) plus the rest of the circle sideways, see the
-    module docstring; |F| ≤ P, F·u ≤ 0."""
+    module docstring; |F| ≤ P, F·u ≤ 0.
+
+    Args:
+        slip_velocity: u (..., 2), m/s.
+        capacity: P = μN, N.
+        braking: b ∈ [0, 1].
+        slip_speed: v_s > 0, m/s.
+
+    Returns:
+        (..., 2) N.
+    """
     u = jnp.asarray(slip_velocity)
     u = u.astype(jnp.result_type(u, 0.0))
     ux, uy = u[..., 0], u[..., 1]
@@ -233,7 +342,17 @@ def friction_circle_force(
 def contact_velocities(
     tyres: Tyres, velocity: ArrayLike, yaw_rate: ArrayLike, heading: ArrayLike
 ) -> jax.Array:
-    """Velocity of each wheel's contact point in the vehicle frame (w, 2), m/s: Rᵀ(θ)v + ω ẑ × r."""
+    """Velocity of each wheel's contact point in the vehicle frame: Rᵀ(θ)v + ω ẑ × r.
+
+    Args:
+        tyres: the wheels.
+        velocity: the CG's (2,), global, m/s.
+        yaw_rate: rad/s.
+        heading: rad.
+
+    Returns:
+        (w, 2) m/s.
+    """
     local = rotate(-jnp.asarray(heading), jnp.asarray(velocity))
     r = tyres.wheels
     return local + yaw_rate * jnp.stack([-r[:, 1], r[:, 0]], axis=-1)
@@ -254,9 +373,19 @@ def tyre_forces(
     (:func:`contact_velocities`) with capacity μN; force R(θ)·Σ F_q, moment Σ r_q × F_q (the
     Σ h_b × F_b of eq. 3.161), power −Σ F_q·u_q ≥ 0 dissipated. Pure JAX: jit, vmap and grad
     (smooth everywhere for v_s > 0, finite gradients at rest); dtype follows the inputs.
-    Shapes are checked always, a concrete ``slip_speed`` must be positive (``ContourError``).
+    Shapes are checked always, ``slip_speed`` must be positive (``ContourError``).
+
+    Args:
+        tyres: the wheels.
+        velocity: the CG's (2,), global, m/s.
+        yaw_rate: rad/s.
+        heading: rad.
+        slip_speed: v_s, m/s.
+
+    Returns:
+        (force (2,) N, moment N·m, power W).
     """
-    _check_shapes(tyres)
+    check_tyre_shapes(tyres)
     _positive("slip_speed", slip_speed)
     return _tyre_forces(tyres, velocity, yaw_rate, heading, slip_speed=slip_speed)
 
@@ -280,7 +409,9 @@ __all__ = [
     "Tyres",
     "contact_velocities",
     "friction_circle_force",
+    "check_tyre_shapes",
     "no_tyres",
+    "tyre_checks",
     "tyre_forces",
     "tyres_at_axles",
     "validate_tyres",
