@@ -1,6 +1,6 @@
 """The package's own import graph keeps its layers (docs/ARCHITECTURE.md): models ← io ←
 signal ← fit ← contour ← app, each importing only its own layer and those below, the leaves
-(units, limits, progress, errors, batching) from anywhere; the library never imports the app or
+(units, limits, errors, batching) from anywhere; the library never imports the app or
 matplotlib, and ``import jaxcrash`` loads neither."""
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ import pytest
 PACKAGE = Path(__file__).resolve().parents[1] / "jaxcrash"
 #: The rank of each room; an import may point at an equal or lower rank only.
 RANKS = {"models": 0, "io": 1, "signal": 2, "fit": 3, "contour": 4, "__init__": 5, "app": 6, "__main__": 7}
-LEAVES = {"units", "limits", "progress", "errors", "batching"}
+LEAVES = {"units", "limits", "errors", "batching"}
 
 
 def _room(module: str) -> str:

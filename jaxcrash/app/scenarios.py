@@ -72,9 +72,7 @@ runs of a sweep) and refuse more than half the machine's physical memory.
 from __future__ import annotations
 
 import math
-import operator
 import os
-import sys
 from dataclasses import dataclass
 from functools import partial
 from pathlib import Path
@@ -84,6 +82,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ..batching import map_chunked, wants_progress
 from ..contour import (
     CLASS_NAMES,
     ContourError,
@@ -109,7 +108,6 @@ from ..contour.collision import (
 from ..contour.vehicle import check_axles, polygon_centroid
 from ..io import DataError
 from ..limits import MASS_RANGE_KG, SPEED_RANGE_MPS, out_of_range
-from ..progress import progress_bar
 from ..units import from_kmh, to_kmh
 from .inputs import (
     InputFileError,
@@ -887,27 +885,27 @@ def run_sweep(
     n = len(sweep.values)
     chunk = max(1, min(int(chunk_size), n))
     _check_memory(scenario_file, history_bytes(scenario_file.scenario, scenario_file.steps), n + chunk)
-    show = progress if progress is not None else (sys.stderr.isatty() and n > chunk)
-    batch: CollisionRun | None = None
-    for begin in range(0, n, chunk):
-        index = np.minimum(np.arange(begin, begin + chunk), n - 1)  # pad with the last row
-        chunk_scenarios = jax.tree_util.tree_map(operator.itemgetter(index), sweep.scenarios)
-        run = _batch(
-            chunk_scenarios,
+    members = np.arange(n)
+
+    def run_chunk(part: tuple[Scenario, np.ndarray]) -> CollisionRun:
+        scenarios, ids = part
+        return _batch(
+            scenarios,
             scenario_file.dt_s,
             scenario_file.rod_tolerance,
             steps=scenario_file.steps,
-            first_member=begin,
+            first_member=int(ids[0]),
         )
-        if batch is None:  # the rows are filled in place: memory for them and one chunk, as checked
-            batch = jax.tree_util.tree_map(lambda leaf: np.empty((n, *leaf.shape[1:]), leaf.dtype), run)
-        keep = min(chunk, n - begin)
-        for rows, leaf in zip(jax.tree_util.tree_leaves(batch), jax.tree_util.tree_leaves(run)):
-            rows[begin : begin + keep] = np.asarray(leaf)[:keep]
-        if show:
-            progress_bar("simulate", begin + keep, n, sys.stderr)
-    assert batch is not None  # n >= 1: at least one chunk ran
-    return batch
+
+    # One chunk in flight: memory for the rows and one running chunk, as checked above.
+    return map_chunked(
+        run_chunk,
+        (sweep.scenarios, members),
+        chunk,
+        in_flight=1,
+        label="simulate",
+        progress=wants_progress(progress, n > chunk),
+    )
 
 
 def sweep_row(batch: _Tree, index: int) -> _Tree:
