@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 from cli_contract import run
 
+import jaxcrash
 from jaxcrash import models
 from jaxcrash.models import MODELS
 from jaxcrash.models._protocol import extend_beyond_contact
@@ -129,3 +130,15 @@ def test_fit_all_takes_up_a_new_model(capsys, tmp_path, registered):
     # 1 %: the measured velocity integrates the jump at t = 0 by the trapezoid rule.
     assert fit["params"]["P"] == pytest.approx(42 * 9.80665, rel=1e-2)
     assert fit["params"]["T"] == pytest.approx(0.09, rel=1e-2)
+
+
+def test_fit_batch_takes_up_a_new_model(registered):
+    # Three decaying pulses of known peaks and durations (ΔV = PT/2: ε 0.15 to 0.22 from
+    # 56 km/h, so each is a plausible barrier pulse), fitted in one batch by the new model.
+    t = np.arange(0.0, 0.2, 2e-4)
+    peaks, durations = np.array([450.0, 420.0, 380.0]), np.array([0.08, 0.09, 0.1])
+    accel = np.where(t <= durations[:, None], -peaks[:, None] * (1 - t / durations[:, None]), 0.0)
+    batch = jaxcrash.fit_batch(t, accel, v0=56 / 3.6, model="decay")
+    assert np.all(batch.converged)
+    np.testing.assert_allclose(batch.params["P"], peaks, rtol=1e-2)
+    np.testing.assert_allclose(batch.params["T"], durations, rtol=1e-2)

@@ -72,7 +72,14 @@ def _as_floats(params: Any) -> NamedTuple:
 
 
 def run_demo(case: DemoCase = DemoCase()) -> DemoResult:
-    """Evaluates every model's ``response`` (jit-compiled) and ``characteristics`` for ``case``."""
+    """Evaluates every model's ``response`` (jit-compiled) and ``characteristics`` for ``case``.
+
+    Args:
+        case: The impact to evaluate (default: the 1500 kg, 56 km/h case).
+
+    Returns:
+        Every model's crush, velocity, acceleration and characteristics on the time grid.
+    """
     time_s = np.linspace(0.0, TIME_GRID_END_S, TIME_GRID_SAMPLES)
     runs = {}
     for name, params in case.model_params().items():

@@ -381,7 +381,15 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     Warnings raised while it runs are one line each (``jaxcrash: warning: …``) after a command
     that ran, and dropped after an input error, whose one line says what matters; NumPy's
-    floating-point RuntimeWarnings are never shown (results are checked for finiteness)."""
+    floating-point RuntimeWarnings are never shown (results are checked for finiteness).
+
+    Args:
+        argv: The arguments after the program name; None for ``sys.argv[1:]``.
+
+    Returns:
+        The exit status: 0 on success, 2 for a usage or input error, 1 for an internal error,
+        and a command's own status (3: a fit did not converge; 130: interrupted).
+    """
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("ignore", RuntimeWarning)
         status = _run(argv)

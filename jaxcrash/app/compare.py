@@ -66,6 +66,12 @@ def characteristics_table(rows: Mapping[str, Mapping[str, Any]]) -> str:
     Columns: t_X, X (dynamic crush), t_end, C (residual crush), ε, t_C, t_C/t_X, peak
     acceleration and ΔV, in ms, mm, g and km/h as their headers say; signs follow the model
     layer's convention (peak and ΔV are negative).
+
+    Args:
+        rows: Each model's characteristics (SI), by model name.
+
+    Returns:
+        The table: a header line, a rule and one line per model.
     """
     name_header = "model"
     cells = [
@@ -103,6 +109,12 @@ def json_document(result: DemoResult) -> dict[str, Any]:
 
     Characteristics are keyed like ``t_dynamic_crush_s``, ``dynamic_crush_m``, ``peak_accel_g``,
     ``delta_v_mps`` (unitless ones bare); parameters as ``{"value": ..., "unit": ...}`` in SI.
+
+    Args:
+        result: The models evaluated on the case.
+
+    Returns:
+        The JSON document: jaxcrash's version, the case and the models.
     """
     models = {}
     for name, run in result.runs.items():
@@ -128,6 +140,12 @@ def plot_comparison(result: DemoResult) -> Figure:
 
     One line per model: solid for the lumped-mass models (the pulse follows from the structure,
     so they need the mass), dashed for the prescribed pulses; a dot marks each dynamic crush.
+
+    Args:
+        result: The models evaluated on the case.
+
+    Returns:
+        The figure, three panels sharing the time axis (not written).
     """
     case = result.case
     time_ms = _to_ms(result.time_s)
@@ -188,6 +206,18 @@ def plot_comparison(result: DemoResult) -> Figure:
 
 
 def run_compare(args: argparse.Namespace) -> int:
+    """``jaxcrash compare``: every model on the default rigid-barrier case; prints the table and
+    writes the plot (and, on request, the JSON document).
+
+    Args:
+        args: The parsed command line (``plot``, ``json``).
+
+    Returns:
+        The exit status, 0.
+
+    Raises:
+        OutputPathError: An output cannot or must not be written.
+    """
     plot, json_output = Output(args.plot, "--plot", ".png"), optional(args.json, "--json", ".json")
     check_outputs(given(plot, json_output), protected())
 

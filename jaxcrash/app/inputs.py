@@ -12,9 +12,9 @@ from __future__ import annotations
 import math
 import os
 import sys
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
-from typing import TypeVar
+from typing import Any, TypeVar
 
 T = TypeVar("T")
 
@@ -45,7 +45,16 @@ def data_root() -> Path:
 def resolve_data_path(value: str, base: Path, *, beside_as_fallback: bool = False) -> Path:
     """A test named in an input file: absolute; relative to the file's folder ``base`` when it
     starts with "./" or "../"; else under the data root (or, with ``beside_as_fallback``, beside
-    the file when the data root lacks it)."""
+    the file when the data root lacks it).
+
+    Args:
+        value: The path as written in the input file.
+        base: The folder of the input file.
+        beside_as_fallback: Use the path beside the file when the data root lacks it.
+
+    Returns:
+        The path of the test (not checked to exist).
+    """
     path = Path(value)
     if path.is_absolute():
         return path
@@ -64,9 +73,25 @@ def _exists(path: Path) -> bool:
         return False
 
 
-def load_toml(path, error: type[InputFileError], kind: str, parse: Callable[[Path, dict], T]) -> T:
+def load_toml(
+    path: str | os.PathLike[str], error: type[InputFileError], kind: str, parse: Callable[[Path, dict], T]
+) -> T:
     """``parse(path, document)`` of the TOML file at ``path``; a :class:`Problem` it raises, and
-    any problem reading the file, become ``error(path, problem)``, one line naming the file."""
+    any problem reading the file, become ``error(path, problem)``, one line naming the file.
+
+    Args:
+        path: The TOML file.
+        error: The error class to raise, naming the file.
+        kind: What the file is, for messages ("case", "scenario").
+        parse: Turns the file's path and document into the result.
+
+    Returns:
+        What ``parse`` returns.
+
+    Raises:
+        InputFileError: (of class ``error``) The file cannot be read or parsed, or ``parse``
+            raised :class:`Problem`.
+    """
     path = Path(path)
     document = read_toml(path, error, kind)
     try:
@@ -76,7 +101,20 @@ def load_toml(path, error: type[InputFileError], kind: str, parse: Callable[[Pat
 
 
 def read_toml(path: Path, error: type[InputFileError], kind: str) -> dict:
-    """The TOML document at ``path``, or ``error(path, problem)`` naming what is wrong with it."""
+    """The TOML document at ``path``, or ``error(path, problem)`` naming what is wrong with it.
+
+    Args:
+        path: The TOML file.
+        error: The error class to raise, naming the file.
+        kind: What the file is, for messages.
+
+    Returns:
+        The parsed TOML document.
+
+    Raises:
+        InputFileError: (of class ``error``) The file is missing, a directory, unreadable or
+            not valid TOML.
+    """
     try:
         return tomllib.loads(path.read_text(encoding="utf-8"))
     except FileNotFoundError:
@@ -94,11 +132,43 @@ class Problem(Exception):
     """A problem found below the file level; the loader adds the file name."""
 
 
-def is_number(value) -> bool:
+def is_number(value: Any) -> bool:
+    """Whether ``value`` is an int or float (not a bool).
+
+    Args:
+        value: A value read from a TOML document.
+
+    Returns:
+        True for an int or float that is not a bool.
+    """
     return isinstance(value, (int, float)) and not isinstance(value, bool)
 
 
-def number(value, where: str, *, positive=False, nonnegative=False, low=None, high=None) -> float:
+def number(
+    value: Any,
+    where: str,
+    *,
+    positive: bool = False,
+    nonnegative: bool = False,
+    low: float | None = None,
+    high: float | None = None,
+) -> float:
+    """A finite number, checked against the constraints given.
+
+    Args:
+        value: The value read.
+        where: The key, for messages.
+        positive: Require ``value > 0``.
+        nonnegative: Require ``value >= 0``.
+        low: With ``high``, require ``low < value <= high``.
+        high: With ``low``, the upper end of that interval.
+
+    Returns:
+        The value as a float.
+
+    Raises:
+        Problem: The value is not a finite number or breaks a constraint.
+    """
     if not is_number(value):
         raise Problem(f"{where} must be a number, got {value!r}")
     x = float(value)
@@ -113,7 +183,20 @@ def number(value, where: str, *, positive=False, nonnegative=False, low=None, hi
     return x
 
 
-def integer(value, where: str, *, least: int = 1) -> int:
+def integer(value: Any, where: str, *, least: int = 1) -> int:
+    """An integer (not a bool) of at least ``least``.
+
+    Args:
+        value: The value read.
+        where: The key, for messages.
+        least: The smallest value allowed.
+
+    Returns:
+        The value as an int.
+
+    Raises:
+        Problem: The value is not an integer or is below ``least``.
+    """
     if not isinstance(value, int) or isinstance(value, bool):
         raise Problem(f"{where} must be an integer, got {value!r}")
     if value < least:
@@ -121,25 +204,73 @@ def integer(value, where: str, *, least: int = 1) -> int:
     return int(value)
 
 
-def vector(value, where: str, length: int = 2) -> list[float]:
+def vector(value: Any, where: str, length: int = 2) -> list[float]:
+    """A list of ``length`` finite numbers.
+
+    Args:
+        value: The value read.
+        where: The key, for messages.
+        length: The number of elements required.
+
+    Returns:
+        The elements as floats.
+
+    Raises:
+        Problem: The value is not a list of ``length`` finite numbers.
+    """
     if not (isinstance(value, list) and len(value) == length):
         raise Problem(f"{where} must be a list of {length} numbers, got {value!r}")
     return [number(v, f"{where}[{i}]") for i, v in enumerate(value)]
 
 
-def string(value, where: str) -> str:
+def string(value: Any, where: str) -> str:
+    """A non-empty string (not only whitespace).
+
+    Args:
+        value: The value read.
+        where: The key, for messages.
+
+    Returns:
+        The string, unchanged.
+
+    Raises:
+        Problem: The value is not a non-empty string.
+    """
     if not isinstance(value, str) or not value.strip():
         raise Problem(f"{where} must be a non-empty string, got {value!r}")
     return value
 
 
-def table_of(value, where: str) -> dict:
+def table_of(value: Any, where: str) -> dict:
+    """A TOML table.
+
+    Args:
+        value: The value read.
+        where: The key, for messages.
+
+    Returns:
+        The table, unchanged.
+
+    Raises:
+        Problem: The value is not a table.
+    """
     if not isinstance(value, dict):
         raise Problem(f"{where} must be a table, got {value!r}")
     return value
 
 
-def check_keys(table: Mapping, allowed, where: str, what: str = "") -> None:
+def check_keys(table: Mapping, allowed: Sequence[str], where: str, what: str = "") -> None:
+    """Refuses a key of ``table`` that is not in ``allowed``.
+
+    Args:
+        table: The table read.
+        allowed: The keys allowed, in the order the message lists them.
+        where: The table's name, for messages.
+        what: Text added after the unknown key in the message.
+
+    Raises:
+        Problem: The table has a key not in ``allowed``.
+    """
     unknown = [key for key in table if key not in allowed]
     if unknown:
         raise Problem(f"{where}: unknown key {unknown[0]!r}{what} (allowed: {', '.join(allowed)})")

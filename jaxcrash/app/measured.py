@@ -66,6 +66,12 @@ def info_document(test: Test) -> dict[str, Any]:
     What only some formats have (performer, test type, barrier, a vehicle's make and model
     codes, a channel's CHSTAT) comes from the records' ``source`` and is empty or ``None``
     where the format has none.
+
+    Args:
+        test: The test read.
+
+    Returns:
+        The JSON document of the test's header, vehicles and channels.
     """
     source, barrier = test.source, _barrier(test)
     return {
@@ -134,7 +140,14 @@ def info_document(test: Test) -> dict[str, Any]:
 
 
 def info_text(test: Test) -> str:
-    """A readable summary of ``test``: test, vehicles (mass, speed), channel table."""
+    """A readable summary of ``test``: test, vehicles (mass, speed), channel table.
+
+    Args:
+        test: The test read.
+
+    Returns:
+        The summary, several lines.
+    """
     lines = [f"Test {test.test_id}: {test.title}"]
     source, barrier = test.source, _barrier(test)
     test_type, configuration = source.get("test_type", ""), source.get("configuration", "")
@@ -225,7 +238,15 @@ _LABELS = {
 def pulse_document(pulse: Pulse, barrier: BarrierForce | None = None) -> dict[str, Any]:
     """The metrics of ``pulse`` (and of the barrier force, when there is one) as JSON. A metric
     its plausibility check leaves undefined (:attr:`Pulse.check`) is ``null`` and listed under
-    ``undefined``; ``warnings`` holds the findings, one line each."""
+    ``undefined``; ``warnings`` holds the findings, one line each.
+
+    Args:
+        pulse: The conditioned pulse.
+        barrier: The barrier's summed load-cell force, or None.
+
+    Returns:
+        The JSON document of the pulse's metrics (and the barrier's, under ``barrier``).
+    """
     check = pulse.check
     m = check.shown(pulse.metrics)
     document = {
@@ -272,7 +293,15 @@ def pulse_document(pulse: Pulse, barrier: BarrierForce | None = None) -> dict[st
 
 def pulse_text(pulse: Pulse, barrier: BarrierForce | None = None) -> str:
     """A readable summary of :func:`pulse_document`: undefined metrics as "—", each finding of
-    the plausibility check as a ``warning:`` line."""
+    the plausibility check as a ``warning:`` line.
+
+    Args:
+        pulse: The conditioned pulse.
+        barrier: The barrier's summed load-cell force, or None.
+
+    Returns:
+        The summary, several lines.
+    """
     check = pulse.check
     m = check.shown(pulse.metrics)
     cfc = "unfiltered" if pulse.cfc is None else f"CFC {pulse.cfc} ({pulse.standard})"
@@ -348,7 +377,15 @@ def plot_pulse(pulse: Pulse, barrier: BarrierForce | None = None) -> Figure:
     """The report figure: raw and filtered acceleration (g), velocity (km/h) and displacement
     (mm) against time (ms), with the peak, t_X/X, t_end/C, ΔV and the OLC phases marked; with a
     load-cell barrier also the barrier force beside m·a and the force–crush curve F(x). Metrics
-    the plausibility check leaves undefined are not marked; its findings head the figure."""
+    the plausibility check leaves undefined are not marked; its findings head the figure.
+
+    Args:
+        pulse: The conditioned pulse.
+        barrier: The barrier's summed load-cell force, or None (three panels, not four).
+
+    Returns:
+        The figure (not written).
+    """
     from matplotlib.figure import Figure
 
     from ..signal import force_crush
@@ -475,16 +512,49 @@ def plot_pulse(pulse: Pulse, barrier: BarrierForce | None = None) -> Figure:
 
 
 def run_info(args: argparse.Namespace) -> int:
+    """``jaxcrash info``: prints the summary of a test (its JSON document with ``--json``).
+
+    Args:
+        args: The parsed command line (``path``, ``json``).
+
+    Returns:
+        The exit status, 0.
+
+    Raises:
+        DataError: The test cannot be read.
+    """
     test = read_test(args.path)
     show(json_text(info_document(test)) if args.json else info_text(test))
     return 0
 
 
 def speed_mps(args: argparse.Namespace) -> float | None:
+    """The impact speed given on the command line, in m/s.
+
+    Args:
+        args: The parsed command line (``speed_kmh``).
+
+    Returns:
+        ``--speed-kmh`` in m/s, or None when it was not given.
+    """
     return None if args.speed_kmh is None else from_kmh(args.speed_kmh)
 
 
 def run_pulse(args: argparse.Namespace) -> int:
+    """``jaxcrash pulse``: conditions one channel or the mean of several, prints the pulse
+    metrics (JSON with ``--json``) and, with ``--plot``, writes the pulse plot.
+
+    Args:
+        args: The parsed command line (``path``, ``channel``, ``cfc``, ``standard``,
+            ``time_zero``, ``no_bias``, ``speed_kmh``, ``mass_kg``, ``plot``, ``json``).
+
+    Returns:
+        The exit status, 0.
+
+    Raises:
+        OutputPathError: The plot cannot or must not be written.
+        DataError: The test cannot be read or the pulse cannot be conditioned.
+    """
     from ..signal import barrier_force, condition
 
     plot = optional(args.plot, "--plot", ".png")

@@ -18,9 +18,12 @@ import tempfile
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import IO, Any
+from typing import IO, TYPE_CHECKING, Any
 
 from .inputs import data_root
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 #: Default limits where the file system does not say (Linux's NAME_MAX and PATH_MAX).
 _NAME_MAX = 255
@@ -61,7 +64,14 @@ class Input:
 
 def test_inputs(path: str | os.PathLike[str]) -> list[Input]:
     """What reading the test at ``path`` reads: a folder's whole tree; a header file (EV5,
-    ISO-MME) and the folder of channel files beside it; any other file (zip, CSV) itself."""
+    ISO-MME) and the folder of channel files beside it; any other file (zip, CSV) itself.
+
+    Args:
+        path: The test as the user named it.
+
+    Returns:
+        The test, and for a header file also its folder.
+    """
     path = Path(path)
     inputs = [Input(path, "the test")]
     if path.suffix.lower() in _HEADER_SUFFIXES:
@@ -129,7 +139,15 @@ def _check_one(output: Output, inputs: Sequence[tuple[Path, Input]]) -> Path:
 
 def check_outputs(outputs: Iterable[Output], inputs: Iterable[Input]) -> None:
     """Refuses (OutputPathError) any output that cannot be created where it is named, that is
-    or lies inside one of ``inputs``, or that two options name at once."""
+    or lies inside one of ``inputs``, or that two options name at once.
+
+    Args:
+        outputs: The outputs the command will write.
+        inputs: What the command reads.
+
+    Raises:
+        OutputPathError: An output cannot or must not be written.
+    """
     resolved_inputs = []
     for source in inputs:
         try:
@@ -147,7 +165,14 @@ def check_outputs(outputs: Iterable[Output], inputs: Iterable[Input]) -> None:
 def write_outputs(files: Sequence[tuple[Output, Renderer]]) -> None:
     """Writes each ``(output, render)``: ``render(stream)`` into a temporary file beside the
     target, for all of them, then renames them into place. On any failure no output (and no
-    temporary) remains, and the error propagates (an OSError as OutputPathError)."""
+    temporary) remains, and the error propagates (an OSError as OutputPathError).
+
+    Args:
+        files: Each output with the renderer of its bytes.
+
+    Raises:
+        OutputPathError: Writing an output failed with an OSError.
+    """
     temporaries: list[tuple[Output, str, Path]] = []
     placed: list[Path] = []
     current = None
@@ -176,12 +201,26 @@ def write_outputs(files: Sequence[tuple[Output, Renderer]]) -> None:
 
 def json_text(document: Any) -> str:
     """Strict JSON of ``document`` (indented, newline-terminated): NaN and ±inf become null, so
-    an undefined quantity is written as undefined, never as an invalid token."""
+    an undefined quantity is written as undefined, never as an invalid token.
+
+    Args:
+        document: Dicts, lists, tuples and JSON-able values.
+
+    Returns:
+        The JSON text, ending in a newline.
+    """
     return json.dumps(_finite(document), indent=2, allow_nan=False) + "\n"
 
 
 def json_number(value: Any) -> Any:
-    """A JSON-safe number for a document: NaN and ±inf become None (undefined)."""
+    """A JSON-safe number for a document: NaN and ±inf become None (undefined).
+
+    Args:
+        value: A number, a bool or None.
+
+    Returns:
+        None and bools unchanged; otherwise the value as a float, or None when not finite.
+    """
     if value is None or isinstance(value, bool):
         return value
     value = float(value)
@@ -217,31 +256,66 @@ def protected(*inputs: Input) -> list[Input]:
     return [*inputs, Input(data_root(), "the data root (JAXCRASH_DATA)")]
 
 
-def png(figure) -> Renderer:
-    """A renderer of ``figure`` (matplotlib) as PNG, for :func:`write_outputs`."""
+def png(figure: Figure) -> Renderer:
+    """A renderer of ``figure`` (matplotlib) as PNG, for :func:`write_outputs`.
+
+    Args:
+        figure: The matplotlib figure.
+
+    Returns:
+        A renderer that saves the figure as PNG to its stream.
+    """
     return lambda stream: figure.savefig(stream, format="png")
 
 
 def json_content(document: dict) -> Renderer:
-    """A renderer of ``document`` as strict JSON (:func:`json_text`)."""
+    """A renderer of ``document`` as strict JSON (:func:`json_text`).
+
+    Args:
+        document: The JSON document (converted to text at once).
+
+    Returns:
+        A renderer that writes the UTF-8 JSON text to its stream.
+    """
     text = json_text(document)
     return lambda stream: stream.write(text.encode("utf-8"))
 
 
 def write_all(files: Sequence[tuple[Output, Callable[[], Renderer]]], notice: IO[str]) -> None:
-    """Renders and writes every output at once (none on failure), then says what was written."""
+    """Renders and writes every output at once (none on failure), then says what was written.
+
+    Args:
+        files: Each output with a function that makes its renderer.
+        notice: Where the "wrote <path>" lines go.
+
+    Raises:
+        OutputPathError: Writing an output failed (:func:`write_outputs`).
+    """
     write_outputs([(output, make()) for output, make in files])
     for output, _ in files:
         print(f"wrote {output.path}", file=notice)
 
 
 def show(text: str) -> None:
-    """A command's report on stdout (JSON text ends in a newline already)."""
+    """A command's report on stdout (JSON text ends in a newline already).
+
+    Args:
+        text: The report; a newline is added unless it ends in one.
+    """
     print(text, end="" if text.endswith("\n") else "\n")
 
 
-def optional(path, option: str, suffix: str) -> Output | None:
-    """The :class:`Output` of an option given, or None."""
+def optional(path: str | os.PathLike[str] | None, option: str, suffix: str) -> Output | None:
+    """The :class:`Output` of an option given, or None.
+
+    Args:
+        path: The path given, or None when the option was not given.
+        option: Where it was given (``--json``, ``[output] plot``).
+        suffix: The suffix its name must end in.
+
+    Returns:
+        The output, or None when ``path`` is None.
+    """
     return None if path is None else Output(str(path), option, suffix)
 
 

@@ -225,6 +225,7 @@ class ScenarioFile:
 
     @property
     def duration_s(self) -> float:
+        """The simulated time (s): ``dt_s`` times ``steps``."""
         return self.dt_s * self.steps
 
 

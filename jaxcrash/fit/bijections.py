@@ -24,7 +24,15 @@ Array = jax.Array
 
 def kind_of(low: float, high: float) -> str:
     """Which of the four maps above the domain (low, high) takes: "interval", "lower",
-    "upper" or "free" (the static part of a bound; the values themselves are traced)."""
+    "upper" or "free" (the static part of a bound; the values themselves are traced).
+
+    Args:
+        low: The lower bound (may be -inf).
+        high: The upper bound (may be inf).
+
+    Returns:
+        The kind of map: "interval", "lower", "upper" or "free".
+    """
     finite_low, finite_high = math.isfinite(low), math.isfinite(high)
     if finite_low and finite_high:
         return "interval"
@@ -44,7 +52,15 @@ class Bijection(NamedTuple):
     high: Array
 
     def scale_of(self, start: Array) -> Array:
-        """The scale s for a start value (1 for intervals)."""
+        """The scale s for a start value (1 for intervals).
+
+        Args:
+            start: The start value of the parameter.
+
+        Returns:
+            The scale s: the start's distance from the finite bound, or its magnitude when
+            free (at least 1e-300); ones for an interval.
+        """
         if self.kind == "lower":
             return jnp.maximum(jnp.abs(start - self.low), 1e-300)
         if self.kind == "upper":
@@ -54,6 +70,15 @@ class Bijection(NamedTuple):
         return jnp.ones_like(start)
 
     def to_z(self, p: Array, scale: Array) -> Array:
+        """The unconstrained unknown z of a physical value p (the inverse of :meth:`to_p`).
+
+        Args:
+            p: The physical value, inside the domain.
+            scale: The scale s (:meth:`scale_of`).
+
+        Returns:
+            The unknown z.
+        """
         if self.kind == "lower":
             return jnp.log((p - self.low) / scale)
         if self.kind == "upper":
@@ -64,6 +89,15 @@ class Bijection(NamedTuple):
         return jnp.log(u) - jnp.log1p(-u)
 
     def to_p(self, z: Array, scale: Array) -> Array:
+        """The physical value p of an unconstrained unknown z (the maps of the module).
+
+        Args:
+            z: The unknown.
+            scale: The scale s (:meth:`scale_of`).
+
+        Returns:
+            The physical value p, inside the domain.
+        """
         if self.kind == "lower":
             return self.low + scale * jnp.exp(z)
         if self.kind == "upper":
@@ -73,7 +107,14 @@ class Bijection(NamedTuple):
         return self.low + (self.high - self.low) * jax.nn.sigmoid(z)
 
     def clip_inside(self, p: Array) -> Array:
-        """p moved just inside the domain (by 1e-6 of the interval, or of the bound's size)."""
+        """p moved just inside the domain (by 1e-6 of the interval, or of the bound's size).
+
+        Args:
+            p: The physical value.
+
+        Returns:
+            p clipped to lie strictly inside the domain (unchanged when free).
+        """
         if self.kind == "interval":
             margin = 1e-6 * (self.high - self.low)
             return jnp.clip(p, self.low + margin, self.high - margin)

@@ -34,7 +34,7 @@ method, gᵀ cov g with g from ``jax.jacfwd``.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Iterable, Sequence
 from functools import lru_cache, partial
 from typing import Any, NamedTuple
 
@@ -114,8 +114,8 @@ class Options(NamedTuple):
 
 def settings(
     model: str,
-    free,
-    bounds,
+    free: Iterable[str],
+    bounds: Sequence[tuple[str, float, float]],
     *,
     loss: Loss,
     solver: Solver,
@@ -124,13 +124,26 @@ def settings(
     crush_weight: float = 0.0,
     max_steps: int = 200,
     tolerances: Tolerances = DEFAULT_TOLERANCES,
-    dtype=float,
+    dtype: Any = float,
 ) -> tuple[Structure, Options]:
     """Splits a fit's settings into the static and the traced part.
 
-    Args: the model name, the free parameters, ``bounds`` as (name, low, high) for every
-    parameter in Params order, the loss and solver objects, the numbers, and the float type.
-    Returns: (:class:`Structure`, :class:`Options`)."""
+    Args:
+        model: The model name.
+        free: The free parameters.
+        bounds: (name, low, high) for every parameter in Params order.
+        loss: The robust loss object.
+        solver: The solver object.
+        loss_scale_g: The robust loss's knee (g).
+        velocity_weight: The weight of the velocity residuals (0: none).
+        crush_weight: The weight of the crush residuals (0: none).
+        max_steps: The solver's step limit.
+        tolerances: The solver's tolerances.
+        dtype: The float type of the options' arrays.
+
+    Returns:
+        (:class:`Structure`, :class:`Options`).
+    """
     lows, highs = (np.array([bound[k] for bound in bounds], dtype) for k in (1, 2))
     structure = Structure(
         model=model,
@@ -175,12 +188,27 @@ def _model(name: str) -> Any:
 
 
 def window_mask(t: Array, data: Measured) -> Array:
-    """1.0 on the samples inside the fit window, 0.0 outside."""
+    """1.0 on the samples inside the fit window, 0.0 outside.
+
+    Args:
+        t: The sample times (s).
+        data: The measured pulse, with its window (t0, t1).
+
+    Returns:
+        The mask, in the dtype of the acceleration.
+    """
     return ((t >= data.window[0]) & (t <= data.window[1])).astype(data.accel.dtype)
 
 
 def default_bounds(model_name: str) -> tuple[tuple[str, float, float], ...]:
-    """(name, low, high) of every parameter, in Params order, from the model's own ``BOUNDS``."""
+    """(name, low, high) of every parameter, in Params order, from the model's own ``BOUNDS``.
+
+    Args:
+        model_name: The model's name in the registry.
+
+    Returns:
+        (name, low, high) per parameter.
+    """
     model = _model(model_name)
     return tuple(
         (name, float(model.BOUNDS[name][0]), float(model.BOUNDS[name][1])) for name in model.Params._fields
@@ -189,7 +217,15 @@ def default_bounds(model_name: str) -> tuple[tuple[str, float, float], ...]:
 
 def bijections(structure: Structure, options: Options) -> dict[str, Bijection]:
     """The reparametrisation of each parameter: its kind from ``structure``, its bounds from
-    ``options``."""
+    ``options``.
+
+    Args:
+        structure: The static settings (model, kinds of the bounds).
+        options: The traced settings (bounds).
+
+    Returns:
+        The bijection of each parameter, by name.
+    """
     names = _model(structure.model).Params._fields
     return {
         name: Bijection(kind, options.low[i], options.high[i])
@@ -199,7 +235,17 @@ def bijections(structure: Structure, options: Options) -> dict[str, Bijection]:
 
 def derived_quantities(model: Any, params: Any, *, v0: Any, mass: Any) -> dict[str, Array]:
     """The model's characteristics, plus its ``extra_quantities`` where it defines them
-    (e.g. Macmillan's β0, K, K_r; Kelvin's ζ and natural frequency)."""
+    (e.g. Macmillan's β0, K, K_r; Kelvin's ζ and natural frequency).
+
+    Args:
+        model: The model module.
+        params: The model's ``Params``.
+        v0: The impact speed (m/s).
+        mass: The mass (kg).
+
+    Returns:
+        Each quantity, by key.
+    """
     values = dict(model.characteristics(params, v0=v0, mass=mass))
     extra = getattr(model, "extra_quantities", None)
     if extra is not None:
@@ -208,7 +254,7 @@ def derived_quantities(model: Any, params: Any, *, v0: Any, mass: Any) -> dict[s
 
 
 def implausibility(
-    t: Array, data: Measured, z: Array, params, variances: Array, at_bound: Array, quantities: dict
+    t: Array, data: Measured, z: Array, params: Any, variances: Array, at_bound: Array, quantities: dict
 ) -> Array:
     """The reason code of the first plausibility rule a fit breaks, 0 if none: its unknowns or
     parameters not finite; a free parameter off its bounds without a finite variance (not
@@ -216,7 +262,20 @@ def implausibility(
     |ΔV| > 2·v0 (3.76; ``signal.plausibility.violations``); a characteristic infinite; t_X or
     t_end beyond ``FAR_BEYOND_RECORD`` × the record's end. A NaN characteristic (t_X of a pulse
     that only just fails to stop the vehicle) is undefined, reported as such, not a failure.
-    Traced, for a batch as for one fit."""
+    Traced, for a batch as for one fit.
+
+    Args:
+        t: The sample times (s).
+        data: The measured pulse.
+        z: The solver's unknowns at the optimum.
+        params: The fitted ``Params``.
+        variances: The variances of the free parameters.
+        at_bound: Per free parameter, whether it was driven onto a bound.
+        quantities: The derived quantities (:func:`derived_quantities`).
+
+    Returns:
+        The :class:`Status` code of the first rule broken (int32), 0 if none.
+    """
     characteristics = jnp.stack([quantities[key] for key in CHARACTERISTIC_UNITS])
     broken = violations(quantities, data.v0)
     beyond = FAR_BEYOND_RECORD * t[-1]
@@ -294,16 +353,40 @@ def _problem(structure: Structure, options: Options, t: Array, data: Measured, s
     return start, scales, z0, residuals
 
 
-def lm_start(structure: Structure, options: Options, t: Array, data: Measured, start) -> LMState:
-    """The Levenberg–Marquardt state at the start (for a batch advanced in rounds)."""
+def lm_start(structure: Structure, options: Options, t: Array, data: Measured, start: Any) -> LMState:
+    """The Levenberg–Marquardt state at the start (for a batch advanced in rounds).
+
+    Args:
+        structure: The static settings.
+        options: The traced settings.
+        t: The sample times (s).
+        data: The measured pulse.
+        start: The physical start values (a ``Params`` or its values in order).
+
+    Returns:
+        The solver state before its first step.
+    """
     _, _, z0, residuals = _problem(structure, options, t, data, start)
     return lm_init(residuals, z0, options.tolerances, fused=True)
 
 
 def lm_advance(
-    structure: Structure, options: Options, t: Array, data: Measured, start, state: LMState, steps
+    structure: Structure, options: Options, t: Array, data: Measured, start: Any, state: LMState, steps: Any
 ) -> LMState:
-    """``steps`` more Levenberg–Marquardt steps (fewer if it stops)."""
+    """``steps`` more Levenberg–Marquardt steps (fewer if it stops).
+
+    Args:
+        structure: The static settings.
+        options: The traced settings.
+        t: The sample times (s).
+        data: The measured pulse.
+        start: The physical start values (a ``Params`` or its values in order).
+        state: The solver state to advance.
+        steps: How many more steps at most (a number or a traced integer).
+
+    Returns:
+        The advanced solver state.
+    """
     _, _, _, residuals = _problem(structure, options, t, data, start)
     return lm_run(
         residuals,
@@ -315,26 +398,47 @@ def lm_advance(
     )
 
 
-def solve(structure: Structure, options: Options, t: Array, data: Measured, start) -> dict[str, Array]:
+def solve(structure: Structure, options: Options, t: Array, data: Measured, start: Any) -> dict[str, Array]:
     """Fits ``structure.model`` to ``data`` (sampled at ``t``) from the physical ``start``
-    Params: ``structure.solver``, then :func:`summarise`."""
+    Params: ``structure.solver``, then :func:`summarise`.
+
+    Args:
+        structure: The static settings.
+        options: The traced settings.
+        t: The sample times (s).
+        data: The measured pulse.
+        start: The physical start values (a ``Params`` or its values in order).
+
+    Returns:
+        What :func:`summarise` returns.
+    """
     _, _, z0, residuals = _problem(structure, options, t, data, start)
     out = structure.solver.minimise(residuals, z0, max_steps=options.max_steps, tolerances=options.tolerances)
     return summarise(structure, options, t, data, start, out)
 
 
 def summarise(
-    structure: Structure, options: Options, t: Array, data: Measured, start, out: SolverOutput
+    structure: Structure, options: Options, t: Array, data: Measured, start: Any, out: SolverOutput
 ) -> dict[str, Array]:
     """Everything a fit reports, at the solver's optimum ``out``.
 
-    Returns arrays: ``params`` (physical values, fixed ones included, in Params field order),
-    ``covariance`` (p_free × p_free, physical), ``rank``, ``at_bound`` (per free parameter),
-    ``cost`` (½Σr²), ``rmse_g`` and ``r_squared`` of the acceleration over the window,
-    ``steps``, ``reason``, ``converged``, ``derived`` and ``derived_stderr`` (the model's
-    characteristics and extra quantities, and their standard errors). A solver's convergence
-    to an optimum that breaks a rule of :func:`implausibility` is no convergence: ``converged``
-    is False and ``reason`` that rule's code."""
+    Args:
+        structure: The static settings.
+        options: The traced settings.
+        t: The sample times (s).
+        data: The measured pulse.
+        start: The physical start values (a ``Params`` or its values in order).
+        out: The solver's output.
+
+    Returns:
+        Arrays: ``params`` (physical values, fixed ones included, in Params field order),
+        ``covariance`` (p_free × p_free, physical), ``rank``, ``at_bound`` (per free parameter),
+        ``cost`` (½Σr²), ``rmse_g`` and ``r_squared`` of the acceleration over the window,
+        ``steps``, ``reason``, ``converged``, ``derived`` and ``derived_stderr`` (the model's
+        characteristics and extra quantities, and their standard errors). A solver's
+        convergence to an optimum that breaks a rule of :func:`implausibility` is no
+        convergence: ``converged`` is False and ``reason`` that rule's code.
+    """
     model = _model(structure.model)
     start, scales, _, residuals = _problem(structure, options, t, data, start)
     mask = window_mask(t, data)
@@ -415,7 +519,14 @@ def summarise(
 @lru_cache(maxsize=CACHE_SIZE)
 def derived_keys(model_name: str) -> list[str]:
     """The order of ``solve``'s ``derived`` entries: the keys of :func:`derived_quantities`,
-    sorted."""
+    sorted.
+
+    Args:
+        model_name: The model's name in the registry.
+
+    Returns:
+        The sorted keys.
+    """
     model = _model(model_name)
     params = model.Params(*([0.5] * len(model.Params._fields)))
     shapes = jax.eval_shape(lambda p: derived_quantities(model, p, v0=10.0, mass=1000.0), params)
@@ -425,7 +536,14 @@ def derived_keys(model_name: str) -> list[str]:
 @lru_cache(maxsize=CACHE_SIZE)
 def compiled_solve(structure: Structure) -> Callable[..., dict[str, Array]]:
     """``solve(options, t, data, start)`` for one problem, jitted (compiled once per structure,
-    record length and dtype)."""
+    record length and dtype).
+
+    Args:
+        structure: The static settings.
+
+    Returns:
+        The jitted ``solve`` with ``structure`` bound.
+    """
     return jax.jit(partial(solve, structure))
 
 
@@ -435,13 +553,28 @@ def compiled_solve(structure: Structure) -> Callable[..., dict[str, Array]]:
 
 
 def pack_measured(data: Measured) -> tuple[Array, Array]:
-    """(acceleration, [v0, mass, peak, dynamic_crush, t0, t1])."""
+    """(acceleration, [v0, mass, peak, dynamic_crush, t0, t1]).
+
+    Args:
+        data: The measured pulse.
+
+    Returns:
+        The acceleration and the six scalars stacked.
+    """
     scalars = jnp.stack([data.v0, data.mass, data.peak, data.dynamic_crush, data.window[0], data.window[1]])
     return data.accel, scalars
 
 
 def unpack_measured(accel: Array, scalars: Array) -> Measured:
-    """The :class:`Measured` of :func:`pack_measured`'s two arrays."""
+    """The :class:`Measured` of :func:`pack_measured`'s two arrays.
+
+    Args:
+        accel: The acceleration (m/s²).
+        scalars: [v0, mass, peak, dynamic_crush, t0, t1].
+
+    Returns:
+        The measured pulse.
+    """
     return Measured(
         accel=accel,
         v0=scalars[0],
@@ -453,7 +586,14 @@ def unpack_measured(accel: Array, scalars: Array) -> Measured:
 
 
 def pack_state(state: LMState) -> Array:
-    """[z, JᵀJ (row-major), Jᵀr, cost, λ, ν, steps, reason] as one float array."""
+    """[z, JᵀJ (row-major), Jᵀr, cost, λ, ν, steps, reason] as one float array.
+
+    Args:
+        state: The Levenberg–Marquardt state.
+
+    Returns:
+        The packed state, in the dtype of ``z``.
+    """
     dtype = state.z.dtype
     return jnp.concatenate(
         [
@@ -467,7 +607,15 @@ def pack_state(state: LMState) -> Array:
 
 
 def unpack_state(packed: Array, p: int) -> LMState:
-    """The :class:`LMState` of :func:`pack_state`'s array, for ``p`` free parameters."""
+    """The :class:`LMState` of :func:`pack_state`'s array, for ``p`` free parameters.
+
+    Args:
+        packed: The packed state.
+        p: The number of free parameters.
+
+    Returns:
+        The Levenberg–Marquardt state (steps and reason as int32).
+    """
     z, a, g = packed[:p], packed[p : p + p * p].reshape(p, p), packed[p + p * p : 2 * p + p * p]
     cost, lam, nu, steps, reason = (packed[2 * p + p * p + i] for i in range(5))
     return LMState(
@@ -483,14 +631,28 @@ def unpack_state(packed: Array, p: int) -> LMState:
 
 
 def state_reason(packed: Any) -> np.ndarray:
-    """The stop reasons of a batch of packed states (host side)."""
+    """The stop reasons of a batch of packed states (host side).
+
+    Args:
+        packed: The packed states, one per row.
+
+    Returns:
+        The reason codes, as ints.
+    """
     return packed[:, -1].astype(int)
 
 
 @lru_cache(maxsize=CACHE_SIZE)
 def compiled_batch_solve(structure: Structure) -> Callable[..., dict[str, Array]]:
     """``solve`` vmapped over packed problems sharing ``options`` and ``t``, jitted:
-    ``(options, t, accel, scalars, start) -> dict``."""
+    ``(options, t, accel, scalars, start) -> dict``.
+
+    Args:
+        structure: The static settings.
+
+    Returns:
+        The vmapped, jitted solve.
+    """
     model = _model(structure.model)
 
     def one(options, t, accel, scalars, start):
@@ -507,7 +669,14 @@ def compiled_batch_rounds(
     packed arrays: ``advance(options, t, accel, scalars, start, state, steps) -> state`` takes
     up to ``steps`` (a runtime number, so one compilation serves short rounds and the final
     run to completion) more steps, and ``finish(options, t, accel, scalars, start, state) ->
-    dict`` summarises. Start states come from :func:`lm_start` (packed with :func:`pack_state`)."""
+    dict`` summarises. Start states come from :func:`lm_start` (packed with :func:`pack_state`).
+
+    Args:
+        structure: The static settings.
+
+    Returns:
+        (advance, finish).
+    """
     model = _model(structure.model)
     p = len(structure.free)
 

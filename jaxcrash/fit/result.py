@@ -24,7 +24,14 @@ def _finite_or_none(value: Any) -> float | None:
 
 
 def quantity_units(model_name: str) -> dict[str, str]:
-    """Units of a model's derived quantities (characteristics and extra quantities)."""
+    """Units of a model's derived quantities (characteristics and extra quantities).
+
+    Args:
+        model_name: The model's name in the registry.
+
+    Returns:
+        The unit of each derived quantity, by key.
+    """
     model = get_model(model_name)
     return {**CHARACTERISTIC_UNITS, **getattr(model, "EXTRA_UNITS", {})}
 

@@ -176,7 +176,18 @@ def lm_init(
     fused: bool = False,
 ) -> LMState:
     """The state before the first Levenberg–Marquardt step (already converged when the start
-    is a minimum by the gtol test). ``fused``: see ``_normal_equations`` (True for batches)."""
+    is a minimum by the gtol test). ``fused``: see ``_normal_equations`` (True for batches).
+
+    Args:
+        residuals: The residual function of the unknowns.
+        z0: The start.
+        tolerances: The stopping tolerances (the gtol test at the start).
+        fused: Form JᵀJ and Jᵀr as sums of elementwise products (for batches).
+
+    Returns:
+        The state at ``z0``: steps 0, reason ``RUNNING``, ``PREDICTED_DECREASE`` (already at a
+        minimum) or ``NONFINITE_RESIDUALS``.
+    """
     z0 = jnp.asarray(z0)
     a0, g0, cost0 = _normal_equations(residuals, z0, fused)
     finite0 = jnp.isfinite(cost0) & jnp.all(jnp.isfinite(a0)) & jnp.all(jnp.isfinite(g0))
@@ -219,6 +230,17 @@ def lm_run(
     The loop carries only JᵀJ (p × p), Jᵀr (p) and the cost, never the residual vector or the
     Jacobian: each step evaluates both at the candidate in one forward-mode pass and reduces
     them at once, so a batch of long records costs memory traffic of the parameters only.
+
+    Args:
+        residuals: The residual function of the unknowns.
+        state: The state to start from (:func:`lm_init` or an earlier run).
+        until: The total number of steps at which to pause.
+        max_steps: The step limit (reaching it stops with ``MAX_STEPS``).
+        tolerances: The stopping tolerances.
+        fused: Form JᵀJ and Jᵀr as sums of elementwise products (for batches).
+
+    Returns:
+        The state after the steps taken (``reason`` 0 when paused at ``until``).
     """
     tiny = jnp.finfo(state.z.dtype).tiny
     # Below a few ulps of the cost, changes are rounding (float32 reaches this well before
@@ -281,7 +303,14 @@ def lm_run(
 
 
 def lm_output(state: LMState) -> SolverOutput:
-    """The :class:`SolverOutput` of a Levenberg–Marquardt state (converged: a positive reason)."""
+    """The :class:`SolverOutput` of a Levenberg–Marquardt state (converged: a positive reason).
+
+    Args:
+        state: The Levenberg–Marquardt state.
+
+    Returns:
+        Its unknowns, cost, steps, reason and JᵀJ.
+    """
     return SolverOutput(
         z=state.z,
         cost=state.cost,
@@ -301,9 +330,21 @@ class Solver:
     def minimise(
         self, residuals: ResidualFunction, z0: Array, *, max_steps: Array, tolerances: Tolerances
     ) -> SolverOutput:
-        """Args: the residual function of the unknowns, the start z0, the step limit and
-        tolerances (arrays or numbers: traced, so new values do not recompile).
-        Returns: the :class:`SolverOutput` at the optimum."""
+        """Minimises ½Σr² of ``residuals`` from ``z0``.
+
+        Args:
+            residuals: The residual function of the unknowns.
+            z0: The start.
+            max_steps: The step limit (an array or number: traced, so new values do not
+                recompile).
+            tolerances: The stopping tolerances (traced likewise).
+
+        Returns:
+            The :class:`SolverOutput` at the optimum.
+
+        Raises:
+            NotImplementedError: Always; subclasses implement it.
+        """
         raise NotImplementedError
 
 
@@ -317,6 +358,17 @@ class LevenbergMarquardt(Solver):
     def minimise(
         self, residuals: ResidualFunction, z0: Array, *, max_steps: Array, tolerances: Tolerances
     ) -> SolverOutput:
+        """Levenberg–Marquardt from ``z0`` (:func:`lm_init`, then :func:`lm_run` to the end).
+
+        Args:
+            residuals: The residual function of the unknowns.
+            z0: The start.
+            max_steps: The step limit (traced).
+            tolerances: The stopping tolerances (traced).
+
+        Returns:
+            The :class:`SolverOutput` at the optimum, with JᵀJ.
+        """
         state = lm_run(
             residuals,
             lm_init(residuals, z0, tolerances),
@@ -343,6 +395,18 @@ class Optax(Solver):
     def minimise(
         self, residuals: ResidualFunction, z0: Array, *, max_steps: Array, tolerances: Tolerances
     ) -> SolverOutput:
+        """The transformation's steps from ``z0`` until the gradient test or ``max_steps``.
+
+        Args:
+            residuals: The residual function of the unknowns.
+            z0: The start.
+            max_steps: The step limit (traced).
+            tolerances: The stopping tolerances (only ``gtol`` is used, as √gtol; traced).
+
+        Returns:
+            The :class:`SolverOutput` at the last point (no JᵀJ): ``SMALL_GRADIENT``,
+            ``MAX_STEPS`` or ``NONFINITE_RESIDUALS``.
+        """
         z0 = jnp.asarray(z0)
         tiny = jnp.finfo(z0.dtype).tiny
         gtol = jnp.sqrt(tolerances.gtol)

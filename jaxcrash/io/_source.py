@@ -38,7 +38,14 @@ DEG = math.pi / 180.0
 
 
 def decode(data: bytes) -> str:
-    """UTF-8 (a BOM dropped) where it decodes, else ISO-8859-1 (which decodes anything)."""
+    """UTF-8 (a BOM dropped) where it decodes, else ISO-8859-1 (which decodes anything).
+
+    Args:
+        data: The bytes of a text file.
+
+    Returns:
+        The decoded text.
+    """
     try:
         return data.decode("utf-8-sig")
     except UnicodeDecodeError:
