@@ -1,4 +1,5 @@
-"""Test set-up: float64 by default (float32 is tested explicitly), and the model cases."""
+"""Test set-up: float64 by default (float32 is tested explicitly), JAX's compiled programs
+released after each test module, and the model cases."""
 
 import jax
 
@@ -12,6 +13,16 @@ from jaxcrash.models import campbell, halfsine, haversine, kelvin, macmillan, mc
 
 MASS = 1500.0
 SPEED = 56.0 / 3.6
+
+
+@pytest.fixture(autouse=True, scope="module")
+def _release_compiled_programs():
+    """Every live CPU executable holds memory mappings of its code; a whole suite in one process
+    kept thousands of them and reached Linux's vm.max_map_count (65530), where loading one more
+    aborted the process natively (seen twice, inside JAX's persistent-cache read). Releasing
+    the compiled programs after each module keeps the count far below it."""
+    yield
+    jax.clear_caches()
 
 
 def kelvin_params(zeta, omega, mass=MASS):

@@ -5,6 +5,7 @@ each format (EV5, ISO-MME, CSV) and ``import jaxcrash`` import neither JAX nor m
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -76,3 +77,21 @@ def test_info_starts_without_jax(test_path):
     assert status == 0
     assert json.loads(out)["channels"], out
     assert heavy == []
+
+
+@pytest.mark.parametrize("setting", ["off", "DIR"])
+def test_the_persistent_cache_follows_jaxcrash_cache(setting, tmp_path):
+    value = str(tmp_path / "cache") if setting == "DIR" else setting
+    script = (
+        "from jaxcrash.app.cli import _configure_jax\n"
+        "_configure_jax()\n"
+        "import jax\n"
+        "print(jax.config.jax_compilation_cache_dir, jax.config.jax_enable_x64)\n"
+    )
+    env = {**os.environ, "JAXCRASH_CACHE": value}
+    done = subprocess.run(
+        [sys.executable, "-c", script], capture_output=True, text=True, timeout=300, check=True, env=env
+    )
+    directory, x64 = done.stdout.split()
+    assert x64 == "True"
+    assert directory == (value if setting == "DIR" else "None")

@@ -103,7 +103,7 @@ def _build_parser(command: str | None = None) -> argparse.ArgumentParser:
         description="Vehicle crash-pulse models in JAX.",
         epilog=(
             "jaxcrash computes in float64: it enables jax_enable_x64 at start-up, and keeps "
-            "compiled code in JAXCRASH_CACHE (default ~/.cache/jaxcrash/jax)."
+            "compiled code in JAXCRASH_CACHE (default ~/.cache/jaxcrash/jax; off: none)."
         ),
     )
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
@@ -326,11 +326,13 @@ def _one_line(text: object) -> str:
 
 
 def _configure_jax() -> None:
-    """float64, and compiled programs kept between runs in JAXCRASH_CACHE."""
+    """float64, and compiled programs kept between runs in JAXCRASH_CACHE (``off``: none)."""
     import jax
 
     jax.config.update("jax_enable_x64", True)
     cache = os.environ.get("JAXCRASH_CACHE") or str(Path.home() / ".cache" / "jaxcrash" / "jax")
+    if cache == "off":
+        return
     jax.config.update("jax_compilation_cache_dir", cache)
     jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
 
