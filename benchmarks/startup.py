@@ -66,7 +66,15 @@ def main() -> None:
             "jaxcrash --help": [*jaxcrash, "--help"],
             "jaxcrash info EV5 (v10146)": [*jaxcrash, "info", str(test)],
             "jaxcrash info CSV": [*jaxcrash, "info", str(csv)],
-            "jaxcrash pulse EV5 channel 1": [*jaxcrash, "pulse", str(test), "--channel", "1"],
+            "jaxcrash pulse EV5 93+94 (cold)": [
+                *jaxcrash,
+                "pulse",
+                str(test),
+                "--channel",
+                "93",
+                "--channel",
+                "94",
+            ],
         }
         rows = {}
         for label, command in commands.items():
