@@ -175,6 +175,7 @@ def _measured_of(pulse, result):
         peak=jnp.asarray(abs(pulse.metrics["peak_accel"])),
         dynamic_crush=jnp.asarray(pulse.metrics["dynamic_crush"]),
         window=jnp.asarray(result.window_s),
+        record_end=jnp.asarray(pulse.time_s[-1]),
     )
 
 

@@ -9,6 +9,8 @@ of compiled functions are bounded.
 
 from __future__ import annotations
 
+import logging
+import re
 from contextlib import contextmanager
 
 import jax
@@ -20,6 +22,7 @@ from jax._src.dispatch import BACKEND_COMPILE_EVENT
 import jaxcrash
 from jaxcrash.fit import Optax, Parameter, SoftL1, Tolerances, api, fit_arrays, problem
 from jaxcrash.fit.solvers import SOLVERS_BY_NAME
+from jaxcrash.models import fittable_models
 from jaxcrash.models import get as get_model
 
 SPEED = 15.6  # m/s
@@ -157,3 +160,51 @@ def test_status_members_carry_their_messages():
     status = jaxcrash.fit.Status(-3)
     assert status is jaxcrash.fit.Status.NO_DECELERATION and "never decelerates" in status.message
     assert jaxcrash.fit.REASONS[-3] == status.message
+
+
+@contextmanager
+def compiled_programs():
+    """The names of the programs XLA compiles inside the block (JAX's compile log)."""
+    names: list[str] = []
+
+    class Collect(logging.Handler):
+        def emit(self, record):
+            found = re.match(r"Compiling (\S+) with global shapes", record.getMessage())
+            if found:
+                names.append(found.group(1))
+
+    handler = Collect(level=logging.DEBUG)
+    loggers = [logging.getLogger(name) for name in ("jax._src.interpreters.pxla", "jax._src.dispatch")]
+    for logger in loggers:
+        logger.addHandler(handler)
+    try:
+        with jax.log_compiles(True):
+            yield names
+    finally:
+        for logger in loggers:
+            logger.removeHandler(handler)
+
+
+def test_records_of_five_lengths_compile_each_model_once():
+    """Five records of five lengths (2100 to 4000 samples: one length bucket) fitted with
+    every model: each model's solve, start and response compile at most once, at the first
+    length, and never again for the other four."""
+    model = get_model("halfsine")
+
+    def fit_all(n):
+        t = np.arange(n) * 1e-4 - 0.01
+        _, _, accel = model.response(model.Params(350.0, 0.08), t, v0=SPEED)
+        for name in fittable_models():
+            result = fit_arrays(t, np.asarray(accel), name, v0=SPEED, mass=1500.0, rating=False)
+            assert result.converged and result.time_s.size == n and result.fitted[2].size == n
+
+    fits = ("jit(solve)", "jit(initial)", "jit(response)")
+    with compiled_programs() as first:
+        fit_all(2100)
+    assert all(first.count(program) <= len(fittable_models()) for program in fits)
+    with compiled_programs() as later:
+        for n in (2600, 3000, 3500, 4000):
+            fit_all(n)
+    assert not [name for name in later if name in fits], later
+    # What compiles per new length is the measured pulse's one program (kinematics, metrics).
+    assert later.count("jit(_measured)") <= 4

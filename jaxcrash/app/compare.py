@@ -11,9 +11,7 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Callable, Mapping
-from typing import Any
-
-from matplotlib.figure import Figure
+from typing import TYPE_CHECKING, Any
 
 from .. import __version__
 from ..models import CHARACTERISTIC_UNITS, MODELS
@@ -29,6 +27,9 @@ from .outputs import (
     protected,
     write_all,
 )
+
+if TYPE_CHECKING:  # matplotlib loads only when a plot is drawn: the commands start faster
+    from matplotlib.figure import Figure
 
 
 def _to_ms(seconds: Any) -> Any:
@@ -147,6 +148,8 @@ def plot_comparison(result: DemoResult) -> Figure:
     Returns:
         The figure, three panels sharing the time axis (not written).
     """
+    from matplotlib.figure import Figure
+
     case = result.case
     time_ms = _to_ms(result.time_s)
     figure = Figure(figsize=(8.0, 10.0), dpi=150, layout="constrained")

@@ -10,10 +10,9 @@ import argparse
 import math
 import sys
 from collections.abc import Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from matplotlib.figure import Figure
 
 from .. import __version__
 from ..fit import FitError, FitKind, FitResult, fittable_models
@@ -38,6 +37,9 @@ from .outputs import (
     test_inputs,
     write_all,
 )
+
+if TYPE_CHECKING:  # matplotlib loads only when a plot is drawn: the commands start faster
+    from matplotlib.figure import Figure
 
 #: Exit status when a fit ran but did not converge (results are still written and printed).
 NOT_CONVERGED = 3
@@ -179,6 +181,8 @@ def plot_fits(results: dict[str, FitResult], pulse: Pulse, *, title: str = "") -
         Measured (black) and fitted (colours) acceleration (g) with the residuals below it,
         velocity (km/h) and crush (mm) against time (ms); the fit window shaded.
     """
+    from matplotlib.figure import Figure
+
     figure = Figure(figsize=(9.0, 12.0), dpi=120, layout="constrained")
     accel, residual, velocity, crush = figure.subplots(
         4, 1, sharex=True, gridspec_kw={"height_ratios": [3, 1.4, 2, 2]}

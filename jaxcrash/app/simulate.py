@@ -28,10 +28,9 @@ import argparse
 import math
 import sys
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from matplotlib.figure import Figure
 
 from .. import __version__
 from ..contour import CollisionRun, Scenario, deformed_contour, point_acceleration
@@ -52,6 +51,9 @@ from .outputs import (
     write_all,
 )
 from .scenarios import ScenarioFile, sweep_row
+
+if TYPE_CHECKING:  # matplotlib loads only when a plot is drawn: the commands start faster
+    from matplotlib.figure import Figure
 
 
 def _angle_deg(vector) -> float:
@@ -337,6 +339,8 @@ def plot_simulation(scenario_file: ScenarioFile, run: CollisionRun, document: di
     Returns:
         The figure.
     """
+    from matplotlib.figure import Figure
+
     sc = scenario_file.scenario
     document = document or simulate_document(scenario_file, run)
     arrays = {name: np.asarray(value) for name, value in run._asdict().items() if value is not None}
@@ -452,6 +456,8 @@ def plot_sweep(scenario_file: ScenarioFile, document: dict[str, Any]) -> Figure:
     Returns:
         The figure.
     """
+    from matplotlib.figure import Figure
+
     sweep = document["sweep"]
     values = np.array(sweep["values"])
     figure = Figure(figsize=(8.5, 7.0), dpi=110, layout="constrained")

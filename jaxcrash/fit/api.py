@@ -23,11 +23,21 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..batching import map_chunked, progress_bar, wants_progress
+from ..compilation import bucket_length, quick_jit
 from ..io import Trace
 from ..limits import MASS_RANGE_KG, SPEED_RANGE_MPS, out_of_range
 from ..models import FittableModel, fittable_models
 from ..models import get as get_model
-from ..signal import Pulse, cfc_filter, condition, kinematics, pulse_check, pulse_metrics, violations
+from ..signal import (
+    Pulse,
+    cfc_filter,
+    condition,
+    kinematics,
+    measure,
+    pulse_check,
+    pulse_metrics,
+    violations,
+)
 from ..signal.iso18571 import iso18571_rating
 from ..signal.plausibility import INCONSISTENT
 from . import problem
@@ -198,6 +208,16 @@ def _window_mask(
     return ((t >= t0) & (t <= t1)).astype(float), (t0, t1)
 
 
+def _bucketed(t: np.ndarray, *arrays: np.ndarray) -> tuple[np.ndarray, tuple[np.ndarray, ...]]:
+    """``t`` continued at its mean step, and ``arrays`` (time on the last axis) padded with
+    zeros, to the record's length bucket (``compilation.bucket_length``)."""
+    n = t.size
+    extra = bucket_length(n) - n
+    step = (t[-1] - t[0]) / max(n - 1, 1)
+    t_padded = np.concatenate([t, t[-1] + step * np.arange(1, extra + 1)])
+    return t_padded, tuple(np.pad(a, [(0, 0)] * (a.ndim - 1) + [(0, extra)]) for a in arrays)
+
+
 def _as_pulse(data: Any, *, cfc: int | None, v0: float | None, mass: float | None) -> Pulse:
     if isinstance(data, Pulse):
         return data
@@ -213,7 +233,7 @@ def _compiled_initial(model_name: str) -> Callable[..., Any]:
     def initial(measured, v0, mass):
         return model.initial_params(measured, v0=v0, mass=mass if model.NEEDS_MASS else None)
 
-    return jax.jit(initial)
+    return quick_jit(initial)
 
 
 def _start_params(model: Any, measured: dict, v0: float, mass: float | None, spec: Parameters) -> Any:
@@ -386,14 +406,13 @@ def fit_arrays(
     if cfc is not None:
         accel = np.asarray(cfc_filter(accel, 1.0 / float(np.mean(np.diff(t))), cfc))
     _require(model_module, v0, mass, "arrays")
-    motion = kinematics(t, accel, v0=v0)
-    measured = {k: float(v) for k, v in pulse_metrics(t, accel, v0=v0, kinematics_=motion).items()}
+    velocity, crush, measured = measure(t, accel, v0=v0)
     return _fit_arrays(
         model_module,
         t,
         accel,
-        np.asarray(motion[0]),
-        np.asarray(motion[1]),
+        velocity,
+        crush,
         measured,
         v0=v0,
         mass=mass,
@@ -480,13 +499,17 @@ def _fit_arrays(
         if math.isfinite(measured["dynamic_crush"])
         else float(np.max(np.abs(crush)))
     )
+    # Padded to its length bucket, a record shares the compiled solve with every record of
+    # lengths in the bucket; the padding lies after the record's end, outside the window.
+    t_bucket, (accel_bucket,) = _bucketed(t, np.asarray(accel, float))
     data = Measured(
-        accel=np.asarray(accel, float),
+        accel=accel_bucket,
         v0=np.float64(v0),
         mass=np.float64(math.nan if mass is None else mass),
         peak=np.float64(peak),
         dynamic_crush=np.float64(crush_scale),
         window=np.asarray(window, float),
+        record_end=np.float64(t[-1]),
     )
     solve = compiled_solve(structure)
     starts = [start] + (
@@ -496,7 +519,7 @@ def _fit_arrays(
     for candidate in starts:
         if not _inside(bounds_, candidate):
             continue
-        out = jax.device_get(solve(options, t, data, candidate))
+        out = jax.device_get(solve(options, t_bucket, data, candidate))
         better = best is None or (bool(out["converged"]), -float(out["cost"])) > (
             bool(best["converged"]),
             -float(best["cost"]),
@@ -554,10 +577,11 @@ def _result(
         correlation = covariance / np.outer(errors, errors)
     keys = derived_keys(model.NAME)
     derived = {key: (float(out["derived"][i]), float(out["derived_stderr"][i])) for i, key in enumerate(keys)}
+    t_bucket, _ = _bucketed(t)
     fitted = tuple(
-        np.asarray(q)
+        np.asarray(q)[: t.size]
         for q in _compiled_response(model.NAME)(
-            params, t, np.float64(v0), np.float64(math.nan if mass is None else mass)
+            params, t_bucket, np.float64(v0), np.float64(math.nan if mass is None else mass)
         )
     )
     inside = mask > 0
@@ -635,7 +659,7 @@ def _compiled_response(model_name: str) -> Callable[..., Any]:
     def response(params, t, v0, mass):
         return model.response(params, t, v0=v0, mass=mass if model.NEEDS_MASS else None)
 
-    return jax.jit(response)
+    return quick_jit(response)
 
 
 def fit_batch(
@@ -918,6 +942,7 @@ def _compiled_prepare(structure: Structure, default_window: bool) -> Callable[..
             peak=peak,
             dynamic_crush=crush_scale,
             window=jnp.stack([jnp.asarray(t0, accel.dtype), jnp.asarray(t1, accel.dtype)]),
+            record_end=t[-1].astype(accel.dtype),
         )
         broken = violations(measured, v0)
         speed = jnp.any(jnp.stack([broken[rule] for rule in INCONSISTENT if rule != "no_deceleration"]))

@@ -42,6 +42,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ..compilation import quick_jit
 from ..models import CHARACTERISTIC_UNITS
 from ..models import get as get_model
 from ..signal import kinematics, violations
@@ -170,9 +171,10 @@ class Measured(NamedTuple):
     """One measured pulse (arrays; a batch stacks them) on sample times ``t`` that are passed
     beside it (a batch shares them): acceleration (m/s²), impact speed v0 (m/s), mass (kg; NaN
     when unknown and not needed), |peak| (m/s²) and dynamic crush X (m) as residual scales,
-    and the fit window (t0, t1) in s. Velocity and crush are integrated from the acceleration
-    when their residuals are asked for; nothing else is stored per trace, so a batch moves
-    one array per trace."""
+    the fit window (t0, t1) in s, and the time of the record's last sample (s; samples after
+    it, padding a record to its length bucket, lie outside every window). Velocity and crush
+    are integrated from the acceleration when their residuals are asked for; nothing else is
+    stored per trace, so a batch moves one array per trace."""
 
     accel: Numbers
     v0: Numbers
@@ -180,6 +182,7 @@ class Measured(NamedTuple):
     peak: Numbers
     dynamic_crush: Numbers
     window: Numbers
+    record_end: Numbers
 
 
 def _model(name: str) -> Any:
@@ -278,7 +281,7 @@ def implausibility(
     """
     characteristics = jnp.stack([quantities[key] for key in CHARACTERISTIC_UNITS])
     broken = violations(quantities, data.v0)
-    beyond = FAR_BEYOND_RECORD * t[-1]
+    beyond = FAR_BEYOND_RECORD * data.record_end
     return jnp.select(
         [
             ~(jnp.all(jnp.isfinite(z)) & jnp.all(jnp.isfinite(jnp.stack(list(params))))),
@@ -364,10 +367,10 @@ def lm_start(structure: Structure, options: Options, t: Array, data: Measured, s
         start: The physical start values (a ``Params`` or its values in order).
 
     Returns:
-        The solver state before its first step.
+        The solver state before its first evaluation (``solvers.lm_init``).
     """
-    _, _, z0, residuals = _problem(structure, options, t, data, start)
-    return lm_init(residuals, z0, options.tolerances, fused=True)
+    _, _, z0, _ = _problem(structure, options, t, data, start)
+    return lm_init(z0)
 
 
 def lm_advance(
@@ -536,7 +539,8 @@ def derived_keys(model_name: str) -> list[str]:
 @lru_cache(maxsize=CACHE_SIZE)
 def compiled_solve(structure: Structure) -> Callable[..., dict[str, Array]]:
     """``solve(options, t, data, start)`` for one problem, jitted (compiled once per structure,
-    record length and dtype).
+    length bucket and dtype), quickly: a single fit runs its program a few times
+    (``jaxcrash.compilation``).
 
     Args:
         structure: The static settings.
@@ -544,7 +548,7 @@ def compiled_solve(structure: Structure) -> Callable[..., dict[str, Array]]:
     Returns:
         The jitted ``solve`` with ``structure`` bound.
     """
-    return jax.jit(partial(solve, structure))
+    return quick_jit(partial(solve, structure))
 
 
 # --- batches: every per-trace quantity packed into one array, so a chunk crosses between host
@@ -553,15 +557,17 @@ def compiled_solve(structure: Structure) -> Callable[..., dict[str, Array]]:
 
 
 def pack_measured(data: Measured) -> tuple[Array, Array]:
-    """(acceleration, [v0, mass, peak, dynamic_crush, t0, t1]).
+    """(acceleration, [v0, mass, peak, dynamic_crush, t0, t1, record_end]).
 
     Args:
         data: The measured pulse.
 
     Returns:
-        The acceleration and the six scalars stacked.
+        The acceleration and the seven scalars stacked.
     """
-    scalars = jnp.stack([data.v0, data.mass, data.peak, data.dynamic_crush, data.window[0], data.window[1]])
+    scalars = jnp.stack(
+        [data.v0, data.mass, data.peak, data.dynamic_crush, data.window[0], data.window[1], data.record_end]
+    )
     return data.accel, scalars
 
 
@@ -570,7 +576,7 @@ def unpack_measured(accel: Array, scalars: Array) -> Measured:
 
     Args:
         accel: The acceleration (m/s²).
-        scalars: [v0, mass, peak, dynamic_crush, t0, t1].
+        scalars: [v0, mass, peak, dynamic_crush, t0, t1, record_end].
 
     Returns:
         The measured pulse.
@@ -582,6 +588,7 @@ def unpack_measured(accel: Array, scalars: Array) -> Measured:
         peak=scalars[2],
         dynamic_crush=scalars[3],
         window=scalars[4:6],
+        record_end=scalars[6],
     )
 
 

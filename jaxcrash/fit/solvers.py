@@ -168,46 +168,29 @@ def _newton_decrement(a: Array, g: Array) -> Array:
     return 0.5 * g_hat @ jnp.linalg.solve(a_hat + 1e-12 * jnp.eye(a.shape[0], dtype=a.dtype), g_hat)
 
 
-def lm_init(
-    residuals: ResidualFunction,
-    z0: Array,
-    tolerances: Tolerances = DEFAULT_TOLERANCES,
-    *,
-    fused: bool = False,
-) -> LMState:
-    """The state before the first Levenberg–Marquardt step (already converged when the start
-    is a minimum by the gtol test). ``fused``: see ``_normal_equations`` (True for batches).
+def lm_init(z0: Array) -> LMState:
+    """The state before the first Levenberg–Marquardt evaluation: ``steps`` is −1, which tells
+    :func:`lm_run` to evaluate the residuals and Jacobian at ``z0`` as its first iteration (so
+    the compiled loop holds the one evaluation of the model, not a second copy before it).
 
     Args:
-        residuals: The residual function of the unknowns.
         z0: The start.
-        tolerances: The stopping tolerances (the gtol test at the start).
-        fused: Form JᵀJ and Jᵀr as sums of elementwise products (for batches).
 
     Returns:
-        The state at ``z0``: steps 0, reason ``RUNNING``, ``PREDICTED_DECREASE`` (already at a
-        minimum) or ``NONFINITE_RESIDUALS``.
+        The pending state at ``z0``: steps −1, reason ``RUNNING``.
     """
     z0 = jnp.asarray(z0)
-    a0, g0, cost0 = _normal_equations(residuals, z0, fused)
-    finite0 = jnp.isfinite(cost0) & jnp.all(jnp.isfinite(a0)) & jnp.all(jnp.isfinite(g0))
-    at_minimum = (
-        _newton_decrement(a0, g0) <= jnp.maximum(tolerances.gtol, 4.0 * jnp.finfo(z0.dtype).eps) * cost0
-    )
-    # λ multiplies diag(JᵀJ) (Marquardt scaling), so it is dimensionless: start at 1e-3.
+    p = z0.shape[0]
     return LMState(
         z=z0,
-        a=a0,
-        g=g0,
-        cost=cost0,
+        a=jnp.eye(p, dtype=z0.dtype),
+        g=jnp.zeros(p, z0.dtype),
+        cost=jnp.asarray(jnp.inf, z0.dtype),
+        # λ multiplies diag(JᵀJ) (Marquardt scaling), so it is dimensionless: start at 1e-3.
         lam=jnp.asarray(1e-3, z0.dtype),
         nu=jnp.asarray(2.0, z0.dtype),
-        steps=jnp.asarray(0, jnp.int32),
-        reason=jnp.where(
-            finite0,
-            jnp.where(at_minimum, Status.PREDICTED_DECREASE, Status.RUNNING),
-            Status.NONFINITE_RESIDUALS,
-        ).astype(jnp.int32),
+        steps=jnp.asarray(-1, jnp.int32),
+        reason=jnp.asarray(Status.RUNNING, jnp.int32),
     )
 
 
@@ -233,7 +216,7 @@ def lm_run(
 
     Args:
         residuals: The residual function of the unknowns.
-        state: The state to start from (:func:`lm_init` or an earlier run).
+        state: The state to start from (:func:`lm_init`, pending, or an earlier run).
         until: The total number of steps at which to pause.
         max_steps: The step limit (reaching it stops with ``MAX_STEPS``).
         tolerances: The stopping tolerances.
@@ -253,18 +236,24 @@ def lm_run(
 
     def step(state):
         z, a, g, cost, lam, nu = state.z, state.a, state.g, state.cost, state.lam, state.nu
+        # The pending start (steps −1) is evaluated where it is: no step, always taken.
+        first = state.steps < 0
         # (JᵀJ + λ·diag(JᵀJ)) δ = −Jᵀr, solved in the scaled variables.
         a_hat, g_hat, scale, live = _scaled(a, g)
         step_hat = jnp.linalg.solve(a_hat + lam * jnp.eye(a.shape[0], dtype=a.dtype), -g_hat)
-        delta = jnp.where(live, step_hat / scale, 0.0)
+        delta = jnp.where(live & ~first, step_hat / scale, 0.0)
         a_new, g_new, cost_new = _normal_equations(residuals, z + delta, fused)
         finite = jnp.isfinite(cost_new) & jnp.all(jnp.isfinite(a_new)) & jnp.all(jnp.isfinite(g_new))
         predicted = -(g @ delta) - 0.5 * delta @ (a @ delta)
         rho = (cost - cost_new) / jnp.maximum(predicted, tiny)
-        accept = finite & (rho > 0)
+        accept = finite & ((rho > 0) | first)
 
-        lam_next = jnp.where(accept, lam * jnp.maximum(1.0 / 3.0, 1.0 - (2.0 * rho - 1.0) ** 3), lam * nu)
-        nu_next = jnp.where(accept, 2.0, 2.0 * nu)
+        lam_next = jnp.where(
+            first,
+            lam,
+            jnp.where(accept, lam * jnp.maximum(1.0 / 3.0, 1.0 - (2.0 * rho - 1.0) ** 3), lam * nu),
+        )
+        nu_next = jnp.where(first, nu, jnp.where(accept, 2.0, 2.0 * nu))
         steps = state.steps + 1
         cost_next = jnp.where(accept, cost_new, cost)
         g_next = jnp.where(accept, g_new, g)
@@ -272,14 +261,22 @@ def lm_run(
 
         # z is relative by construction (log-scaled or logit parameters, 0 at the start), so
         # the step test is absolute: no parameter moved by more than xtol relative.
-        small_step = accept & (jnp.max(jnp.abs(delta)) <= tolerances.xtol)
-        small_decrease = (accept & ((cost - cost_new) <= ftol * cost)) | (
-            jnp.abs(cost - cost_new) <= floor * cost
+        small_step = accept & ~first & (jnp.max(jnp.abs(delta)) <= tolerances.xtol)
+        small_decrease = ~first & (
+            (accept & ((cost - cost_new) <= ftol * cost)) | (jnp.abs(cost - cost_new) <= floor * cost)
         )
         small_gradient = _newton_decrement(a_next, g_next) <= gtol * cost_next
         reason = jnp.select(
-            [small_gradient, small_decrease, small_step, steps >= max_steps, ~jnp.isfinite(lam_next)],
             [
+                first & ~finite,
+                small_gradient,
+                small_decrease,
+                small_step,
+                steps >= max_steps,
+                ~jnp.isfinite(lam_next),
+            ],
+            [
+                Status.NONFINITE_RESIDUALS,
                 Status.PREDICTED_DECREASE,
                 Status.SMALL_DECREASE,
                 Status.SMALL_STEP,
@@ -314,7 +311,7 @@ def lm_output(state: LMState) -> SolverOutput:
     return SolverOutput(
         z=state.z,
         cost=state.cost,
-        steps=state.steps,
+        steps=jnp.maximum(state.steps, 0),  # −1: a start never evaluated (a refused member)
         reason=state.reason,
         converged=state.reason > 0,
         normal_matrix=state.a,
@@ -371,7 +368,7 @@ class LevenbergMarquardt(Solver):
         """
         state = lm_run(
             residuals,
-            lm_init(residuals, z0, tolerances),
+            lm_init(z0),
             until=max_steps,
             max_steps=max_steps,
             tolerances=tolerances,

@@ -10,6 +10,7 @@ Plain Python and NumPy (no JAX); imports nothing of the readers. Every problem r
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -227,7 +228,7 @@ def to_si(
     channel: str,
     unit: str,
     si_unit: str,
-    linenos: list[int] | None = None,
+    linenos: Sequence[int] | None = None,
 ) -> np.ndarray:
     """The conversion to SI of every reader's samples, checked finite there.
 

@@ -31,6 +31,7 @@ import dataclasses
 import datetime as _dt
 import math
 import re
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -429,16 +430,28 @@ def _build_test(text: str, fname: str, stem: str) -> Test:
 # --------------------------------------------------------------------------- channel files
 
 
-def _parse_channel(data: bytes, fname: str) -> tuple[np.ndarray, np.ndarray, list[int]]:
-    """Two numeric columns; returns time, value and each row's 1-based line number."""
+def _parse_channel(data: bytes, fname: str) -> tuple[np.ndarray, np.ndarray, Sequence[int]]:
+    """Two numeric columns; returns time, value and each row's 1-based line number (a file
+    with anything unusual is read line by line, for the message that names the line)."""
     if not data.strip():
         raise DataError(fname, "empty channel file", kind=DataKind.MISSING)
     try:
         text = data.decode("ascii")
     except UnicodeDecodeError as exc:
         raise DataError(fname, f"not ASCII text (byte {exc.start})", kind=DataKind.MALFORMED) from None
+    lines = text.splitlines()
+    cells = text.replace(",", " ").split()
+    if len(cells) == 2 * len(lines):  # the common case, at C speed: two cells on every line
+        try:
+            table = np.array(list(map(float, cells))).reshape(-1, 2)
+        except ValueError:
+            table = None
+        # A row with a missing cell beside one with an extra cell pairs the cells wrongly: the
+        # time column then fails the grid check of ``_Loader.load`` at that row.
+        if table is not None and np.isfinite(table).all():
+            return table[:, 0], table[:, 1], range(1, len(lines) + 1)
     rows, linenos = [], []
-    for lineno, line in enumerate(text.splitlines(), 1):
+    for lineno, line in enumerate(lines, 1):
         parts = line.replace(",", " ").split()
         if not parts:
             continue

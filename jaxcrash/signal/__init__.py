@@ -31,6 +31,7 @@ from .pulses import (
     combine_traces,
     condition,
     force_crush,
+    measure,
 )
 
 __all__ = [
@@ -53,6 +54,7 @@ __all__ = [
     "detect_time_zero",
     "force_crush",
     "kinematics",
+    "measure",
     "minimum_samples",
     "olc",
     "pulse_check",

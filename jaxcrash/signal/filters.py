@@ -20,10 +20,10 @@ signal (float32 in, float32 out, whatever ``jax_enable_x64`` says).
 from __future__ import annotations
 
 import math
-from functools import partial
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 from jax import lax
 from jax.experimental import checkify
 from jax.typing import ArrayLike
@@ -247,13 +247,41 @@ def cfc_filter(
             or a bad padding length (``SignalKind.SETTING``, or ``SHAPE`` when the record is too
             short for it).
     """
-    coefficients = cfc_coefficients(cfc, sample_rate_hz, standard)
-    if padding not in PADDING_MODES:
-        raise SignalError(f"unknown padding {padding!r}; expected one of {PADDING_MODES}", SignalKind.SETTING)
     (x,) = as_inexact(signal)
     if x.ndim == 0:
         raise SignalError("cfc_filter needs a signal with at least one (time) axis", SignalKind.SHAPE)
-    n = x.shape[-1]
+    coefficients, pad = filter_design(x.shape[-1], sample_rate_hz, cfc, padding, pad_samples, standard)
+    return _filter_program(x, jnp.asarray(coefficients, x.dtype), pad, padding)
+
+
+def filter_design(
+    n: int,
+    sample_rate_hz: float,
+    cfc: int,
+    padding: str = "reflect",
+    pad_samples: int | None = None,
+    standard: str = "j211",
+) -> tuple[tuple[float, float, float, float, float], int]:
+    """The checked design of :func:`cfc_filter` for a record of ``n`` samples: the section's
+    coefficients and the padding length (0 for ``"none"``), for :func:`apply_filter`.
+
+    Args:
+        n: the number of samples.
+        sample_rate_hz: the sample rate (Hz).
+        cfc: the channel frequency class.
+        padding: ``"reflect"``, ``"constant"`` or ``"none"``.
+        pad_samples: the padding length (default :func:`default_pad_samples`).
+        standard: ``"j211"`` or ``"iso6487"``.
+
+    Returns:
+        ((b0, b1, b2, a1, a2), pad).
+
+    Raises:
+        SignalError: as :func:`cfc_filter`.
+    """
+    coefficients = cfc_coefficients(cfc, sample_rate_hz, standard)
+    if padding not in PADDING_MODES:
+        raise SignalError(f"unknown padding {padding!r}; expected one of {PADDING_MODES}", SignalKind.SETTING)
     shortest = minimum_samples(cfc, sample_rate_hz, standard)
     if n < shortest:
         raise SignalError(
@@ -262,24 +290,39 @@ def cfc_filter(
             f"design frequency)",
             SignalKind.SHAPE,
         )
-
     if padding == "none":
-        pad = 0
-    elif pad_samples is None:
-        pad = min(default_pad_samples(cfc, sample_rate_hz, standard), n - 1)
-    else:
-        pad = int(pad_samples)
-        if pad != pad_samples or pad < 0:
-            raise SignalError(
-                f"pad_samples must be a non-negative integer, got {pad_samples!r}", SignalKind.SETTING
-            )
-        if padding == "reflect" and pad > n - 1:
-            raise SignalError(
-                f"record too short for {pad} samples of reflect padding: {n} samples, "
-                f"reflection needs at most len − 1 = {n - 1}",
-                SignalKind.SHAPE,
-            )
+        return coefficients, 0
+    if pad_samples is None:
+        return coefficients, min(default_pad_samples(cfc, sample_rate_hz, standard), n - 1)
+    pad = int(pad_samples)
+    if pad != pad_samples or pad < 0:
+        raise SignalError(
+            f"pad_samples must be a non-negative integer, got {pad_samples!r}", SignalKind.SETTING
+        )
+    if padding == "reflect" and pad > n - 1:
+        raise SignalError(
+            f"record too short for {pad} samples of reflect padding: {n} samples, "
+            f"reflection needs at most len − 1 = {n - 1}",
+            SignalKind.SHAPE,
+        )
+    return coefficients, pad
 
+
+def apply_filter(x: Array, coefficients: Array, pad: int, padding: str) -> Array:
+    """The phaseless pair of :func:`cfc_filter` with a checked design (:func:`filter_design`):
+    pad each end, forward then backward pass, trim. Traced; ``pad`` and ``padding`` are Python
+    values.
+
+    Args:
+        x: the samples, time on the last axis.
+        coefficients: (b0, b1, b2, a1, a2) as an array.
+        pad: the padding length.
+        padding: ``"reflect"``, ``"constant"`` or ``"none"``.
+
+    Returns:
+        The filtered samples, shaped like ``x``.
+    """
+    n = x.shape[-1]
     if pad > 0:
         head, tail = x[..., :1], x[..., -1:]
         if padding == "reflect":
@@ -289,19 +332,16 @@ def cfc_filter(
             before = jnp.broadcast_to(head, x.shape[:-1] + (pad,))
             after = jnp.broadcast_to(tail, x.shape[:-1] + (pad,))
         x = jnp.concatenate([before, x, after], axis=-1)
-
-    y = _phaseless(x, jnp.asarray(coefficients, x.dtype), padding != "none")
-    return y[..., pad : pad + n]
-
-
-@partial(jax.jit, static_argnums=2)
-def _phaseless(x: Array, coefficients: Array, steady_start: bool) -> Array:
-    """Forward then backward pass along the last axis. Jitted with the coefficients as an
-    argument, so one compilation serves every class and sample rate of a given shape."""
+    steady_start = padding != "none"
     time_first = jnp.moveaxis(x, -1, 0)
     forward = _section(time_first, coefficients, reverse=False, steady_start=steady_start)
     both = _section(forward, coefficients, reverse=True, steady_start=steady_start)
-    return jnp.moveaxis(both, 0, -1)
+    return jnp.moveaxis(both, 0, -1)[..., pad : pad + n]
+
+
+#: :func:`apply_filter` as one program, with the coefficients as an argument so that one
+#: compilation serves every class and sample rate of a given shape and padding.
+_filter_program = jax.jit(apply_filter, static_argnums=(2, 3))
 
 
 def _check_shapes(t: Array, x: Array) -> None:
@@ -340,19 +380,38 @@ def remove_bias(t: ArrayLike, signal: ArrayLike, window: tuple[float, float] = (
     (x,) = as_inexact(signal)
     (t,) = as_inexact(t)
     _check_shapes(t, x)
-    inside = (t >= t0) & (t < t1)
-    count = jnp.sum(inside)
     message = f"no sample in the bias window [{t0:g}, {t1:g}) s (record spans "
-    try:
-        empty = int(count) == 0
-    except jax.errors.ConcretizationTypeError:
-        empty = False  # traced: the NaN below stands for the error, checkify reports it
+    if isinstance(t, jax.core.Tracer):  # the NaN of debiased stands for the error; checkify reports it
+        count = jnp.sum((t >= t0) & (t < t1))
         checkify.debug_check(count > 0, message + "{first:g} to {last:g} s)", first=t[0], last=t[-1])
-    if empty:
-        raise SignalError(message + f"{float(t[0]):g} to {float(t[-1]):g} s)", SignalKind.WINDOW)
+        return debiased(t, x, window)
+    times = np.asarray(t)
+    if not np.any((times >= t0) & (times < t1)):
+        raise SignalError(message + f"{times[0]:g} to {times[-1]:g} s)", SignalKind.WINDOW)
+    return _debias_program(t, x, window)
+
+
+def debiased(t: Array, x: Array, window: tuple[float, float]) -> Array:
+    """The traced part of :func:`remove_bias` (no check): ``x`` less its mean over the window,
+    NaN where the window holds no sample.
+
+    Args:
+        t: times (s), 1-D.
+        x: the samples, time on the last axis.
+        window: (t0, t1), the pre-impact window (s).
+
+    Returns:
+        The bias-removed samples.
+    """
+    inside = (t >= window[0]) & (t < window[1])
+    count = jnp.sum(inside)
     total = jnp.sum(jnp.where(inside, x, 0.0), axis=-1, keepdims=True)
     mean = jnp.where(count > 0, total / jnp.maximum(count, 1).astype(x.dtype), jnp.nan)
     return x - mean.astype(x.dtype)
+
+
+#: :func:`debiased` as one program (the window's times are traced: any window reuses it).
+_debias_program = jax.jit(debiased)
 
 
 def resample(

@@ -18,19 +18,24 @@ import math
 import os
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import partial
+from typing import Any
 
 import jax
+import jax.numpy as jnp
 import numpy as np
+from jax.typing import ArrayLike
 
+from ..compilation import quick_jit
 from ..io import DataError, Test, Trace
 from ..limits import MASS_RANGE_KG, SPEED_RANGE_MPS, out_of_range
 from ..units import STANDARD_GRAVITY, to_kmh
 from .errors import SignalError, SignalKind
-from .filters import cfc_filter, minimum_samples, remove_bias
+from .filters import apply_filter, debiased, filter_design, minimum_samples
 from .metrics import detect_time_zero, kinematics, pulse_metrics
 from .plausibility import PulseCheck, pulse_check
 
-__all__ = ["BarrierForce", "Pulse", "barrier_force", "combine_traces", "condition", "force_crush"]
+__all__ = ["BarrierForce", "Pulse", "barrier_force", "combine_traces", "condition", "force_crush", "measure"]
 
 #: Pre-impact window whose mean is removed as the channel's bias, s.
 BIAS_WINDOW = (-0.010, 0.0)
@@ -154,30 +159,87 @@ def _valid_part(trace: Trace) -> Trace:
     )
 
 
-@jax.jit
-def _measure(
-    t: jax.Array, accel: jax.Array, v0: jax.Array
-) -> tuple[jax.Array, jax.Array, dict[str, jax.Array]]:
-    """Velocity, displacement and metrics of a conditioned pulse, as one compiled program
-    (eagerly, each of their few dozen operations would compile on its own)."""
+def _debias_filter(
+    t: jax.Array, raw: jax.Array, coefficients: jax.Array | None, *, debias: bool, pad: int
+) -> tuple[jax.Array, jax.Array]:
+    """(bias-removed, then CFC-filtered) samples; traced."""
+    biased = debiased(t, raw, BIAS_WINDOW) if debias else raw
+    return biased, (biased if coefficients is None else apply_filter(biased, coefficients, pad, "reflect"))
+
+
+#: :func:`_debias_filter` as one program (the barrier's summed load cells).
+_debias_filter_program = quick_jit(_debias_filter, static_argnames=("debias", "pad"))
+
+
+@partial(quick_jit, static_argnames=("debias", "pad", "detect"))
+def _conditioned(
+    t: jax.Array,
+    raw: jax.Array,
+    v0: jax.Array,
+    coefficients: jax.Array | None,
+    *,
+    debias: bool,
+    pad: int,
+    detect: bool,
+) -> tuple[Any, ...]:
+    """A channel's conditioning after its checks, as one compiled program (eagerly, each of
+    its few dozen operations would compile on its own): bias removal, the CFC filter
+    (``coefficients`` None: none), time zero (``detect``: :func:`detect_time_zero`, else the
+    record's), velocity, displacement and metrics.
+
+    Returns:
+        (bias-removed, filtered, time shift, velocity, displacement, metrics).
+    """
+    biased, filtered = _debias_filter(t, raw, coefficients, debias=debias, pad=pad)
+    shift = detect_time_zero(t, filtered, TIME_ZERO_THRESHOLD) if detect else jnp.zeros((), t.dtype)
+    return biased, filtered, shift, *_measured(t - shift, filtered, v0)
+
+
+def _measured(t: jax.Array, accel: jax.Array, v0: jax.Array) -> tuple[Any, Any, dict[str, Any]]:
     velocity, displacement = kinematics(t, accel, v0=v0)
-    return velocity, displacement, pulse_metrics(t, accel, v0=v0)
+    return velocity, displacement, pulse_metrics(t, accel, v0=v0, kinematics_=(velocity, displacement))
 
 
-def _filtered(trace: Trace, values: np.ndarray, cfc: int | None, standard: str) -> np.ndarray:
+_measure_program = quick_jit(_measured)
+
+
+def measure(t: ArrayLike, accel: ArrayLike, *, v0: float) -> tuple[np.ndarray, np.ndarray, dict[str, Any]]:
+    """Velocity, displacement and the metrics of a conditioned pulse given as arrays, computed
+    as one compiled program (``signal.kinematics`` and ``signal.pulse_metrics``).
+
+    Args:
+        t: increasing times (s), containing t = 0.
+        accel: acceleration (m/s²).
+        v0: impact speed (m/s).
+
+    Returns:
+        (velocity in m/s, displacement in m, metrics as Python numbers).
+    """
+    velocity, displacement, metrics = jax.device_get(_measure_program(t, accel, v0))
+    return np.asarray(velocity), np.asarray(displacement), _as_numbers(metrics)
+
+
+def _as_numbers(metrics: dict[str, Any]) -> dict[str, Any]:
+    """Metrics as Python floats (``pulse_complete`` a bool)."""
+    return {key: (bool(value) if key == "pulse_complete" else float(value)) for key, value in metrics.items()}
+
+
+def _filter_design(trace: Trace, n: int, cfc: int | None, standard: str) -> tuple[np.ndarray | None, int]:
+    """The CFC design for ``n`` valid samples of ``trace`` (None, 0 without a filter)."""
     if cfc is None:
-        return values
+        return None, 0
     try:
         shortest = minimum_samples(cfc, trace.sample_rate_hz, standard)
     except ValueError as error:
         raise DataError(_name(trace), str(error)) from None
-    if values.size < shortest:
+    if n < shortest:
         raise DataError(
             _name(trace),
-            f"record too short for CFC {cfc}: {values.size} valid "
+            f"record too short for CFC {cfc}: {n} valid "
             f"samples at {trace.sample_rate_hz:g} Hz, need at least {shortest}",
         )
-    return np.asarray(cfc_filter(values, trace.sample_rate_hz, cfc, standard=standard))
+    coefficients, pad = filter_design(n, trace.sample_rate_hz, cfc, "reflect", None, standard)
+    return np.asarray(coefficients), pad
 
 
 def condition(
@@ -251,20 +313,19 @@ def condition(
 
     t = np.asarray(combined.time_s, float)
     raw = np.asarray(combined.values, float)
-    has_pre_impact = remove_pre_impact_bias and np.any((t >= BIAS_WINDOW[0]) & (t < BIAS_WINDOW[1]))
-    biased = np.asarray(remove_bias(t, raw, BIAS_WINDOW)) if has_pre_impact else raw
+    has_pre_impact = remove_pre_impact_bias and bool(np.any((t >= BIAS_WINDOW[0]) & (t < BIAS_WINDOW[1])))
+    coefficients, pad = _filter_design(combined, raw.size, cfc, standard)
+    outputs = _conditioned(
+        t, raw, v0, coefficients, debias=has_pre_impact, pad=pad, detect=time_zero == "detect"
+    )
+    biased, filtered, shift, velocity, displacement, measured = jax.device_get(outputs)
     bias = float(np.mean(raw - biased)) if has_pre_impact else 0.0
-    filtered = _filtered(combined, biased, cfc, standard)
-
-    shift = 0.0
-    if time_zero == "detect":
-        shift = float(detect_time_zero(t, filtered, TIME_ZERO_THRESHOLD))
-        if not np.isfinite(shift):
-            raise DataError(name, "time zero not found: |a| never exceeds 1 g")
+    shift = float(shift)
+    if not np.isfinite(shift):
+        raise DataError(name, "time zero not found: |a| never exceeds 1 g")
     t = t - shift
     if not t[0] <= 0.0 < t[-1]:
         raise DataError(name, f"the record ({t[0]:g} to {t[-1]:g} s) does not contain t = 0")
-    velocity, displacement, measured = jax.device_get(_measure(t, filtered, v0))
     # Finite samples may still overflow here (the bias sum, the filter, the integrals): never
     # pass inf or NaN on as a metric.
     if not (math.isfinite(bias) and np.all(np.isfinite(filtered)) and np.all(np.isfinite(displacement))):
@@ -273,9 +334,7 @@ def condition(
             f"curve {combined.channel}: the conditioned signal overflows (samples up to "
             f"{np.max(np.abs(raw)):g} {combined.unit}); check the channel's unit",
         )
-    metrics = {
-        key: (bool(value) if key == "pulse_complete" else float(value)) for key, value in measured.items()
-    }
+    metrics = _as_numbers(measured)
     return Pulse(
         test_id=combined.test_id,
         channels=tuple(trace.channel for trace in traces),
@@ -362,18 +421,17 @@ def barrier_force(test: Test, *, cfc: int | None = 60, standard: str = "j211") -
         return None
     n = min(trace.time_s.size for trace in traces)
     t = traces[0].time_s[:n]
-    total = np.zeros(n)
     for trace in traces:
         if not np.allclose(trace.time_s[:n], t, rtol=0, atol=1e-9):
             raise DataError(
                 _name(trace),
                 f"load cell curve {trace.channel} is not sampled on the clock of curve {traces[0].channel}",
             )
-        values = np.asarray(trace.values[:n], float)
-        if np.any((t >= BIAS_WINDOW[0]) & (t < BIAS_WINDOW[1])):
-            values = np.asarray(remove_bias(t, values, BIAS_WINDOW))
-        total += values
-    filtered = _filtered(traces[0], total, cfc, standard)
+    # The bias of the sum is the sum of the biases: remove it once, from the total.
+    total = np.sum([np.asarray(trace.values[:n], float) for trace in traces], axis=0)
+    debias = bool(np.any((t >= BIAS_WINDOW[0]) & (t < BIAS_WINDOW[1])))
+    coefficients, pad = _filter_design(traces[0], n, cfc, standard)
+    _, filtered = jax.device_get(_debias_filter_program(t, total, coefficients, debias=debias, pad=pad))
     sign = -1.0 if np.sum(filtered[t >= 0.0]) < 0 else 1.0
     return BarrierForce(
         time_s=np.asarray(t, float),

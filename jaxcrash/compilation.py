@@ -1,0 +1,90 @@
+"""Leaf module (any layer may use it): how jaxcrash asks XLA to compile, and length buckets.
+
+Two kinds of program, two ways to compile them:
+
+- programs that run once or a few times per command (a single fit's solve, its start, the
+  conditioning of one pulse, checks): compiled *quickly* (:func:`quick_jit`), with XLA's
+  backend optimisations off and its classic loop emitters instead of the fusion emitters. On
+  this project's 2-core CPU this cuts a single Kelvin fit's compilation about 3-fold and the
+  conditioning's 2-fold, while the program runs in milliseconds either way
+  (``benchmarks/compile.py``); IEEE semantics are kept (no fast math), so results differ from an
+  optimised program's only within the solver's tolerances;
+- programs that run over batches (``fit_batch``, sweeps): plain ``jax.jit``, optimised, since
+  their run time is what the user waits for.
+
+The options are checked against the installed XLA once, on first use: an option this XLA does
+not know is dropped (XLA refuses unknown options), so a newer or older jaxlib never breaks a
+command, it only compiles as it would by default.
+
+:func:`bucket_length` rounds a record length up to a power of two, so that records of different
+lengths share compiled programs (the extra samples are masked off by their callers).
+"""
+
+from __future__ import annotations
+
+import functools
+from collections.abc import Callable
+from typing import Any
+
+import jax
+
+__all__ = ["QUICK_COMPILE", "bucket_length", "quick_compile_options", "quick_jit"]
+
+#: XLA options of programs that run a few times: no backend optimisation, classic emitters.
+QUICK_COMPILE = {"xla_backend_optimization_level": 0, "xla_cpu_use_fusion_emitters": False}
+#: The shortest bucket (records shorter than this are padded to it).
+MIN_BUCKET = 256
+
+
+@functools.cache
+def quick_compile_options() -> dict[str, Any]:
+    """The options of :data:`QUICK_COMPILE` that the installed XLA accepts (probed once, each
+    on a one-operation program).
+
+    Returns:
+        The accepted options (possibly empty).
+    """
+    accepted = {}
+    for name, value in QUICK_COMPILE.items():
+        try:
+            jax.jit(lambda x: x + 1, compiler_options={name: value}).lower(1.0).compile()
+        except Exception:  # an option unknown to this XLA: compile as its default does
+            continue
+        accepted[name] = value
+    return accepted
+
+
+def quick_jit(fn: Callable[..., Any], **jit_options: Any) -> Callable[..., Any]:
+    """``jax.jit(fn, **jit_options)`` compiled quickly (:data:`QUICK_COMPILE`), for programs
+    that run a few times. The options are probed when the function is first called.
+
+    Args:
+        fn: the function to compile.
+        jit_options: further ``jax.jit`` options (``static_argnums``, …).
+
+    Returns:
+        A function that calls the jitted ``fn``.
+    """
+    compiled: list[Any] = []
+
+    @functools.wraps(fn)
+    def call(*args: Any, **kwargs: Any) -> Any:
+        if not compiled:
+            compiled.append(jax.jit(fn, compiler_options=quick_compile_options(), **jit_options))
+        return compiled[0](*args, **kwargs)
+
+    return call
+
+
+def bucket_length(n: int) -> int:
+    """The bucket of a record of ``n`` samples: the next power of two, at least
+    :data:`MIN_BUCKET` (at most 2n − 1 samples, so the padding costs under 2× and on average
+    about a third more work).
+
+    Args:
+        n: the number of samples.
+
+    Returns:
+        The padded length.
+    """
+    return max(MIN_BUCKET, 1 << max(int(n) - 1, 0).bit_length())
