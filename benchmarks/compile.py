@@ -18,6 +18,7 @@ compiled, and the programs that took longest. The commands:
 - ``fit``: ``jaxcrash fit <data>/nhtsa/v10146 --channel 93 --channel 94 --model kelvin`` (the
   demo's channels: the mean of the rear-seat crossmembers, jaxcrash.app.fit_cases.DEMO_TEST);
 - ``demo``: ``jaxcrash demo --plot <tmp>/demo.png`` (every fittable model);
+- ``demo-warm``: the same, run a second time on the persistent cache the first run filled;
 - ``pulse``: ``jaxcrash pulse <data>/nhtsa/v10146 --channel 93 --channel 94``;
 - ``simulate``: ``jaxcrash simulate examples/head-on.toml``.
 
@@ -27,7 +28,7 @@ interleaved with this tree's runs, and prints the ratios; its code is run with
 ``PYTHONPATH=PATH`` and ``cwd=PATH`` (checked: ``import jaxcrash`` must resolve inside PATH).
 Prints a table and writes benchmarks/results/compile.json.
 
-    python benchmarks/compile.py [--only fit,demo,pulse,simulate] [--repeats 1] [--baseline PATH]
+    python benchmarks/compile.py [--only fit,demo,demo-warm,pulse,simulate] [--repeats 1] [--baseline PATH]
 """
 
 from __future__ import annotations
@@ -49,7 +50,7 @@ from typing import Any
 
 RESULTS = Path(__file__).parent / "results" / "compile.json"
 ROOT = Path(__file__).resolve().parents[1]
-COMMANDS = ("fit", "demo", "pulse", "simulate")
+COMMANDS = ("fit", "demo", "demo-warm", "pulse", "simulate")
 #: The demo's channels (jaxcrash.app.fit_cases.DEMO_TEST): left and right rear-seat crossmember.
 CHANNELS = ("--channel", "93", "--channel", "94")
 TOP = 5
@@ -153,7 +154,7 @@ def command_line(command: str, tree: Path, scratch: Path) -> list[str]:
         "demo": ["demo", "--plot", str(scratch / "demo.png")],
         "pulse": ["pulse", test, *CHANNELS],
         "simulate": ["simulate", str(example)],
-    }[command]
+    }[command.removesuffix("-warm")]
 
 
 def environment(tree: Path, cache: Path | None = None) -> dict[str, str]:
@@ -197,6 +198,10 @@ def run_once(command: str, tree: Path, scratch: Path) -> dict[str, Any]:
     with tempfile.TemporaryDirectory(dir=scratch) as folder:
         cache = Path(folder) / "cache"
         argv = [sys.executable, "-m", "jaxcrash", *command_line(command, tree, Path(folder))]
+        if command.endswith("-warm"):  # a first run fills the persistent cache, the second is timed
+            subprocess.run(
+                argv, capture_output=True, env=environment(tree, cache), cwd=tree, timeout=TIMEOUT_S
+            )
         start = time.perf_counter()
         try:
             done = subprocess.run(

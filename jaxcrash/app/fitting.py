@@ -8,8 +8,10 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import sys
 from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -282,12 +284,20 @@ def _fit_all(
     results: dict[str, FitResult] = {}
     refused: dict[str, str] = {}
     kinds: list[FitKind] = []
-    for name in models:
+
+    def fit_one(name: str) -> FitResult:
         fields = get_model(name).Params._fields
+        return fit_pulse(pulse, name, fixed={k: v for k, v in fixed.items() if k in fields}, **options)
+
+    # Each model compiles its own programs; XLA compiles (and runs) without holding Python's
+    # lock, so several models are fitted at once, one per core: the first fit of every model
+    # costs about its compile time over the cores instead of their sum.
+    workers = max(1, min(len(models), os.cpu_count() or 1))
+    with ThreadPoolExecutor(max_workers=workers) as pool:
+        futures = {name: pool.submit(fit_one, name) for name in models}
+    for name, future in futures.items():
         try:
-            results[name] = fit_pulse(
-                pulse, name, fixed={k: v for k, v in fixed.items() if k in fields}, **options
-            )
+            results[name] = future.result()
         except FitError as error:
             refused[name] = str(error)
             kinds.append(error.kind)

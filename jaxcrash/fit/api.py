@@ -737,7 +737,9 @@ def fit_batch(
     model_module, _, solver = _check_options(model, loss, solver)
     dtype = np.dtype(jnp.result_type(float) if dtype is None else dtype)
     t = np.asarray(t, dtype)
-    accel = np.atleast_2d(np.asarray(accel, dtype))
+    # Read block by block (a memory-mapped array streams through: only a block is converted
+    # and held at a time).
+    accel = accel if isinstance(accel, np.ndarray) and accel.ndim == 2 else np.atleast_2d(np.asarray(accel))
     n, m = accel.shape
     if t.shape != (m,):
         raise FitError(f"t has shape {t.shape} but accel has {m} samples per trace", FitKind.DATA)
@@ -759,8 +761,6 @@ def fit_batch(
             f"is outside the accepted range, {MASS_RANGE_KG[0]:g} to {MASS_RANGE_KG[1]:g} kg",
             FitKind.DATA,
         )
-    if cfc is not None:
-        accel = np.asarray(cfc_filter(accel, 1.0 / float(np.mean(np.diff(t))), cfc), dtype)
 
     spec = parameters(model, params, bounds=bounds, fixed=fixed, where="fit_batch")
     if spec.initial:
@@ -798,11 +798,15 @@ def fit_batch(
     outputs, starts = [], []
     with progress_bar(n, "fit_batch", enabled=wants_progress(progress, n > block)) as bar:
         for begin in range(0, n, block):
-            rows = np.arange(begin, min(begin + block, n))
+            rows = slice(begin, min(begin + block, n))
+            block_accel = np.asarray(accel[rows], dtype)
+            if cfc is not None:
+                block_accel = np.asarray(
+                    cfc_filter(block_accel, 1.0 / float(np.mean(np.diff(t))), cfc), dtype
+                )
             scalars, start, state, refusal = map_chunked(
-                prepare_chunk, (accel, v0, mass_array), chunk, rows=rows, shared=t, devices=devices
+                prepare_chunk, (block_accel, v0[rows], mass_array[rows]), chunk, shared=t, devices=devices
             )
-            block_accel = accel[rows]
             if isinstance(solver, LevenbergMarquardt):
                 out = _solve_in_rounds(
                     structure,
@@ -828,7 +832,7 @@ def fit_batch(
             out["reason"] = np.where(refused, refusal, out["reason"])
             outputs.append(out)
             starts.append(start)
-            bar.update(rows.size)
+            bar.update(block_accel.shape[0])
 
     out = {key: np.concatenate([o[key] for o in outputs]) for key in outputs[0]}
     start_all = dict(zip(model_module.Params._fields, np.concatenate(starts).T))

@@ -394,7 +394,8 @@ def lm_advance(
     return lm_run(
         residuals,
         state,
-        until=state.steps + steps,
+        # A pending start (steps −1) is evaluated on top of the round's steps.
+        until=jnp.maximum(state.steps, 0) + steps,
         max_steps=options.max_steps,
         tolerances=options.tolerances,
         fused=True,
@@ -455,13 +456,15 @@ def summarise(
         return jnp.stack([getattr(values, name) for name in structure.free])
 
     def derived_of(z):
+        """(the derived quantities, stacked, and the dict itself): traced once, for the values
+        and their Jacobian together."""
         quantities = derived_quantities(
             model,
             _physical(structure, options, start, scales, z),
             v0=data.v0,
             mass=mass if mass is not None else data.mass,
         )
-        return jnp.stack([quantities[key] for key in sorted(quantities)])
+        return jnp.stack([quantities[key] for key in sorted(quantities)]), quantities
 
     plain = isinstance(structure.loss, Linear) and not structure.velocity and not structure.crush
     # For plain least squares on acceleration the residual sum is the solver's own cost.
@@ -495,9 +498,8 @@ def summarise(
     covariance = jnp.where(undefined[:, None] | undefined[None, :], jnp.nan, dp_dz @ cov_z @ dp_dz.T)
     cov_z = jnp.where(unidentified[:, None] | unidentified[None, :], jnp.nan, cov_z)
 
-    quantities = derived_quantities(model, params, v0=data.v0, mass=mass if mass is not None else data.mass)
+    gradients, quantities = jax.jacfwd(derived_of, has_aux=True)(out.z)
     derived = jnp.stack([quantities[key] for key in sorted(quantities)])
-    gradients = jax.jacfwd(derived_of)(out.z)
     derived_var = jnp.einsum("ij,jk,ik->i", gradients, cov_z, gradients)
 
     mean = jnp.sum(mask * data.accel / STANDARD_GRAVITY) / n
