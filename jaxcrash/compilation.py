@@ -12,9 +12,9 @@ Two kinds of program, two ways to compile them:
 - programs that run over batches (``fit_batch``, sweeps): plain ``jax.jit``, optimised, since
   their run time is what the user waits for.
 
-The options are checked against the installed XLA once, on first use: an option this XLA does
-not know is dropped (XLA refuses unknown options), so a newer or older jaxlib never breaks a
-command, it only compiles as it would by default.
+An option the installed XLA does not know is dropped when XLA first refuses it (the
+compilation is retried without it), so a newer or older jaxlib never breaks a command, it only
+compiles as it would by default.
 
 :func:`bucket_length` rounds a record length up to a power of two, so that records of different
 lengths share compiled programs (the extra samples are masked off by their callers).
@@ -23,6 +23,7 @@ lengths share compiled programs (the extra samples are masked off by their calle
 from __future__ import annotations
 
 import functools
+import re
 from collections.abc import Callable
 from typing import Any
 
@@ -36,27 +37,24 @@ QUICK_COMPILE = {"xla_backend_optimization_level": 0, "xla_cpu_use_fusion_emitte
 MIN_BUCKET = 256
 
 
-@functools.cache
+#: The options of :data:`QUICK_COMPILE` this XLA has not refused (narrowed on first refusal).
+_accepted = dict(QUICK_COMPILE)
+_UNKNOWN_OPTION = re.compile(r"No such compile option: '(\w+)'")
+
+
 def quick_compile_options() -> dict[str, Any]:
-    """The options of :data:`QUICK_COMPILE` that the installed XLA accepts (probed once, each
-    on a one-operation program).
+    """The options of :data:`QUICK_COMPILE` the installed XLA has not refused so far.
 
     Returns:
-        The accepted options (possibly empty).
+        A copy of the options.
     """
-    accepted = {}
-    for name, value in QUICK_COMPILE.items():
-        try:
-            jax.jit(lambda x: x + 1, compiler_options={name: value}).lower(1.0).compile()
-        except Exception:  # an option unknown to this XLA: compile as its default does
-            continue
-        accepted[name] = value
-    return accepted
+    return dict(_accepted)
 
 
 def quick_jit(fn: Callable[..., Any], **jit_options: Any) -> Callable[..., Any]:
     """``jax.jit(fn, **jit_options)`` compiled quickly (:data:`QUICK_COMPILE`), for programs
-    that run a few times. The options are probed when the function is first called.
+    that run a few times. An option the installed XLA refuses is dropped, for this and every
+    later program, and the compilation retried without it (no probe costs a compilation).
 
     Args:
         fn: the function to compile.
@@ -65,13 +63,21 @@ def quick_jit(fn: Callable[..., Any], **jit_options: Any) -> Callable[..., Any]:
     Returns:
         A function that calls the jitted ``fn``.
     """
-    compiled: list[Any] = []
+    compiled: dict[tuple[tuple[str, Any], ...], Any] = {}
 
     @functools.wraps(fn)
     def call(*args: Any, **kwargs: Any) -> Any:
-        if not compiled:
-            compiled.append(jax.jit(fn, compiler_options=quick_compile_options(), **jit_options))
-        return compiled[0](*args, **kwargs)
+        while True:
+            options = tuple(sorted(_accepted.items()))
+            if options not in compiled:
+                compiled[options] = jax.jit(fn, compiler_options=dict(options), **jit_options)
+            try:
+                return compiled[options](*args, **kwargs)
+            except jax.errors.JaxRuntimeError as error:
+                refused = _UNKNOWN_OPTION.search(str(error))
+                if refused is None or refused.group(1) not in _accepted:
+                    raise
+                _accepted.pop(refused.group(1))
 
     return call
 

@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from .. import __version__
-from ..fit import FitError, FitKind, FitResult, fittable_models
+from ..fit import FitError, FitKind, FitResult, fittable_models, precompile
 from ..fit import fit as fit_pulse
 from ..io import read_test
 from ..models import get as get_model
@@ -263,6 +263,16 @@ def _parse_fixed(items: Sequence[str], models: Sequence[str]) -> dict[str, float
     return fixed
 
 
+def _precompile(
+    traces: Sequence[Any], models: Sequence[str], fixed: dict[str, float], **settings: Any
+) -> None:
+    """Starts compiling each model's fit while the traces are conditioned (``fit.precompile``;
+    the fits wait for it)."""
+    for name in models:
+        fields = get_model(name).Params._fields
+        precompile(traces, name, fixed={k: v for k, v in fixed.items() if k in fields}, **settings)
+
+
 def _fit_all(
     pulse: Pulse, models: Sequence[str], *, fixed: dict[str, float], **options: Any
 ) -> tuple[dict[str, FitResult], dict[str, str]]:
@@ -392,15 +402,11 @@ def run_fit(args: argparse.Namespace) -> int:
     window = tuple(args.window) if args.window else window
     loss = args.loss or loss
     test = read_test(source)
-    pulse = condition(
-        [test.trace(curve) for curve in channels],
-        cfc=cfc,
-        impact_speed_mps=speed_mps(args),
-        mass_kg=args.mass_kg,
-    )
-    results, refused = _fit_all(
-        pulse, models, fixed=fixed, window=window, loss=loss, solver=args.solver, max_steps=args.max_steps
-    )
+    traces = [test.trace(curve) for curve in channels]
+    settings = dict(loss=loss, solver=args.solver, max_steps=args.max_steps)
+    _precompile(traces, models, fixed, v0=speed_mps(args), mass=args.mass_kg, **settings)
+    pulse = condition(traces, cfc=cfc, impact_speed_mps=speed_mps(args), mass_kg=args.mass_kg)
+    results, refused = _fit_all(pulse, models, fixed=fixed, window=window, **settings)
     return _report_fits(
         results,
         refused,
@@ -429,7 +435,9 @@ def run_demo_command(args: argparse.Namespace) -> int:
     folder, channels, cfc = DEMO_TEST
     if (data_root() / folder).is_dir():
         test = read_test(data_root() / folder)
-        pulse = condition([test.trace(curve) for curve in channels], cfc=cfc)
+        traces = [test.trace(curve) for curve in channels]
+        _precompile(traces, fittable_models(), {}, loss="linear", solver="lm")
+        pulse = condition(traces, cfc=cfc)
         title = f"NHTSA test {test.test_id}: {test.title} — curves {', '.join(map(str, channels))}, CFC {cfc}"
     else:
         pulse = synthetic_pulse()

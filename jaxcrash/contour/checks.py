@@ -38,6 +38,7 @@ import jax.numpy as jnp
 import numpy as np
 from jax.experimental import checkify
 
+from ..compilation import quick_jit
 from ..errors import JaxcrashError
 
 __all__ = [
@@ -176,15 +177,11 @@ def raise_failure(error: checkify.Error, *, first_member: int = 0) -> None:
         raise _error(exception, first_member)
 
 
-#: XLA options for the compiled checks: they are a few hundred cheap operations, run once per
-#: call, so compiling them fast matters more than running them fast.
-_QUICK_COMPILE = {"xla_backend_optimization_level": 0}
-
-
 @functools.cache
 def _functionalized(checks: Callable[..., None]) -> Callable[..., checkify.Error]:
     checked_fn = checkify.checkify(checks, errors=checkify.user_checks)
-    return jax.jit(lambda *args: checked_fn(*args)[0], compiler_options=_QUICK_COMPILE)
+    # A few hundred cheap operations, run once per call: compiling them fast matters more.
+    return quick_jit(lambda *args: checked_fn(*args)[0])
 
 
 def enforce(checks: Callable[..., None], *args: Any) -> None:
@@ -242,7 +239,7 @@ def checked_vmap(
     Args:
         fn: the function of one member.
         in_axes: as ``jax.vmap``'s.
-        quick_compile: compile with XLA's optimizations off (for checks alone, not for runs).
+        quick_compile: compile quickly (``compilation.quick_jit``: for checks alone, not runs).
 
     Returns:
         The batched function; its keyword ``first_member`` (default 0) numbers the batch's first
@@ -252,9 +249,8 @@ def checked_vmap(
         ContourError: (from the returned function) the first failing member's first failure.
     """
     axes = in_axes if isinstance(in_axes, int) or in_axes is None else tuple(in_axes)
-    options = _QUICK_COMPILE if quick_compile else None
-    batched = jax.jit(
-        jax.vmap(checkify.checkify(fn, errors=checkify.user_checks), in_axes=axes), compiler_options=options
+    batched = (quick_jit if quick_compile else jax.jit)(
+        jax.vmap(checkify.checkify(fn, errors=checkify.user_checks), in_axes=axes)
     )
 
     def run(*args: Any, first_member: int = 0) -> Any:

@@ -14,7 +14,7 @@ import sys
 import types
 from typing import Any
 
-from .api import fit, fit_arrays, fit_batch, fittable_models
+from .api import fit, fit_arrays, fit_batch, fittable_models, precompile
 from .errors import FitError, FitKind
 from .losses import Cauchy, Linear, Loss, SoftL1
 from .parameters import Parameter, Parameters, parameters
@@ -42,6 +42,7 @@ __all__ = [
     "fit",
     "fit_arrays",
     "fit_batch",
+    "precompile",
     "fittable_models",
     "parameters",
 ]

@@ -13,6 +13,7 @@ through ``jaxcrash.batching.map_chunked``.
 from __future__ import annotations
 
 import math
+import threading
 from collections.abc import Callable, Mapping, Sequence
 from functools import lru_cache
 from pathlib import Path
@@ -31,6 +32,7 @@ from ..models import get as get_model
 from ..signal import (
     Pulse,
     cfc_filter,
+    combine_traces,
     condition,
     kinematics,
     measure,
@@ -236,6 +238,173 @@ def _compiled_initial(model_name: str) -> Callable[..., Any]:
     return quick_jit(initial)
 
 
+#: The thread compiling (or that compiled) each (structure, length bucket)'s solve and fitted
+#: curve in this process: a fit joins it instead of compiling the same programs again.
+_COMPILING: dict[tuple[Structure, int], threading.Thread] = {}
+_COMPILING_LOCK = threading.Lock()
+
+
+def _warm_up(
+    model: Any, t: np.ndarray, v0: Any, mass: Any, settings: dict[str, Any]
+) -> threading.Thread | None:
+    """Compiles the solve and fitted curve of a fit of ``model`` to a record on the times ``t``
+    in a background thread, while the caller conditions the pulse and computes the start (XLA
+    compiles without holding Python's lock: on two cores the compilations overlap). Each runs
+    once on placeholder data of the record's shapes and types, the solve with a step limit of 0
+    (the limit is traced: the same program). For a structure and length bucket already
+    compiling or compiled it returns that thread; for settings the fit itself will refuse (it
+    reports them) it does nothing.
+
+    Returns:
+        The thread (started), or None.
+    """
+    try:
+        spec = parameters(
+            model.NAME,
+            settings["params"],
+            bounds=settings["bounds"],
+            fixed=settings["fixed"],
+            initial=settings["initial"],
+            where="",
+        )
+        structure, options = _fit_settings(model.NAME, spec, settings)
+        v0 = float(v0)
+    except Exception:  # the fit reports it, with its context
+        return None
+    t_bucket, _ = _bucketed(np.asarray(t, float))
+    key = (structure, t_bucket.size)
+    if key in _COMPILING:
+        return _COMPILING[key]
+    mass_value = np.float64(math.nan if mass is None else mass)
+    data = Measured(
+        accel=np.zeros(t_bucket.size),
+        v0=np.float64(v0),
+        mass=mass_value,
+        peak=np.float64(1.0),
+        dynamic_crush=np.float64(1.0),
+        window=np.asarray([0.0, t[-1]], float),
+        record_end=np.float64(t[-1]),
+    )
+    placeholder = model.Params(*(1.0 for _ in model.Params._fields))
+    # Looked up here, not in the thread: the fit must call the very functions compiled.
+    solve, response = compiled_solve(structure), _compiled_response(model.NAME)
+
+    def compile_both() -> None:
+        try:
+            solve(options._replace(max_steps=np.asarray(0, np.int32)), t_bucket, data, placeholder)
+            response(placeholder, t_bucket, np.float64(v0), mass_value)
+        except Exception:  # a placeholder the model rejects: the fit compiles for itself
+            pass
+
+    with _COMPILING_LOCK:
+        if key not in _COMPILING:
+            _COMPILING[key] = threading.Thread(target=compile_both, name="jaxcrash-compile", daemon=True)
+            _COMPILING[key].start()
+        return _COMPILING[key]
+
+
+def _warm_up_traces(
+    model: Any, data: Any, v0: Any, mass: Any, settings: dict[str, Any]
+) -> threading.Thread | None:
+    """:func:`_warm_up` for a fit of traces, before they are conditioned (on the clock of their
+    combination; None where they cannot be combined: conditioning reports why)."""
+    try:
+        combined = combine_traces([data] if isinstance(data, Trace) else list(data))
+        v0 = combined.impact_speed_mps if v0 is None else v0
+        mass = combined.vehicle_mass_kg if mass is None else mass
+        t = np.asarray(combined.time_s, float)
+    except Exception:
+        return None
+    if v0 is None:
+        return None
+    return _warm_up(model, t, v0, mass, settings)
+
+
+def precompile(
+    traces: Any,
+    model: str,
+    *,
+    v0: float | None = None,
+    mass: float | None = None,
+    params: ParameterSpec | None = None,
+    fixed: Mapping[str, float] | None = None,
+    bounds: Mapping[str, tuple[float, float]] | None = None,
+    initial: Mapping[str, float] | None = None,
+    loss: str | Loss = "linear",
+    loss_scale_g: float = 1.0,
+    velocity_weight: float = 0.0,
+    crush_weight: float = 0.0,
+    solver: str | Solver = "lm",
+    max_steps: int = 200,
+    tolerances: Tolerances = DEFAULT_TOLERANCES,
+) -> threading.Thread | None:
+    """Starts compiling, in a background thread, the programs :func:`fit` will run for
+    ``traces`` and ``model`` with these settings (its solve and fitted curve, for the traces'
+    record length), so that the caller's conditioning of the traces overlaps the compilation.
+    A later :func:`fit` with the same settings waits for it instead of compiling again.
+
+    Args:
+        traces: a Trace or a list of Traces (as :func:`fit` takes them), or a Pulse.
+        model: the model's registry name.
+        v0: impact speed in m/s (default: the traces').
+        mass: vehicle mass in kg (default: the traces' vehicle's).
+        params: as in :func:`fit`; with ``fixed``, ``bounds`` and ``initial`` it sets which
+            parameters are free and the kind of their bounds (what the compiled fit depends on).
+        fixed: as in :func:`fit`.
+        bounds: as in :func:`fit`.
+        initial: as in :func:`fit`.
+        loss: as in :func:`fit`.
+        loss_scale_g: as in :func:`fit`.
+        velocity_weight: as in :func:`fit`.
+        crush_weight: as in :func:`fit`.
+        solver: as in :func:`fit`.
+        max_steps: as in :func:`fit`.
+        tolerances: as in :func:`fit`.
+
+    Returns:
+        The thread (``join()`` waits for it), or None where nothing can be compiled ahead
+        (settings or traces :func:`fit` will refuse; it reports why).
+    """
+    try:
+        model_module, _, _ = _check_options(model, loss, solver)
+    except FitError:
+        return None
+    settings = dict(
+        params=params,
+        fixed=fixed,
+        bounds=bounds,
+        initial=initial,
+        loss=loss,
+        loss_scale_g=loss_scale_g,
+        velocity_weight=velocity_weight,
+        crush_weight=crush_weight,
+        solver=solver,
+        max_steps=max_steps,
+        tolerances=tolerances,
+    )
+    if isinstance(traces, Pulse):
+        v0 = traces.impact_speed_mps if v0 is None else v0
+        mass = traces.mass_kg if mass is None else mass
+        return _warm_up(model_module, traces.time_s, v0, mass, settings)
+    return _warm_up_traces(model_module, traces, v0, mass, settings)
+
+
+def _fit_settings(model_name: str, spec: Parameters, settings: dict[str, Any]) -> tuple[Structure, Options]:
+    """The compiled structure and traced options of a fit (``problem.settings``)."""
+    return _settings(
+        model_name,
+        spec.free,
+        spec.bounds,
+        settings["loss"],
+        settings["loss_scale_g"],
+        settings["velocity_weight"],
+        settings["crush_weight"],
+        settings["solver"],
+        settings["max_steps"],
+        settings["tolerances"],
+    )
+
+
 def _start_params(model: Any, measured: dict, v0: float, mass: float | None, spec: Parameters) -> Any:
     """The model's physical guess from the measured pulse, with ``spec``'s start and fixed
     values in place."""
@@ -345,7 +514,26 @@ def fit(
         FitError: a fit that cannot be set up; ``error.kind`` (:class:`FitKind`) says why.
     """
     model_module, _, _ = _check_options(model, loss, solver)
-    pulse = _as_pulse(data, cfc=cfc, v0=v0, mass=mass)
+    settings: dict[str, Any] = dict(
+        params=params,
+        fixed=fixed,
+        bounds=bounds,
+        initial=initial,
+        loss=loss,
+        loss_scale_g=loss_scale_g,
+        velocity_weight=velocity_weight,
+        crush_weight=crush_weight,
+        solver=solver,
+        max_steps=max_steps,
+        tolerances=tolerances,
+    )
+    warm = None if isinstance(data, Pulse) else _warm_up_traces(model_module, data, v0, mass, settings)
+    try:
+        pulse = _as_pulse(data, cfc=cfc, v0=v0, mass=mass)
+    except BaseException:
+        if warm is not None:
+            warm.join()  # never leave a compilation running behind an error
+        raise
     return _fit_arrays(
         model_module,
         pulse.time_s,
@@ -358,21 +546,12 @@ def fit(
         where=_describe(pulse),
         window=window,
         cfc=pulse.cfc,
-        velocity_weight=velocity_weight,
-        crush_weight=crush_weight,
-        params=params,
-        fixed=fixed,
-        bounds=bounds,
-        initial=initial,
-        loss=loss,
-        loss_scale_g=loss_scale_g,
-        solver=solver,
-        max_steps=max_steps,
-        tolerances=tolerances,
         multistart=multistart,
         rating=rating,
         test=pulse.test_id,
         channels=pulse.channels,
+        warm=warm,
+        **settings,
     )
 
 
@@ -457,15 +636,76 @@ def _fit_arrays(
     rating: bool = True,
     test: Any = None,
     channels: Sequence[int] = (),
+    warm: threading.Thread | None = None,
 ) -> FitResult:
-    _require(model, v0, mass, where)
-    inconsistent = pulse_check(measured, v0=v0, record_end_s=float(t[-1])).inconsistent
-    if inconsistent:  # the input is wrong: a fit would only dress it up as a result
-        raise FitError(
-            f"{where}: the measured pulse cannot be fitted: " + "; ".join(inconsistent), FitKind.DATA
+    settings: dict[str, Any] = dict(
+        params=params,
+        fixed=fixed,
+        bounds=bounds,
+        initial=initial,
+        loss=loss,
+        loss_scale_g=loss_scale_g,
+        velocity_weight=velocity_weight,
+        crush_weight=crush_weight,
+        solver=solver,
+        max_steps=max_steps,
+        tolerances=tolerances,
+    )
+    try:
+        _require(model, v0, mass, where)
+        inconsistent = pulse_check(measured, v0=v0, record_end_s=float(t[-1])).inconsistent
+        if inconsistent:  # the input is wrong: a fit would only dress it up as a result
+            raise FitError(
+                f"{where}: the measured pulse cannot be fitted: " + "; ".join(inconsistent), FitKind.DATA
+            )
+        mask, window = _window_mask(t, window, measured["t_end"], where)
+        spec = parameters(model.NAME, params, bounds=bounds, fixed=fixed, initial=initial, where=where)
+        if warm is None:
+            warm = _warm_up(model, t, v0, mass, settings)
+        best, best_start, structure, tried = _solve_from_starts(
+            model, t, accel, crush, measured, v0, mass, where, window, spec, settings, multistart, warm
         )
-    mask, window = _window_mask(t, window, measured["t_end"], where)
-    spec = parameters(model.NAME, params, bounds=bounds, fixed=fixed, initial=initial, where=where)
+    finally:
+        if warm is not None:
+            warm.join()  # never leave a compilation running behind a result or an error
+    return _result(
+        model,
+        structure,
+        best,
+        best_start,
+        t,
+        accel,
+        velocity,
+        crush,
+        mask,
+        window,
+        tried,
+        cfc,
+        v0,
+        mass,
+        rating,
+        test,
+        channels,
+    )
+
+
+def _solve_from_starts(
+    model: Any,
+    t: np.ndarray,
+    accel: np.ndarray,
+    crush: np.ndarray,
+    measured: dict,
+    v0: float,
+    mass: float | None,
+    where: str,
+    window: tuple[float, float],
+    spec: Parameters,
+    settings: dict[str, Any],
+    multistart: bool,
+    warm: threading.Thread | None,
+) -> tuple[dict, Any, Structure, int]:
+    """The compiled solve from the physical start (and, with ``multistart``, a few around it):
+    (the best output, its start, the structure, the number of starts tried)."""
     bounds_, free = spec.bounds, spec.free
     start = _start_params(model, measured, v0, mass, spec)
     if not all(math.isfinite(value) for value in start):
@@ -479,18 +719,7 @@ def _fit_arrays(
             f"{where}: the start {dict(start._asdict())} lies outside the bounds {[b for b in bounds_]}",
             FitKind.PARAMETER,
         )
-    structure, options = _settings(
-        model.NAME,
-        free,
-        bounds_,
-        loss,
-        loss_scale_g,
-        velocity_weight,
-        crush_weight,
-        solver,
-        max_steps,
-        tolerances,
-    )
+    structure, options = _fit_settings(model.NAME, spec, settings)
     peak = (
         abs(measured["peak_accel"]) if math.isfinite(measured["peak_accel"]) else float(np.max(np.abs(accel)))
     )
@@ -512,6 +741,8 @@ def _fit_arrays(
         record_end=np.float64(t[-1]),
     )
     solve = compiled_solve(structure)
+    if warm is not None:
+        warm.join()  # its compilations are this fit's: wait rather than compile them twice
     starts = [start] + (
         [_alternate(bounds_, start, free, f) for f in START_FACTORS[1:]] if multistart else []
     )
@@ -528,25 +759,7 @@ def _fit_arrays(
             best, best_start = out, candidate
     if best is None:
         raise FitError(f"{where}: no start gave a finite {model.NAME} residual", FitKind.DATA)
-    return _result(
-        model,
-        structure,
-        best,
-        best_start,
-        t,
-        accel,
-        velocity,
-        crush,
-        mask,
-        window,
-        len(starts),
-        cfc,
-        v0,
-        mass,
-        rating,
-        test,
-        channels,
-    )
+    return best, best_start, structure, len(starts)
 
 
 def _result(
