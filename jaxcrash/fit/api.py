@@ -247,8 +247,8 @@ _COMPILING_LOCK = threading.Lock()
 def _warm_up(
     model: Any, t: np.ndarray, v0: Any, mass: Any, settings: dict[str, Any]
 ) -> threading.Thread | None:
-    """Compiles the solve and fitted curve of a fit of ``model`` to a record on the times ``t``
-    in a background thread, while the caller conditions the pulse and computes the start (XLA
+    """Compiles the start, solve and fitted curve of a fit of ``model`` to a record on the times
+    ``t`` in a background thread, while the caller conditions the pulse and computes the start (XLA
     compiles without holding Python's lock: on two cores the compilations overlap). Each runs
     once on placeholder data of the record's shapes and types, the solve with a step limit of 0
     (the limit is traced: the same program). For a structure and length bucket already
@@ -287,10 +287,12 @@ def _warm_up(
     )
     placeholder = model.Params(*(1.0 for _ in model.Params._fields))
     # Looked up here, not in the thread: the fit must call the very functions compiled.
+    initial = _compiled_initial(model.NAME)
     solve, response = compiled_solve(structure), _compiled_response(model.NAME)
 
-    def compile_both() -> None:
-        try:
+    def compile_all() -> None:
+        try:  # in the order the fit needs them
+            initial({k: np.float64(1.0) for k in START_METRICS}, np.float64(v0), mass_value)
             solve(options._replace(max_steps=np.asarray(0, np.int32)), t_bucket, data, placeholder)
             response(placeholder, t_bucket, np.float64(v0), mass_value)
         except Exception:  # a placeholder the model rejects: the fit compiles for itself
@@ -298,7 +300,7 @@ def _warm_up(
 
     with _COMPILING_LOCK:
         if key not in _COMPILING:
-            _COMPILING[key] = threading.Thread(target=compile_both, name="jaxcrash-compile", daemon=True)
+            _COMPILING[key] = threading.Thread(target=compile_all, name="jaxcrash-compile", daemon=True)
             _COMPILING[key].start()
         return _COMPILING[key]
 
@@ -405,22 +407,25 @@ def _fit_settings(model_name: str, spec: Parameters, settings: dict[str, Any]) -
     )
 
 
+#: The measured metrics the models' physical guesses (``initial_params``) read.
+START_METRICS = (
+    "centroid_time",
+    "t_dynamic_crush",
+    "restitution",
+    "t_end",
+    "residual_crush",
+    "t_peak",
+    "delta_v",
+    "dynamic_crush",
+    "peak_accel",
+)
+
+
 def _start_params(model: Any, measured: dict, v0: float, mass: float | None, spec: Parameters) -> Any:
     """The model's physical guess from the measured pulse, with ``spec``'s start and fixed
     values in place."""
-    keys = (
-        "centroid_time",
-        "t_dynamic_crush",
-        "restitution",
-        "t_end",
-        "residual_crush",
-        "t_peak",
-        "delta_v",
-        "dynamic_crush",
-        "peak_accel",
-    )
     guess = _compiled_initial(model.NAME)(
-        {k: np.float64(measured[k]) for k in keys},
+        {k: np.float64(measured[k]) for k in START_METRICS},
         np.float64(v0),
         np.float64(math.nan if mass is None else mass),
     )
