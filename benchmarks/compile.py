@@ -11,9 +11,11 @@ every run) and ``JAX_LOG_COMPILES=1``, and parses the compile log JAX writes on 
     Finished XLA compilation of jit(NAME) in T sec
 
 One record per ``Compiling`` line: the program's name and argument shapes, and its tracing,
-lowering (jaxpr to MLIR) and XLA compile times. Per command it reports the end-to-end wall
-time, the total XLA compile time (and tracing and lowering totals), the number of programs
-compiled, and the programs that took longest. The commands:
+lowering (jaxpr to MLIR) and XLA compile times. Where programs compile in several threads at
+once (``jaxcrash.fit.precompile``, the models of ``demo``), their times overlap, each includes
+waiting for the others, and the sums can exceed the wall time: compare wall times then. Per
+command it reports the end-to-end wall time, the total XLA compile time (and tracing and
+lowering totals), the number of programs compiled, and the programs that took longest. The commands:
 
 - ``fit``: ``jaxcrash fit <data>/nhtsa/v10146 --channel 93 --channel 94 --model kelvin`` (the
   demo's channels: the mean of the rear-seat crossmembers, jaxcrash.app.fit_cases.DEMO_TEST);
