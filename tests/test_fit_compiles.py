@@ -208,3 +208,50 @@ def test_records_of_five_lengths_compile_each_model_once():
     assert not [name for name in later if name in fits], later
     # What compiles per new length is the measured pulse's one program (kinematics, metrics).
     assert later.count("jit(_measured)") <= 4
+
+
+def test_precompile_compiles_what_the_fit_then_runs():
+    """``fit.precompile`` compiles a fit's programs in a thread; the fit of the same traces and
+    settings joins it and compiles none of them again, and gives the result of a fit without
+    it."""
+    from jaxcrash.fit import api as fit_api
+    from jaxcrash.io import Trace
+
+    model = get_model("haversine")
+    t = np.arange(-100, 2900) * 1e-4
+    # P·T/2 = 18 m/s against v0 = 15.6 m/s: the car stops and rebounds (ε ≈ 0.15).
+    _, _, accel = model.response(model.Params(400.0, 0.09), t, v0=SPEED)
+    noisy = np.asarray(accel) + 0.3 * 9.80665 * np.random.default_rng(7).standard_normal(t.size)
+    trace = Trace(
+        time_s=t,
+        values=noisy,
+        quantity="acceleration",
+        unit="m/s^2",
+        test_id=1,
+        vehicle_number=1,
+        vehicle_mass_kg=1500.0,
+        impact_speed_mps=SPEED,
+        initial_velocity_mps=None,
+        channel=1,
+        name="synthetic haversine (labelled synthetic)",
+        location="",
+        attachment="",
+        sensor_type="AC",
+        axis="XG",
+        original_unit="m/s^2",
+        sample_rate_hz=1e4,
+        status="",
+    )
+    settings = {"bounds": {"T": (0.02, 0.3)}, "loss": "cauchy"}  # a structure no other test uses
+    fit_api._COMPILING.clear()
+    with compiled_programs() as names:
+        thread = jaxcrash.fit.precompile([trace], "haversine", **settings)
+        assert thread is not None
+        result = jaxcrash.fit([trace], "haversine", rating=False, **settings)
+    assert not thread.is_alive()
+    for program in ("jit(solve)", "jit(initial)", "jit(response)"):
+        assert names.count(program) <= 1, (program, names)
+    fit_api._COMPILING.clear()
+    again = jaxcrash.fit([trace], "haversine", rating=False, **settings)
+    assert result.converged and again.converged
+    np.testing.assert_allclose(tuple(result.params), tuple(again.params), rtol=1e-12)
