@@ -12,6 +12,7 @@ through ``jaxcrash.batching.map_chunked``.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import threading
 from collections.abc import Callable, Mapping, Sequence
@@ -247,13 +248,13 @@ _COMPILING_LOCK = threading.Lock()
 def _warm_up(
     model: Any, t: np.ndarray, v0: Any, mass: Any, settings: dict[str, Any]
 ) -> threading.Thread | None:
-    """Compiles the start, solve and fitted curve of a fit of ``model`` to a record on the times
-    ``t`` in a background thread, while the caller conditions the pulse and computes the start (XLA
-    compiles without holding Python's lock: on two cores the compilations overlap). Each runs
-    once on placeholder data of the record's shapes and types, the solve with a step limit of 0
-    (the limit is traced: the same program). For a structure and length bucket already
-    compiling or compiled it returns that thread; for settings the fit itself will refuse (it
-    reports them) it does nothing.
+    """Compiles the solve of a fit of ``model`` to a record on the times ``t`` (its largest
+    program) in a background thread, while the caller conditions the pulse and compiles the
+    start and the fitted curve (XLA compiles without holding Python's lock: on two cores the
+    compilations overlap). The solve runs once on placeholder data of the record's shapes and
+    types, with a step limit of 0 (the limit is traced: the same program). For a structure and
+    length bucket already compiling or compiled it returns that thread; for settings the fit
+    itself will refuse (it reports them) it does nothing.
 
     Returns:
         The thread (started), or None.
@@ -286,21 +287,15 @@ def _warm_up(
         record_end=np.float64(t[-1]),
     )
     placeholder = model.Params(*(1.0 for _ in model.Params._fields))
-    # Looked up here, not in the thread: the fit must call the very functions compiled.
-    initial = _compiled_initial(model.NAME)
-    solve, response = compiled_solve(structure), _compiled_response(model.NAME)
+    solve = compiled_solve(structure)  # looked up here: the fit must call the very function
 
-    def compile_all() -> None:
-        try:  # in the order the fit needs them
-            initial({k: np.float64(1.0) for k in START_METRICS}, np.float64(v0), mass_value)
+    def compile_solve() -> None:
+        with contextlib.suppress(Exception):  # a placeholder the model rejects: the fit compiles
             solve(options._replace(max_steps=np.asarray(0, np.int32)), t_bucket, data, placeholder)
-            response(placeholder, t_bucket, np.float64(v0), mass_value)
-        except Exception:  # a placeholder the model rejects: the fit compiles for itself
-            pass
 
     with _COMPILING_LOCK:
         if key not in _COMPILING:
-            _COMPILING[key] = threading.Thread(target=compile_all, name="jaxcrash-compile", daemon=True)
+            _COMPILING[key] = threading.Thread(target=compile_solve, name="jaxcrash-compile", daemon=True)
             _COMPILING[key].start()
         return _COMPILING[key]
 
@@ -340,9 +335,9 @@ def precompile(
     max_steps: int = 200,
     tolerances: Tolerances = DEFAULT_TOLERANCES,
 ) -> threading.Thread | None:
-    """Starts compiling, in a background thread, the programs :func:`fit` will run for
-    ``traces`` and ``model`` with these settings (its solve and fitted curve, for the traces'
-    record length), so that the caller's conditioning of the traces overlaps the compilation.
+    """Starts compiling, in a background thread, the largest program :func:`fit` will run for
+    ``traces`` and ``model`` with these settings (its solve, for the traces' length bucket), so
+    that the caller's conditioning of the traces overlaps the compilation.
     A later :func:`fit` with the same settings waits for it instead of compiling again.
 
     Args:
@@ -747,7 +742,9 @@ def _solve_from_starts(
     )
     solve = compiled_solve(structure)
     if warm is not None:
-        warm.join()  # its compilations are this fit's: wait rather than compile them twice
+        if warm.is_alive():  # compile the fitted curve (evaluated at the start) meanwhile
+            _compiled_response(model.NAME)(start, t_bucket, np.float64(v0), data.mass)
+        warm.join()  # its compilation is this fit's: wait rather than compile it twice
     starts = [start] + (
         [_alternate(bounds_, start, free, f) for f in START_FACTORS[1:]] if multistart else []
     )
