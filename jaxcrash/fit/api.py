@@ -246,7 +246,7 @@ _COMPILING_LOCK = threading.Lock()
 
 
 def _warm_up(
-    model: Any, t: np.ndarray, v0: Any, mass: Any, settings: dict[str, Any]
+    model: Any, t: np.ndarray, v0: Any, mass: Any, settings: Mapping[str, Any]
 ) -> threading.Thread | None:
     """Compiles the solve of a fit of ``model`` to a record on the times ``t`` (its largest
     program) in a background thread, while the caller conditions the pulse and compiles the
@@ -301,7 +301,7 @@ def _warm_up(
 
 
 def _warm_up_traces(
-    model: Any, data: Any, v0: Any, mass: Any, settings: dict[str, Any]
+    model: Any, data: Any, v0: Any, mass: Any, settings: Mapping[str, Any]
 ) -> threading.Thread | None:
     """:func:`_warm_up` for a fit of traces, before they are conditioned (on the clock of their
     combination; None where they cannot be combined: conditioning reports why)."""
@@ -318,75 +318,68 @@ def _warm_up_traces(
 
 
 def precompile(
-    traces: Any,
-    model: str,
-    *,
-    v0: float | None = None,
-    mass: float | None = None,
-    params: ParameterSpec | None = None,
-    fixed: Mapping[str, float] | None = None,
-    bounds: Mapping[str, tuple[float, float]] | None = None,
-    initial: Mapping[str, float] | None = None,
-    loss: str | Loss = "linear",
-    loss_scale_g: float = 1.0,
-    velocity_weight: float = 0.0,
-    crush_weight: float = 0.0,
-    solver: str | Solver = "lm",
-    max_steps: int = 200,
-    tolerances: Tolerances = DEFAULT_TOLERANCES,
+    traces: Any, model: str, *, v0: float | None = None, mass: float | None = None, **settings: Any
 ) -> threading.Thread | None:
     """Starts compiling, in a background thread, the largest program :func:`fit` will run for
     ``traces`` and ``model`` with these settings (its solve, for the traces' length bucket), so
-    that the caller's conditioning of the traces overlaps the compilation.
-    A later :func:`fit` with the same settings waits for it instead of compiling again.
+    that the caller's conditioning of the traces overlaps the compilation. A later :func:`fit`
+    with the same settings waits for it instead of compiling again.
 
     Args:
         traces: a Trace or a list of Traces (as :func:`fit` takes them), or a Pulse.
         model: the model's registry name.
         v0: impact speed in m/s (default: the traces').
         mass: vehicle mass in kg (default: the traces' vehicle's).
-        params: as in :func:`fit`; with ``fixed``, ``bounds`` and ``initial`` it sets which
-            parameters are free and the kind of their bounds (what the compiled fit depends on).
-        fixed: as in :func:`fit`.
-        bounds: as in :func:`fit`.
-        initial: as in :func:`fit`.
-        loss: as in :func:`fit`.
-        loss_scale_g: as in :func:`fit`.
-        velocity_weight: as in :func:`fit`.
-        crush_weight: as in :func:`fit`.
-        solver: as in :func:`fit`.
-        max_steps: as in :func:`fit`.
-        tolerances: as in :func:`fit`.
+        settings: :func:`fit`'s keyword arguments of :data:`SETTING_DEFAULTS` (params, fixed,
+            bounds, initial, loss, loss_scale_g, velocity_weight, crush_weight, solver,
+            max_steps, tolerances): what the compiled fit depends on.
 
     Returns:
         The thread (``join()`` waits for it), or None where nothing can be compiled ahead
         (settings or traces :func:`fit` will refuse; it reports why).
+
+    Raises:
+        TypeError: a keyword :func:`fit` has not among the settings.
     """
+    full = _settings_from(settings)
     try:
-        model_module, _, _ = _check_options(model, loss, solver)
+        model_module, _, _ = _check_options(model, full["loss"], full["solver"])
     except FitError:
         return None
-    settings = dict(
-        params=params,
-        fixed=fixed,
-        bounds=bounds,
-        initial=initial,
-        loss=loss,
-        loss_scale_g=loss_scale_g,
-        velocity_weight=velocity_weight,
-        crush_weight=crush_weight,
-        solver=solver,
-        max_steps=max_steps,
-        tolerances=tolerances,
-    )
     if isinstance(traces, Pulse):
         v0 = traces.impact_speed_mps if v0 is None else v0
         mass = traces.mass_kg if mass is None else mass
-        return _warm_up(model_module, traces.time_s, v0, mass, settings)
-    return _warm_up_traces(model_module, traces, v0, mass, settings)
+        return _warm_up(model_module, traces.time_s, v0, mass, full)
+    return _warm_up_traces(model_module, traces, v0, mass, full)
 
 
-def _fit_settings(model_name: str, spec: Parameters, settings: dict[str, Any]) -> tuple[Structure, Options]:
+#: The settings of a fit that select or feed its compiled program, with :func:`fit`'s defaults.
+SETTING_DEFAULTS: dict[str, Any] = dict(
+    params=None,
+    fixed=None,
+    bounds=None,
+    initial=None,
+    loss="linear",
+    loss_scale_g=1.0,
+    velocity_weight=0.0,
+    crush_weight=0.0,
+    solver="lm",
+    max_steps=200,
+    tolerances=DEFAULT_TOLERANCES,
+)
+
+
+def _settings_from(given: Mapping[str, Any]) -> dict[str, Any]:
+    """``given`` completed with :data:`SETTING_DEFAULTS`; an unknown key raises TypeError."""
+    unknown = set(given) - set(SETTING_DEFAULTS)
+    if unknown:
+        raise TypeError(f"unexpected fit settings: {', '.join(sorted(unknown))}")
+    return {**SETTING_DEFAULTS, **given}
+
+
+def _fit_settings(
+    model_name: str, spec: Parameters, settings: Mapping[str, Any]
+) -> tuple[Structure, Options]:
     """The compiled structure and traced options of a fit (``problem.settings``)."""
     return _settings(
         model_name,
@@ -551,7 +544,7 @@ def fit(
         test=pulse.test_id,
         channels=pulse.channels,
         warm=warm,
-        **settings,
+        settings=settings,
     )
 
 
@@ -586,6 +579,7 @@ def fit_arrays(
         accel = np.asarray(cfc_filter(accel, 1.0 / float(np.mean(np.diff(t))), cfc))
     _require(model_module, v0, mass, "arrays")
     velocity, crush, measured = measure(t, accel, v0=v0)
+    settings = _settings_from({key: options.pop(key) for key in list(options) if key in SETTING_DEFAULTS})
     return _fit_arrays(
         model_module,
         t,
@@ -596,6 +590,7 @@ def fit_arrays(
         v0=v0,
         mass=mass,
         where="arrays",
+        settings=settings,
         cfc=cfc,
         **options,
     )
@@ -619,38 +614,16 @@ def _fit_arrays(
     v0: float,
     mass: float | None,
     where: str,
+    settings: Mapping[str, Any],
     window: Sequence[float] | None = None,
     cfc: int | None = None,
-    velocity_weight: float = 0.0,
-    crush_weight: float = 0.0,
-    params: ParameterSpec | None = None,
-    fixed: Mapping[str, float] | None = None,
-    bounds: Mapping[str, tuple[float, float]] | None = None,
-    initial: Mapping[str, float] | None = None,
-    loss: str | Loss = "linear",
-    loss_scale_g: float = 1.0,
-    solver: str | Solver = "lm",
-    max_steps: int = 200,
-    tolerances: Tolerances = DEFAULT_TOLERANCES,
     multistart: bool = True,
     rating: bool = True,
     test: Any = None,
     channels: Sequence[int] = (),
     warm: threading.Thread | None = None,
 ) -> FitResult:
-    settings: dict[str, Any] = dict(
-        params=params,
-        fixed=fixed,
-        bounds=bounds,
-        initial=initial,
-        loss=loss,
-        loss_scale_g=loss_scale_g,
-        velocity_weight=velocity_weight,
-        crush_weight=crush_weight,
-        solver=solver,
-        max_steps=max_steps,
-        tolerances=tolerances,
-    )
+    params, bounds, fixed, initial = (settings[key] for key in ("params", "bounds", "fixed", "initial"))
     try:
         _require(model, v0, mass, where)
         inconsistent = pulse_check(measured, v0=v0, record_end_s=float(t[-1])).inconsistent
@@ -700,7 +673,7 @@ def _solve_from_starts(
     where: str,
     window: tuple[float, float],
     spec: Parameters,
-    settings: dict[str, Any],
+    settings: Mapping[str, Any],
     multistart: bool,
     warm: threading.Thread | None,
 ) -> tuple[dict, Any, Structure, int]:
