@@ -239,8 +239,8 @@ def _compiled_initial(model_name: str) -> Callable[..., Any]:
     return quick_jit(initial)
 
 
-#: The thread compiling (or that compiled) each (structure, length bucket)'s solve and fitted
-#: curve in this process: a fit joins it instead of compiling the same programs again.
+#: The thread compiling (or that compiled) each (structure, length bucket)'s solve in this
+#: process: a fit joins it instead of compiling the same program again.
 _COMPILING: dict[tuple[Structure, int], threading.Thread] = {}
 _COMPILING_LOCK = threading.Lock()
 
@@ -260,15 +260,7 @@ def _warm_up(
         The thread (started), or None.
     """
     try:
-        spec = parameters(
-            model.NAME,
-            settings["params"],
-            bounds=settings["bounds"],
-            fixed=settings["fixed"],
-            initial=settings["initial"],
-            where="",
-        )
-        structure, options = _fit_settings(model.NAME, spec, settings)
+        structure, options = _fit_settings(model.NAME, _spec_of(model.NAME, settings, ""), settings)
         v0 = float(v0)
     except Exception:  # the fit reports it, with its context
         return None
@@ -375,6 +367,18 @@ def _settings_from(given: Mapping[str, Any]) -> dict[str, Any]:
     if unknown:
         raise TypeError(f"unexpected fit settings: {', '.join(sorted(unknown))}")
     return {**SETTING_DEFAULTS, **given}
+
+
+def _spec_of(model_name: str, settings: Mapping[str, Any], where: str) -> Parameters:
+    """The parameter specification of a fit's settings (``parameters.parameters``)."""
+    return parameters(
+        model_name,
+        settings["params"],
+        bounds=settings["bounds"],
+        fixed=settings["fixed"],
+        initial=settings["initial"],
+        where=where,
+    )
 
 
 def _fit_settings(
@@ -623,7 +627,6 @@ def _fit_arrays(
     channels: Sequence[int] = (),
     warm: threading.Thread | None = None,
 ) -> FitResult:
-    params, bounds, fixed, initial = (settings[key] for key in ("params", "bounds", "fixed", "initial"))
     try:
         _require(model, v0, mass, where)
         inconsistent = pulse_check(measured, v0=v0, record_end_s=float(t[-1])).inconsistent
@@ -632,7 +635,7 @@ def _fit_arrays(
                 f"{where}: the measured pulse cannot be fitted: " + "; ".join(inconsistent), FitKind.DATA
             )
         mask, window = _window_mask(t, window, measured["t_end"], where)
-        spec = parameters(model.NAME, params, bounds=bounds, fixed=fixed, initial=initial, where=where)
+        spec = _spec_of(model.NAME, settings, where)
         if warm is None:
             warm = _warm_up(model, t, v0, mass, settings)
         best, best_start, structure, tried = _solve_from_starts(
