@@ -18,6 +18,9 @@ compiles as it would by default.
 
 :func:`bucket_length` rounds a record length up to a power of two, so that records of different
 lengths share compiled programs (the extra samples are masked off by their callers).
+
+Where JAX's persistent cache is on, a quick program with a stable name is also kept compiled
+between processes (:mod:`jaxcrash.program_cache`): a later command loads it without tracing.
 """
 
 from __future__ import annotations
@@ -28,6 +31,8 @@ from collections.abc import Callable
 from typing import Any
 
 import jax
+
+from . import program_cache
 
 __all__ = ["QUICK_COMPILE", "bucket_length", "quick_compile_options", "quick_jit"]
 
@@ -51,28 +56,39 @@ def quick_compile_options() -> dict[str, Any]:
     return dict(_accepted)
 
 
-def quick_jit(fn: Callable[..., Any], **jit_options: Any) -> Callable[..., Any]:
+def quick_jit(fn: Callable[..., Any], *, name: str | None = None, **jit_options: Any) -> Callable[..., Any]:
     """``jax.jit(fn, **jit_options)`` compiled quickly (:data:`QUICK_COMPILE`), for programs
     that run a few times. An option the installed XLA refuses is dropped, for this and every
     later program, and the compilation retried without it (no probe costs a compilation).
+    With JAX's persistent cache on, the compiled program is kept between processes
+    (:mod:`jaxcrash.program_cache`).
 
     Args:
         fn: the function to compile.
-        jit_options: further ``jax.jit`` options (``static_argnums``, …).
+        name: the program's stable name, which with its static arguments must say everything
+            ``fn`` closes over (default: ``module.qualname`` of a module-level function; a
+            closure or lambda without a name is not kept between processes).
+        jit_options: further ``jax.jit`` options (``static_argnames``, …).
 
     Returns:
         A function that calls the jitted ``fn``.
     """
-    compiled: dict[tuple[tuple[str, Any], ...], Any] = {}
+    jitted: dict[tuple[tuple[str, Any], ...], Any] = {}
+    kept_name = name or program_cache.module_level_name(fn)
+    static = jit_options.get("static_argnames", ())
+    static_names = (static,) if isinstance(static, str) else tuple(static)
 
     @functools.wraps(fn)
     def call(*args: Any, **kwargs: Any) -> Any:
         while True:
             options = tuple(sorted(_accepted.items()))
-            if options not in compiled:
-                compiled[options] = jax.jit(fn, compiler_options=dict(options), **jit_options)
             try:
-                return compiled[options](*args, **kwargs)
+                kept = program_cache.compiled(fn, kept_name, dict(options), jit_options, args, kwargs)
+                if kept is not None:
+                    return kept(*args, **{k: v for k, v in kwargs.items() if k not in static_names})
+                if options not in jitted:
+                    jitted[options] = jax.jit(fn, compiler_options=dict(options), **jit_options)
+                return jitted[options](*args, **kwargs)
             except jax.errors.JaxRuntimeError as error:
                 refused = _UNKNOWN_OPTION.search(str(error))
                 if refused is None or refused.group(1) not in _accepted:

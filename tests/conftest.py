@@ -9,6 +9,7 @@ import math  # noqa: E402
 
 import pytest  # noqa: E402
 
+from jaxcrash import program_cache  # noqa: E402
 from jaxcrash.models import campbell, halfsine, haversine, kelvin, macmillan, mchenry, triangular  # noqa: E402
 
 MASS = 1500.0
@@ -20,9 +21,11 @@ def _release_compiled_programs():
     """Every live CPU executable holds memory mappings of its code; a whole suite in one process
     kept thousands of them and reached Linux's vm.max_map_count (65530), where loading one more
     aborted the process natively (seen twice, inside JAX's persistent-cache read). Releasing
-    the compiled programs after each module keeps the count far below it."""
+    the compiled programs after each module (JAX's and those jaxcrash keeps between processes)
+    keeps the count far below it."""
     yield
     jax.clear_caches()
+    program_cache.release()
 
 
 def kelvin_params(zeta, omega, mass=MASS):

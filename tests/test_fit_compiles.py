@@ -164,14 +164,15 @@ def test_status_members_carry_their_messages():
 
 @contextmanager
 def compiled_programs():
-    """The names of the programs XLA compiles inside the block (JAX's compile log)."""
+    """The names of the programs XLA compiles inside the block (JAX's compile log; a program
+    kept between processes, ``program_cache``, by its function's name)."""
     names: list[str] = []
 
     class Collect(logging.Handler):
         def emit(self, record):
             found = re.match(r"Compiling (\S+) with global shapes", record.getMessage())
             if found:
-                names.append(found.group(1))
+                names.append(re.sub(r"__kept_\w+", "", found.group(1)))
 
     handler = Collect(level=logging.DEBUG)
     loggers = [logging.getLogger(name) for name in ("jax._src.interpreters.pxla", "jax._src.dispatch")]

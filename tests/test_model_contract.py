@@ -86,6 +86,11 @@ def test_characteristics_have_the_protocol_keys(name):
         found = model.characteristics(_float64_params(model), v0=V0, mass=_mass(model))
     assert list(found) == list(CHARACTERISTIC_UNITS)
     assert all(jnp.shape(value) == () for value in found.values())
+    if hasattr(model, "extra_quantities"):
+        with jax.enable_x64(True):
+            extra = model.extra_quantities(_float64_params(model), v0=V0, mass=_mass(model))
+        assert list(extra) == list(model.EXTRA_UNITS)
+        assert all(jnp.shape(value) == () for value in extra.values())
 
 
 @pytest.mark.parametrize("name", [name for name in NAMES if MODELS[name].NEEDS_MASS])

@@ -34,6 +34,7 @@ from .outputs import (
     json_text,
     optional,
     png,
+    preload_plotting,
     protected,
     show,
     test_inputs,
@@ -433,6 +434,7 @@ def run_demo_command(args: argparse.Namespace) -> int:
     plot, json_output = Output(args.plot, "--plot", ".png"), optional(args.json, "--json", ".json")
     check_outputs(given(plot, json_output), protected())
     folder, channels, cfc = DEMO_TEST
+    preload_plotting()
     if (data_root() / folder).is_dir():
         test = read_test(data_root() / folder)
         traces = [test.trace(curve) for curve in channels]

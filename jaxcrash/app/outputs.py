@@ -11,10 +11,13 @@ length, so any legal output name stays legal.
 
 from __future__ import annotations
 
+import contextlib
+import importlib
 import json
 import math
 import os
 import tempfile
+import threading
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -254,6 +257,19 @@ def _default_file_mode() -> int:
 def protected(*inputs: Input) -> list[Input]:
     """The inputs of a command, and the data root, which every command may read."""
     return [*inputs, Input(data_root(), "the data root (JAXCRASH_DATA)")]
+
+
+def preload_plotting() -> None:
+    """Starts importing matplotlib's figure and PNG writer in a background thread, for a
+    command that will draw one after its computation: the import (most of a second) overlaps
+    the compiled programs' runs, which do not hold Python's lock."""
+    threading.Thread(target=_import_plotting, name="jaxcrash-matplotlib", daemon=True).start()
+
+
+def _import_plotting() -> None:
+    with contextlib.suppress(ImportError):  # the plot itself reports a missing matplotlib
+        importlib.import_module("matplotlib.figure")
+        importlib.import_module("matplotlib.backends.backend_agg")
 
 
 def png(figure: Figure) -> Renderer:

@@ -60,6 +60,7 @@ from .problem import (
     lm_start,
     pack_measured,
     pack_state,
+    program_name,
     state_reason,
 )
 from .result import BatchFitResult, FitResult, Solution
@@ -236,7 +237,7 @@ def _compiled_initial(model_name: str) -> Callable[..., Any]:
     def initial(measured, v0, mass):
         return model.initial_params(measured, v0=v0, mass=mass if model.NEEDS_MASS else None)
 
-    return quick_jit(initial)
+    return quick_jit(initial, name=program_name("initial", model_name))
 
 
 #: The thread compiling (or that compiled) each (structure, length bucket)'s solve in this
@@ -850,7 +851,7 @@ def _compiled_response(model_name: str) -> Callable[..., Any]:
     def response(params, t, v0, mass):
         return model.response(params, t, v0=v0, mass=mass if model.NEEDS_MASS else None)
 
-    return quick_jit(response)
+    return quick_jit(response, name=program_name("response", model_name))
 
 
 def fit_batch(

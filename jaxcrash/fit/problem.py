@@ -523,8 +523,9 @@ def summarise(
 
 @lru_cache(maxsize=CACHE_SIZE)
 def derived_keys(model_name: str) -> list[str]:
-    """The order of ``solve``'s ``derived`` entries: the keys of :func:`derived_quantities`,
-    sorted.
+    """The order of ``solve``'s ``derived`` entries: the keys of :func:`derived_quantities`
+    (the protocol's ``CHARACTERISTIC_UNITS`` and the model's ``EXTRA_UNITS``, which the model
+    contract holds them to), sorted.
 
     Args:
         model_name: The model's name in the registry.
@@ -532,10 +533,7 @@ def derived_keys(model_name: str) -> list[str]:
     Returns:
         The sorted keys.
     """
-    model = _model(model_name)
-    params = model.Params(*([0.5] * len(model.Params._fields)))
-    shapes = jax.eval_shape(lambda p: derived_quantities(model, p, v0=10.0, mass=1000.0), params)
-    return sorted(shapes)
+    return sorted({**CHARACTERISTIC_UNITS, **getattr(_model(model_name), "EXTRA_UNITS", {})})
 
 
 @lru_cache(maxsize=CACHE_SIZE)
@@ -550,7 +548,24 @@ def compiled_solve(structure: Structure) -> Callable[..., dict[str, Array]]:
     Returns:
         The jitted ``solve`` with ``structure`` bound.
     """
-    return quick_jit(partial(solve, structure))
+    return quick_jit(partial(solve, structure), name=program_name("solve", structure.model, structure))
+
+
+def program_name(label: str, model_name: str, *details: Any) -> str | None:
+    """The name under which a fit's quick program of one of jaxcrash's own models is kept
+    between processes (``compilation.quick_jit``); None for a model registered from elsewhere,
+    whose source the kept program's key does not cover.
+
+    Args:
+        label: what the program computes.
+        model_name: the model's name in the registry.
+        details: the static settings the program closes over (stable text).
+
+    Returns:
+        The name, or None.
+    """
+    own = getattr(_model(model_name), "__name__", "").startswith("jaxcrash.")
+    return f"jaxcrash.fit.{label}:{model_name}:{details!r}" if own else None
 
 
 # --- batches: every per-trace quantity packed into one array, so a chunk crosses between host
