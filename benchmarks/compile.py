@@ -93,8 +93,10 @@ def parse_log(stderr: str) -> tuple[list[dict[str, Any]], dict[str, float]]:
     Returns one record per ``Compiling`` line (name, shapes, trace_s, lower_s, compile_s,
     cache_hit) and the sums of every tracing line (nested jits included, so tracing totals may
     count an inner function inside its caller's time as well) and of the lowering and compile
-    times.
+    times. A program kept between processes (``jaxcrash.program_cache``) is listed by its
+    function's name (its log names it ``f__kept_KEY``).
     """
+    stderr = re.sub(r"__kept_[0-9a-f_]+", "", stderr)
     programs: list[dict[str, Any]] = []
     last_trace: tuple[str, float] | None = None  # the tracing line just before a Compiling line
     trace_total, trace_lines = 0.0, 0

@@ -119,27 +119,26 @@ def module_level_name(fn: Callable[..., Any]) -> str | None:
 
 
 def _folder() -> Path | None:
-    """The folder of kept programs, or None when JAX's persistent cache is off or the device is
-    not a CPU whose runtime is ready for loaded programs."""
+    """The folder of kept programs, or None when JAX's persistent cache is off or the runtime
+    cannot be readied for loaded programs (:func:`_lapack_initializer`)."""
     cache = _setting("jax_compilation_cache_dir")
-    return Path(cache) / FOLDER if cache and _runtime_prepared() else None
+    return Path(cache) / FOLDER if cache and _lapack_initializer() is not None else None
 
 
 @functools.cache
-def _runtime_prepared() -> bool:
-    """Readies the CPU runtime for loaded executables: JAX registers its LAPACK kernels only
-    when it first lowers a linear-algebra operation, and a loaded program that calls one (a
-    fit's solve does) crashes the process without them. False where that cannot be done
-    (another device, or a JAX without the hook): programs are then not kept."""
+def _lapack_initializer() -> Callable[[], None] | None:
+    """What readies the CPU runtime for a loaded program that calls LAPACK (a fit's solve does):
+    JAX registers its LAPACK kernels only when it first lowers a linear-algebra operation, and
+    such a program loaded without them crashes the process. None on another device or a JAX
+    without that hook: programs are then not kept."""
     if jax.default_backend() != "cpu":
-        return False
+        return None
     try:
         from jax._src.lax import linalg
 
-        linalg.initialize_lapack()
+        return functools.cache(linalg.initialize_lapack)
     except (ImportError, AttributeError):
-        return False
-    return True
+        return None
 
 
 def _key(
@@ -262,8 +261,13 @@ def _load(path: Path) -> Any:
     except OSError:  # absent: compiled anew
         return None
     try:
+        kept = pickle.loads(content)
+        if kept["lapack"]:  # readied only where needed: it imports SciPy's LAPACK (0.4 s)
+            initialize = _lapack_initializer()
+            assert initialize is not None  # programs are kept only where it exists
+            initialize()
         with _serializing:
-            program = serialize_executable.deserialize_and_load(*pickle.loads(content))
+            program = serialize_executable.deserialize_and_load(*kept["program"])
     except Exception:  # damaged or foreign: dropped, compiled anew and rewritten
         with contextlib.suppress(OSError):
             path.unlink()
@@ -282,7 +286,8 @@ def _store(folder: Path, key: str, program: Any) -> None:
         return
     with contextlib.suppress(Exception):
         with _serializing:
-            content = pickle.dumps(serialize_executable.serialize(program))
+            serialized = serialize_executable.serialize(program)
+        content = pickle.dumps({"lapack": "lapack" in program.as_text(), "program": serialized})
         folder.mkdir(parents=True, exist_ok=True)
         handle, temporary = tempfile.mkstemp(dir=folder, prefix=".writing-")
         try:

@@ -402,6 +402,8 @@ def run_fit(args: argparse.Namespace) -> int:
     fixed = _parse_fixed(args.fix, models)
     window = tuple(args.window) if args.window else window
     loss = args.loss or loss
+    if plot_output is not None:
+        preload_plotting()
     test = read_test(source)
     traces = [test.trace(curve) for curve in channels]
     settings = dict(loss=loss, solver=args.solver, max_steps=args.max_steps)

@@ -255,9 +255,10 @@ def _dtw_path(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     DTW(i, j−1), DTW(i−1, j−1)) inside the Sakoe–Chiba band |i − j| < ⌈0.1·n⌉; the path is
     backtracked from (n−1, n−1) to (0, 0) taking the cheapest predecessor, ties in the order
     vertical, horizontal, diagonal. Each anti-diagonal i + j = s depends only on the two before
-    it, so the loop runs over the 2n − 1 anti-diagonals with one vectorised step each; the
-    arithmetic (one min, one addition per cell) is that of the reference implementation, so
-    ties, and therefore the path, come out the same. Memory O(n·band).
+    it, so the loop runs over the 2n − 1 anti-diagonals with one vectorised step each (the local
+    costs of the whole band computed before it); the arithmetic (one min, one addition per
+    cell) is that of the reference implementation, so ties, and therefore the path, come out
+    the same. Memory O(n·band).
     """
     n = x.size
     band = min(n, max(1, int(math.ceil(DTW_WINDOW * n)))) - 1  # |i − j| ≤ band
@@ -265,35 +266,41 @@ def _dtw_path(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     # Cells of anti-diagonal s: i = low[s] … high[s] (contiguous), j = s − i.
     low = np.maximum(np.maximum(0, diagonals - (n - 1)), -((band - diagonals) // 2))
     high = np.minimum(np.minimum(n - 1, diagonals), (diagonals + band) // 2)
-    # choice[s, i − low[s]]: 0 vertical (i−1, j), 1 horizontal (i, j−1), 2 diagonal (i−1, j−1).
-    choice = np.zeros((2 * n - 1, band + 1), dtype=np.int8)
-    # Three rotating anti-diagonal buffers; cell i sits at slot i + 1, the rest is +inf.
-    buffers = np.full((3, n + 2), np.inf)
-    buffers[0, 1] = (x[0] - y[0]) ** 2
-    y_reversed = y[::-1]
+    # Row s holds anti-diagonal s, cell i at column i − low[s] + 1; column 0, the columns past
+    # the diagonal's cells and the last row (row −1 for s = 1) are +inf.
+    cell_i = low[:, None] + np.arange(band + 1)
+    inside = cell_i <= high[:, None]
+    cell_i = np.where(inside, cell_i, 0)
+    cell_j = np.where(inside, diagonals[:, None] - cell_i, 0)
+    cost = np.where(inside, (x[cell_i] - y[cell_j]) ** 2, np.inf)
+    accumulated = np.full((2 * n, band + 3), np.inf)
+    accumulated[0, 1] = cost[0, 0]
+    lows, counts = low.tolist(), (high - low + 1).tolist()
     for s in range(1, 2 * n - 1):
-        lo, hi = int(low[s]), int(high[s]) + 1
-        previous2, previous1, current = buffers[(s - 2) % 3], buffers[(s - 1) % 3], buffers[s % 3]
-        vertical = previous1[lo:hi]  # (i − 1, j) on s − 1
-        horizontal = previous1[lo + 1 : hi + 1]  # (i, j − 1) on s − 1
-        diagonal = previous2[lo:hi]  # (i − 1, j − 1) on s − 2
-        side = np.minimum(horizontal, diagonal)
-        best = np.minimum(vertical, side)
-        # First minimum wins, as numpy.argmin over (vertical, horizontal, diagonal).
-        step = np.where(vertical <= side, 0, np.where(horizontal <= diagonal, 1, 2))
-        cost = (x[lo:hi] - y_reversed[n - 1 - s + lo : n - 1 - s + hi]) ** 2  # y[s − i]
-        current.fill(np.inf)
-        current[lo + 1 : hi + 1] = best + cost
-        choice[s, : hi - lo] = step
-    # Backtracking is inherently sequential: one step per path point (at most 2n − 1).
+        count = counts[s]
+        # Cell i − 1 of diagonal s − 1 sits at column i − low[s−1], i.e. from column `up`.
+        up, back = lows[s] - lows[s - 1], lows[s] - lows[s - 2] if s >= 2 else 0
+        previous1, previous2 = accumulated[s - 1], accumulated[s - 2]
+        # min over (i, j − 1) and (i − 1, j − 1), then with (i − 1, j)
+        best = np.minimum(previous1[up + 1 : up + 1 + count], previous2[back : back + count])
+        np.minimum(previous1[up : up + count], best, out=best)
+        np.add(best, cost[s, :count], out=accumulated[s, 1 : count + 1])
+    # Backtracking is inherently sequential: one step per path point (at most 2n − 1); the
+    # first minimum wins, as numpy.argmin over (vertical, horizontal, diagonal).
+    value = accumulated.item
     di = (1, 0, 1)
     dj = (0, 1, 1)
     i = j = n - 1
     path_i, path_j = [i], [j]
     while i > 0 or j > 0:
-        c = choice[i + j, i - low[i + j]]
-        i -= di[c]
-        j -= dj[c]
+        s = i + j
+        column = i - lows[s - 1]
+        vertical, horizontal = value(s - 1, column), value(s - 1, column + 1)
+        diagonal = value(s - 2, i - lows[s - 2]) if s >= 2 else math.inf
+        side = min(horizontal, diagonal)
+        step = 0 if vertical <= side else 1 if horizontal <= diagonal else 2
+        i -= di[step]
+        j -= dj[step]
         path_i.append(i)
         path_j.append(j)
     return np.array(path_i[::-1]), np.array(path_j[::-1])
