@@ -23,6 +23,11 @@ class ModelKind(enum.Enum):
     #: Inputs outside the model's domain: no parameters of the model reproduce them (for
     #: example a Kelvin t_C/t_X ≥ 2/π, or a restitution outside (0, 1)).
     NO_SOLUTION = "no_solution"
+    #: Two vehicles' parameters that cannot describe one collision (for example pulses of
+    #: different durations, or peaks that break momentum).
+    INCONSISTENT_PAIR = "inconsistent_pair"
+    #: A model without a two-vehicle form (``jaxcrash.pair``).
+    NO_PAIR_FORM = "no_pair_form"
 
 
 class ModelError(JaxcrashError):

@@ -12,8 +12,13 @@ from collections.abc import Callable
 
 import jax
 import jax.numpy as jnp
+from jax.typing import ArrayLike
 
+from ._errors import ModelError, ModelKind
 from ._protocol import Kinematics, assemble_characteristics
+
+#: Relative tolerance of the pair conditions (a common T, m_a·P_a = m_b·P_b).
+PAIR_TOLERANCE = 1e-9
 
 
 def stops_vehicle(speed_change: jax.Array, v0: jax.Array) -> jax.Array:
@@ -69,3 +74,54 @@ def pulse_characteristics(
         peak_accel=peak_accel,
         t_peak=t_peak,
     )
+
+
+def pair_peak(
+    name: str,
+    shared: dict[str, tuple[ArrayLike, ArrayLike]],
+    peak_a: ArrayLike,
+    peak_b: ArrayLike,
+    *,
+    mass_a: ArrayLike,
+    mass_b: ArrayLike,
+) -> jax.Array:
+    """The peak P_a + P_b of the relative pulse α̈ = a_a − a_b of a two-vehicle impact (the
+    derivations around 3.89–3.97): each vehicle's pulse has the same shape and duration, and
+    action equals reaction, m_a·P_a = m_b·P_b.
+
+    Args:
+        name: the model's name, for the message.
+        shared: each shape parameter both pulses must share (T, k_peak), as (vehicle A's,
+            vehicle B's).
+        peak_a: vehicle A's peak deceleration P_a (m/s², positive).
+        peak_b: vehicle B's peak P_b (m/s², positive).
+        mass_a: vehicle A's mass (kg).
+        mass_b: vehicle B's mass (kg).
+
+    Returns:
+        P_a + P_b; NaN under tracing where the two pulses break a condition.
+
+    Raises:
+        ModelError: with concrete numbers, a condition broken (``ModelKind.INCONSISTENT_PAIR``).
+    """
+    force_a, force_b = jnp.asarray(mass_a) * jnp.asarray(peak_a), jnp.asarray(mass_b) * jnp.asarray(peak_b)
+
+    def close(u: jax.Array, w: jax.Array) -> jax.Array:
+        return jnp.abs(u - w) <= PAIR_TOLERANCE * jnp.maximum(jnp.abs(u), jnp.abs(w))
+
+    checks = {key: close(jnp.asarray(a), jnp.asarray(b)) for key, (a, b) in shared.items()}
+    checks["momentum"] = close(force_a, force_b)
+    if not any(isinstance(flag, jax.core.Tracer) for flag in checks.values()):
+        broken = [key for key, flag in checks.items() if not bool(jnp.all(flag))]
+        if broken:
+            detail = ", ".join(
+                "m_a·P_a ≠ m_b·P_b (action = reaction)" if key == "momentum" else f"{key}_a ≠ {key}_b"
+                for key in broken
+            )
+            raise ModelError(
+                f"{name} pair: the two vehicles' pulses must share their shape and duration and have "
+                f"m_a·P_a = m_b·P_b; here {detail}",
+                ModelKind.INCONSISTENT_PAIR,
+            )
+    consistent = jnp.all(jnp.stack([jnp.all(flag) for flag in checks.values()]))
+    return jnp.where(consistent, jnp.asarray(peak_a) + jnp.asarray(peak_b), jnp.nan)

@@ -318,3 +318,23 @@ def initial_params(
     t_x = jnp.asarray(measured["t_dynamic_crush"])
     t_x = jnp.where(jnp.isfinite(t_x), t_x, measured["t_end"])
     return Params(k=mass * (jnp.pi / (2.0 * t_x)) ** 2)
+
+
+def pair_params(
+    params_a: Params, params_b: Params, *, mass_a: ArrayLike, mass_b: ArrayLike, closing_speed: ArrayLike
+) -> Params:
+    """A two-vehicle impact's relative motion α = (V_R/ω_c) sin ω_c t (3.19–3.21): the two
+    fronts' springs in series, k_c = k_A·k_B/(k_A + k_B) (3.18); plastic, as each front.
+
+    Args:
+        params_a: vehicle A's parameters.
+        params_b: vehicle B's parameters.
+        mass_a: vehicle A's mass (kg).
+        mass_b: vehicle B's mass (kg).
+        closing_speed: the closing speed V_R = V_A − V_B (m/s).
+
+    Returns:
+        The Params of the barrier element the relative motion α = x_A − x_B follows, met by the
+        effective mass m_c (3.17) at V_R.
+    """
+    return Params(k=series_stiffness(params_a.k, params_b.k))

@@ -456,3 +456,25 @@ __all__ = [
     "EXTRA_UNITS",
     "extra_quantities",
 ]
+
+
+def pair_params(
+    params_a: Params, params_b: Params, *, mass_a: ArrayLike, mass_b: ArrayLike, closing_speed: ArrayLike
+) -> Params:
+    """Two Kelvin fronts in series (3.80–3.85): k_c = k_A·k_B/(k_A + k_B), c_c = c_A·c_B/(c_A + c_B).
+    Exact only where c_A/k_A = c_B/k_B: otherwise the series of two spring–dampers is a
+    three-parameter element, not a Kelvin one.
+
+    Args:
+        params_a: vehicle A's parameters.
+        params_b: vehicle B's parameters.
+        mass_a: vehicle A's mass (kg).
+        mass_b: vehicle B's mass (kg).
+        closing_speed: the closing speed V_R = V_A − V_B (m/s).
+
+    Returns:
+        The Params of the barrier element the relative motion α = x_A − x_B follows, met by the
+        effective mass m_c (3.17) at V_R.
+    """
+    k_a, c_a, k_b, c_b = (jnp.asarray(value) for value in (params_a.k, params_a.c, params_b.k, params_b.c))
+    return Params(k=k_a * k_b / (k_a + k_b), c=c_a * c_b / (c_a + c_b))

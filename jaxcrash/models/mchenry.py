@@ -237,3 +237,39 @@ def barrier_params(*, v0: float, mass: float, restitution: float) -> Params:
     residual_fraction = 1.0 - restitution / BARRIER_GAMMA  # C/X
     x0 = dynamic_crush * (1.0 - residual_fraction / BARRIER_BETA)
     return Params(k1=mass * omega_load**2, gamma=BARRIER_GAMMA, beta=BARRIER_BETA, x0=x0)
+
+
+def pair_params(
+    params_a: Params, params_b: Params, *, mass_a: ArrayLike, mass_b: ArrayLike, closing_speed: ArrayLike
+) -> Params:
+    """Two bilinear fronts in series. Both carry one force: the pair loads on k1_c = k1_A k1_B/(k1_A
+    + k1_B) to X_c = V_R/ω1 (ω1 = √(k1_c/m_c)), where each front has crushed X_i = F_max/k1_i
+    and keeps its residual C_i = β_i(X_i − x0_i) (3.42, clipped to [0, X_i]); each then unloads
+    on its k2_i = γ_i² k1_i (3.38) about C_i, so the pair unloads on k2_c (in series) about
+    C_A + C_B. As a barrier element: γ_c = √(k2_c/k1_c), and β = 1 with x0 = X_c − C_c gives
+    that residual crush.
+
+    Args:
+        params_a: vehicle A's parameters.
+        params_b: vehicle B's parameters.
+        mass_a: vehicle A's mass (kg).
+        mass_b: vehicle B's mass (kg).
+        closing_speed: the closing speed V_R = V_A − V_B (m/s).
+
+    Returns:
+        The Params of the barrier element the relative motion α = x_A − x_B follows, met by the
+        effective mass m_c (3.17) at V_R.
+    """
+    mass_c = jnp.asarray(mass_a) * mass_b / (jnp.asarray(mass_a) + mass_b)
+    (k1_a, gamma_a, beta_a, x0_a), (k1_b, gamma_b, beta_b, x0_b) = (
+        tuple(jnp.asarray(value) for value in params) for params in (params_a, params_b)
+    )
+    k1_c = k1_a * k1_b / (k1_a + k1_b)
+    k2_a, k2_b = gamma_a**2 * k1_a, gamma_b**2 * k1_b
+    k2_c = k2_a * k2_b / (k2_a + k2_b)
+    crush_c = jnp.asarray(closing_speed) / jnp.sqrt(k1_c / mass_c)
+    peak_force = k1_c * crush_c
+    crush_a, crush_b = peak_force / k1_a, peak_force / k1_b
+    residual_a = jnp.clip(beta_a * (crush_a - x0_a), 0.0, crush_a)
+    residual_c = residual_a + jnp.clip(beta_b * (crush_b - x0_b), 0.0, crush_b)
+    return Params(k1=k1_c, gamma=jnp.sqrt(k2_c / k1_c), beta=jnp.ones_like(crush_c), x0=crush_c - residual_c)

@@ -1,0 +1,354 @@
+"""Pair layer: every lumped model as a two-vehicle collision (jaxcrash.pair), against
+independent oracles: SciPy's integration of the two bodies, each with its own front (springs,
+spring–dampers with an internal deflection, bilinear fronts) or its own prescribed pulse;
+identical vehicles head-on at 2V against the barrier at V; momentum and energy balances of the
+response itself."""
+
+from __future__ import annotations
+
+import math
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from jaxcrash import pair
+from jaxcrash.models import (
+    MODELS,
+    ModelError,
+    ModelKind,
+    campbell,
+    halfsine,
+    haversine,
+    kelvin,
+    mchenry,
+    triangular,
+)
+
+PAIRED = sorted(name for name, module in MODELS.items() if hasattr(module, "pair_params"))
+MASS_A, MASS_B = 1800.0, 1100.0
+SPEED = 20.0  # closing speed, m/s (72 km/h)
+T = np.linspace(-0.01, 0.25, 521)
+
+
+def test_every_model_but_macmillan_has_a_pair_form_and_macmillan_says_so():
+    assert set(PAIRED) == set(MODELS) - {"macmillan"}
+    params = MODELS["macmillan"].barrier_params(v0=10.0, mass=1500.0, restitution=0.2)
+    with pytest.raises(ModelError, match="no two-vehicle form") as raised:
+        pair.characteristics("macmillan", params, params, mass_a=1500.0, mass_b=1500.0, closing_speed=20.0)
+    assert raised.value.kind is ModelKind.NO_PAIR_FORM
+
+
+# --- identical vehicles at 2V are each a vehicle into a rigid wall at V -----------------------
+
+
+@pytest.mark.parametrize("name", PAIRED)
+@pytest.mark.parametrize("restitution", [0.1, 0.3])
+def test_identical_vehicles_head_on_at_2v_each_behave_as_into_a_wall_at_v(name, restitution):
+    model, v, mass = MODELS[name], 14.0, 1500.0
+    params = model.barrier_params(v0=v, mass=mass, restitution=restitution)
+    found = pair.characteristics(name, params, params, mass_a=mass, mass_b=mass, closing_speed=2 * v)
+    wall = model.characteristics(params, v0=v, mass=mass)
+    for pair_key, wall_key, factor in [
+        ("delta_v_a", "delta_v", 1.0),
+        ("delta_v_b", "delta_v", -1.0),
+        ("mutual_crush", "dynamic_crush", 2.0),
+        ("residual_mutual_crush", "residual_crush", 2.0),
+        ("t_common_velocity", "t_dynamic_crush", 1.0),
+        ("t_end", "t_end", 1.0),
+        ("restitution", "restitution", 1.0),
+        ("peak_accel_a", "peak_accel", 1.0),
+        ("peak_accel_b", "peak_accel", -1.0),
+    ]:
+        assert float(found[pair_key]) == pytest.approx(
+            factor * float(wall[wall_key]), rel=1e-10, abs=1e-12
+        ), pair_key
+    # And the motions themselves: A's is the wall's at V seen from the centre of mass.
+    (x_a, v_a, a_a), _ = pair.translated(
+        pair.response(name, params, params, T, mass_a=mass, mass_b=mass, closing_speed=2 * v), T, -v
+    )
+    x, vel, a = model.response(params, T, v0=v, mass=mass)
+    np.testing.assert_allclose(np.asarray(v_a), np.asarray(vel), atol=1e-9)
+    np.testing.assert_allclose(np.asarray(a_a), np.asarray(a), atol=1e-7)
+    np.testing.assert_allclose(np.asarray(x_a), np.asarray(x), atol=1e-10)
+
+
+# --- balances of the response ----------------------------------------------------------------
+
+
+def _unequal_pair(name):
+    """Two different fronts of one model for MASS_A, MASS_B at SPEED (pulses: B's follows from A's)."""
+    model = MODELS[name]
+    params_a = model.barrier_params(v0=SPEED / 2, mass=MASS_A, restitution=0.12)
+    if name in ("halfsine", "haversine", "triangular"):
+        return params_a, params_a._replace(P=params_a.P * MASS_A / MASS_B)
+    params_b = model.barrier_params(v0=SPEED / 2, mass=MASS_B, restitution=0.25)
+    if name == "campbell":
+        return params_a, params_b._replace(k=params_b.k * 1.7)
+    if name == "kelvin":  # one c/k for both: the series element is exact
+        return params_a, kelvin.Params(k=2.3 * params_a.k, c=2.3 * params_a.c)
+    return params_a, params_b._replace(k1=params_b.k1 * 1.4)
+
+
+@pytest.mark.parametrize("name", PAIRED)
+def test_momentum_is_exact_and_energy_dissipated_is_what_the_velocities_lost(name):
+    params_a, params_b = _unequal_pair(name)
+    (x_a, v_a, a_a), (x_b, v_b, a_b) = pair.response(
+        name, params_a, params_b, T, mass_a=MASS_A, mass_b=MASS_B, closing_speed=SPEED
+    )
+    np.testing.assert_allclose(
+        MASS_A * np.asarray(a_a) + MASS_B * np.asarray(a_b), 0.0, atol=1e-9 * MASS_A * 400
+    )
+    np.testing.assert_allclose(
+        MASS_A * np.asarray(v_a) + MASS_B * np.asarray(v_b), MASS_A * SPEED, rtol=1e-12
+    )
+    found = pair.characteristics(name, params_a, params_b, mass_a=MASS_A, mass_b=MASS_B, closing_speed=SPEED)
+    assert MASS_A * float(found["delta_v_a"]) + MASS_B * float(found["delta_v_b"]) == pytest.approx(
+        0.0, abs=1e-12 * MASS_A * SPEED
+    )
+    # After contact, both leave at their final velocities: ΔV and the energy balance.
+    assert float(found["t_end"]) < T[-1]
+    assert float(v_a[-1]) - SPEED == pytest.approx(float(found["delta_v_a"]), rel=1e-9)
+    assert float(v_b[-1]) == pytest.approx(float(found["delta_v_b"]), rel=1e-9)
+    lost = 0.5 * MASS_A * SPEED**2 - 0.5 * MASS_A * float(v_a[-1]) ** 2 - 0.5 * MASS_B * float(v_b[-1]) ** 2
+    assert float(found["dissipated_energy"]) == pytest.approx(lost, rel=1e-9)
+    # At the common velocity the gap closes no further: the mutual crush is x_A − x_B there.
+    gap = np.asarray(x_a) - np.asarray(x_b)
+    assert float(found["mutual_crush"]) == pytest.approx(float(gap.max()), rel=1e-4)
+    assert float(found["common_velocity"]) == pytest.approx(MASS_A * SPEED / (MASS_A + MASS_B), rel=1e-12)
+
+
+# --- against SciPy's integration of the two bodies -------------------------------------------
+
+
+def _two_bodies(force, t_eval, *, events=()):
+    """Integrates m_A ẍ_A = −F, m_B ẍ_B = F from first contact (A at SPEED, B at rest), state
+    (x_A, v_A, x_B, v_B, *internal); ``force(t, state)`` returns (F, internal rates)."""
+
+    def rates(t, y):
+        f, internal = force(t, y)
+        return [y[1], -f / MASS_A, y[3], f / MASS_B, *internal]
+
+    return rates
+
+
+def _solve(rates, y0, t_end, events):
+    return solve_ivp(rates, (0.0, t_end), y0, events=events, rtol=1e-11, atol=1e-12, dense_output=True)
+
+
+def _sampled(segments, t):
+    """(x_A, v_A, x_B, v_B) at ``t`` from integrated segments [(t0, t1, dense)], moving freely
+    after the last one and approaching before the first."""
+    out = np.empty((4, t.size))
+    for i, ti in enumerate(t):
+        if ti < 0:
+            out[:, i] = (SPEED * ti, SPEED, 0.0, 0.0)
+            continue
+        for t0, t1, dense in segments:
+            if ti <= t1:
+                out[:, i] = dense(max(ti, t0))[:4]
+                break
+        else:
+            t1, dense = segments[-1][1], segments[-1][2]
+            x_a, v_a, x_b, v_b = dense(t1)[:4]
+            out[:, i] = (x_a + v_a * (ti - t1), v_a, x_b + v_b * (ti - t1), v_b)
+    return out
+
+
+def _assert_matches(name, params_a, params_b, oracle):
+    (x_a, v_a, _), (x_b, v_b, _) = pair.response(
+        name, params_a, params_b, T, mass_a=MASS_A, mass_b=MASS_B, closing_speed=SPEED
+    )
+    for ours, theirs in zip((x_a, v_a, x_b, v_b), oracle):
+        np.testing.assert_allclose(np.asarray(ours), theirs, atol=2e-7 * SPEED)
+
+
+def test_campbell_pair_against_two_springs_integrated():
+    params_a, params_b = campbell.Params(k=9.0e5), campbell.Params(k=1.6e6)
+
+    def force(t, y):  # each front's own spring; the deflections share the gap at equal force
+        gap = y[0] - y[2]
+        deflection_a = params_b.k * gap / (params_a.k + params_b.k)
+        return params_a.k * deflection_a, []
+
+    common = lambda t, y: y[1] - y[3]  # noqa: E731 — plastic: contact ends at common velocity
+    common.terminal, common.direction = True, -1
+    done = _solve(_two_bodies(force, T), [0.0, SPEED, 0.0, 0.0], 1.0, [common])
+    _assert_matches("campbell", params_a, params_b, _sampled([(0.0, done.t[-1], done.sol)], T))
+
+
+def test_kelvin_pair_against_two_spring_dampers_with_their_joint_integrated():
+    # The joint between the fronts is a massless node: k_A u_A + c_A u̇_A = k_B u_B + c_B u̇_B,
+    # u_A + u_B = gap; state u_A. Equal c/k, where the series Kelvin element is exact.
+    params_a = kelvin.Params(k=1.1e6, c=1.5e4)
+    params_b = kelvin.Params(k=1.8e6, c=1.8e6 * params_a.c / params_a.k)
+
+    def joint(y):
+        gap, gap_rate, u_a = y[0] - y[2], y[1] - y[3], y[4]
+        u_a_rate = (params_b.k * (gap - u_a) + params_b.c * gap_rate - params_a.k * u_a) / (
+            params_a.c + params_b.c
+        )
+        return params_a.k * u_a + params_a.c * u_a_rate, u_a_rate
+
+    def force(t, y):
+        f, u_a_rate = joint(y)
+        return f, [u_a_rate]
+
+    released = lambda t, y: joint(y)[0] if t > 1e-6 else 1.0  # noqa: E731 — contact ends at F = 0
+    released.terminal, released.direction = True, -1
+    done = _solve(_two_bodies(force, T), [0.0, SPEED, 0.0, 0.0, 0.0], 1.0, [released])
+    _assert_matches("kelvin", params_a, params_b, _sampled([(0.0, done.t[-1], done.sol)], T))
+
+
+def test_mchenry_pair_against_two_bilinear_fronts_integrated():
+    params_a = mchenry.Params(k1=1.0e6, gamma=0.7, beta=1.0, x0=0.12)
+    params_b = mchenry.Params(k1=1.5e6, gamma=0.8, beta=1.1, x0=0.08)
+    k1 = [params_a.k1, params_b.k1]
+    k2 = [params_a.gamma**2 * params_a.k1, params_b.gamma**2 * params_b.k1]
+
+    def loading(t, y):  # each front on its loading slope, at one force
+        gap = y[0] - y[2]
+        return k1[0] * k1[1] / (k1[0] + k1[1]) * gap, []
+
+    common = lambda t, y: y[1] - y[3]  # noqa: E731
+    common.terminal, common.direction = True, -1
+    first = _solve(_two_bodies(loading, T), [0.0, SPEED, 0.0, 0.0], 1.0, [common])
+    t_x, state = first.t[-1], first.y[:, -1]
+    peak = loading(t_x, state)[0]
+    residual = sum(
+        min(max(beta * (peak / k - x0), 0.0), peak / k)
+        for beta, k, x0 in [(params_a.beta, k1[0], params_a.x0), (params_b.beta, k1[1], params_b.x0)]
+    )
+
+    def unloading(t, y):  # each front back along its unloading slope to its residual crush
+        return max(y[0] - y[2] - residual, 0.0) / (1.0 / k2[0] + 1.0 / k2[1]), []
+
+    released = lambda t, y: y[0] - y[2] - residual  # noqa: E731
+    released.terminal, released.direction = True, -1
+    second = solve_ivp(
+        _two_bodies(unloading, T),
+        (t_x, 1.0),
+        state,
+        events=[released],
+        rtol=1e-11,
+        atol=1e-12,
+        dense_output=True,
+    )
+    oracle = _sampled([(0.0, t_x, first.sol), (t_x, second.t[-1], second.sol)], T)
+    _assert_matches("mchenry", params_a, params_b, oracle)
+
+
+PULSE_SHAPES = {
+    "halfsine": lambda tau, params: np.sin(np.pi * tau),
+    "haversine": lambda tau, params: np.sin(np.pi * tau) ** 2,
+    "triangular": lambda tau, params: np.where(
+        tau <= params.k_peak, tau / params.k_peak, (1.0 - tau) / (1.0 - params.k_peak)
+    ),
+}
+
+
+@pytest.mark.parametrize("name", sorted(PULSE_SHAPES))
+def test_pulse_pairs_against_each_vehicle_integrating_its_own_pulse(name):
+    module = {"halfsine": halfsine, "haversine": haversine, "triangular": triangular}[name]
+    params_a = module.barrier_params(v0=SPEED / 2, mass=MASS_A, restitution=0.2)
+    params_b = params_a._replace(P=params_a.P * MASS_A / MASS_B)  # action = reaction
+    shape = PULSE_SHAPES[name]
+
+    def force(t, y):
+        tau = t / params_a.T
+        inside = 0.0 <= tau <= 1.0
+        return (MASS_A * params_a.P * float(shape(tau, params_a)) if inside else 0.0), []
+
+    done = _solve(_two_bodies(force, T), [0.0, SPEED, 0.0, 0.0], float(params_a.T), [])
+    _assert_matches(name, params_a, params_b, _sampled([(0.0, done.t[-1], done.sol)], T))
+    found = pair.characteristics(name, params_a, params_b, mass_a=MASS_A, mass_b=MASS_B, closing_speed=SPEED)
+    assert float(found["t_end"]) == pytest.approx(float(params_a.T))
+
+
+@pytest.mark.parametrize("name", sorted(PULSE_SHAPES))
+def test_pulses_that_break_momentum_or_disagree_on_duration_are_refused(name):
+    module = MODELS[name]
+    params_a = module.barrier_params(v0=10.0, mass=MASS_A, restitution=0.2)
+    with pytest.raises(ModelError, match="m_a·P_a ≠ m_b·P_b") as raised:
+        pair.characteristics(name, params_a, params_a, mass_a=MASS_A, mass_b=MASS_B, closing_speed=SPEED)
+    assert raised.value.kind is ModelKind.INCONSISTENT_PAIR
+    params_b = params_a._replace(P=params_a.P * MASS_A / MASS_B, T=params_a.T * 1.1)
+    with pytest.raises(ModelError, match="T_a ≠ T_b"):
+        pair.response(name, params_a, params_b, T, mass_a=MASS_A, mass_b=MASS_B, closing_speed=SPEED)
+    # Traced, the check cannot raise: the collision's numbers are NaN instead.
+    traced = jax.jit(
+        lambda p: pair.characteristics(name, params_a, p, mass_a=MASS_A, mass_b=MASS_B, closing_speed=SPEED)
+    )(params_b)
+    assert math.isnan(float(traced["delta_v_a"]))
+
+
+def test_a_pulse_too_weak_to_stop_the_relative_motion_has_no_crush_or_restitution():
+    params_a = halfsine.Params(P=50.0, T=0.08)  # ΔV_rel = 2PT/π·(1 + m_A/m_B) ≈ 6.7 m/s < 20 m/s
+    params_b = params_a._replace(P=50.0 * MASS_A / MASS_B)
+    found = pair.characteristics(
+        "halfsine", params_a, params_b, mass_a=MASS_A, mass_b=MASS_B, closing_speed=SPEED
+    )
+    for key in (
+        "mutual_crush",
+        "residual_mutual_crush",
+        "restitution",
+        "t_common_velocity",
+        "dissipated_energy",
+    ):
+        assert math.isnan(float(found[key])), key
+    assert float(found["delta_v_a"]) < 0 < float(found["delta_v_b"])  # still measured, and signed
+
+
+# --- JAX: jit, vmap, grad --------------------------------------------------------------------
+
+
+def test_pair_characteristics_vmap_over_closing_speeds_and_match_one_by_one():
+    params_a, params_b = campbell.Params(k=9.0e5), campbell.Params(k=1.6e6)
+    speeds = jnp.linspace(5.0, 30.0, 6)
+    batched = jax.jit(
+        jax.vmap(
+            lambda v: pair.characteristics(
+                "campbell", params_a, params_b, mass_a=MASS_A, mass_b=MASS_B, closing_speed=v
+            )
+        )
+    )(speeds)
+    for i, v in enumerate(np.asarray(speeds)):
+        one = pair.characteristics(
+            "campbell", params_a, params_b, mass_a=MASS_A, mass_b=MASS_B, closing_speed=v
+        )
+        assert float(batched["mutual_crush"][i]) == pytest.approx(float(one["mutual_crush"]), rel=1e-12)
+    # (3.17–3.21): X_c = V_R √(m_c/k_c), linear in the closing speed.
+    m_c = MASS_A * MASS_B / (MASS_A + MASS_B)
+    k_c = params_a.k * params_b.k / (params_a.k + params_b.k)
+    np.testing.assert_allclose(
+        np.asarray(batched["mutual_crush"]), np.asarray(speeds) * math.sqrt(m_c / k_c), rtol=1e-12
+    )
+
+
+@pytest.mark.parametrize("name", ["kelvin", "mchenry", "haversine"])
+def test_gradients_of_the_pair_match_finite_differences(name):
+    params_a, params_b = _unequal_pair(name)
+
+    def quantity(scale):
+        scaled = params_a._replace(**{params_a._fields[0]: params_a[0] * scale})
+        other = params_b
+        if name == "haversine":  # B's pulse follows A's (momentum)
+            other = params_b._replace(P=params_b.P * scale)
+        found = pair.characteristics(name, scaled, other, mass_a=MASS_A, mass_b=MASS_B, closing_speed=SPEED)
+        return found["mutual_crush"] + 10.0 * found["delta_v_a"] / SPEED
+
+    grad = float(jax.grad(quantity)(1.0))
+    step = 1e-6
+    numeric = (float(quantity(1.0 + step)) - float(quantity(1.0 - step))) / (2 * step)
+    assert grad == pytest.approx(numeric, rel=1e-5, abs=1e-9)
+
+
+def test_the_centre_of_mass_frame_holds_no_momentum():
+    params_a, params_b = campbell.Params(k=9.0e5), campbell.Params(k=1.6e6)
+    motion = pair.response(
+        "campbell", params_a, params_b, T, mass_a=MASS_A, mass_b=MASS_B, closing_speed=SPEED
+    )
+    (_, v_a, _), (_, v_b, _) = pair.translated(motion, T, -MASS_A * SPEED / (MASS_A + MASS_B))
+    np.testing.assert_allclose(MASS_A * np.asarray(v_a) + MASS_B * np.asarray(v_b), 0.0, atol=1e-9)
