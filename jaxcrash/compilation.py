@@ -71,7 +71,8 @@ def quick_jit(fn: Callable[..., Any], *, name: str | None = None, **jit_options:
         jit_options: further ``jax.jit`` options (``static_argnames``, …).
 
     Returns:
-        A function that calls the jitted ``fn``.
+        A function that calls the jitted ``fn`` (``fn`` itself inside a caller's
+        transformation, whose program it then joins: XLA options apply to whole programs only).
     """
     jitted: dict[tuple[tuple[str, Any], ...], Any] = {}
     kept_name = name or program_cache.module_level_name(fn)
@@ -80,6 +81,8 @@ def quick_jit(fn: Callable[..., Any], *, name: str | None = None, **jit_options:
 
     @functools.wraps(fn)
     def call(*args: Any, **kwargs: Any) -> Any:
+        if any(isinstance(leaf, jax.core.Tracer) for leaf in jax.tree_util.tree_leaves((args, kwargs))):
+            return fn(*args, **kwargs)  # inside a caller's jit, vmap or grad: part of its program
         while True:
             options = tuple(sorted(_accepted.items()))
             try:

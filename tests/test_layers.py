@@ -14,7 +14,17 @@ import pytest
 
 PACKAGE = Path(__file__).resolve().parents[1] / "jaxcrash"
 #: The rank of each room; an import may point at an equal or lower rank only.
-RANKS = {"models": 0, "io": 1, "signal": 2, "fit": 3, "contour": 4, "pair": 4, "__init__": 5, "app": 6, "__main__": 7}
+RANKS = {
+    "models": 0,
+    "io": 1,
+    "signal": 2,
+    "fit": 3,
+    "contour": 4,
+    "pair": 4,
+    "__init__": 5,
+    "app": 6,
+    "__main__": 7,
+}
 LEAVES = {"units", "limits", "errors", "batching", "compilation", "program_cache"}
 
 

@@ -179,17 +179,18 @@ def test_campbell_pair_against_two_springs_integrated():
     _assert_matches("campbell", params_a, params_b, _sampled([(0.0, done.t[-1], done.sol)], T))
 
 
-def test_kelvin_pair_against_two_spring_dampers_with_their_joint_integrated():
+@pytest.mark.parametrize("ratio", [1.0, 0.25, 4.0])
+def test_kelvin_pair_against_two_spring_dampers_with_their_joint_integrated(ratio):
     # The joint between the fronts is a massless node: k_A u_A + c_A u̇_A = k_B u_B + c_B u̇_B,
-    # u_A + u_B = gap; state u_A. Equal c/k, where the series Kelvin element is exact.
+    # u_A + u_B = gap; state u_A. B's c/k is ``ratio`` times A's: 1 is the series Kelvin
+    # element (3.80–3.85), the others the three-parameter one.
     params_a = kelvin.Params(k=1.1e6, c=1.5e4)
-    params_b = kelvin.Params(k=1.8e6, c=1.8e6 * params_a.c / params_a.k)
+    params_b = kelvin.Params(k=1.8e6, c=1.8e6 * ratio * params_a.c / params_a.k)
 
     def joint(y):
         gap, gap_rate, u_a = y[0] - y[2], y[1] - y[3], y[4]
-        u_a_rate = (params_b.k * (gap - u_a) + params_b.c * gap_rate - params_a.k * u_a) / (
-            params_a.c + params_b.c
-        )
+        balance = params_b.k * (gap - u_a) + params_b.c * gap_rate - params_a.k * u_a
+        u_a_rate = balance / (params_a.c + params_b.c)
         return params_a.k * u_a + params_a.c * u_a_rate, u_a_rate
 
     def force(t, y):
@@ -198,8 +199,22 @@ def test_kelvin_pair_against_two_spring_dampers_with_their_joint_integrated():
 
     released = lambda t, y: joint(y)[0] if t > 1e-6 else 1.0  # noqa: E731 — contact ends at F = 0
     released.terminal, released.direction = True, -1
-    done = _solve(_two_bodies(force, T), [0.0, SPEED, 0.0, 0.0, 0.0], 1.0, [released])
+    common = lambda t, y: y[1] - y[3]  # noqa: E731
+    done = _solve(_two_bodies(force, T), [0.0, SPEED, 0.0, 0.0, 0.0], 1.0, [released, common])
     _assert_matches("kelvin", params_a, params_b, _sampled([(0.0, done.t[-1], done.sol)], T))
+    found = pair.characteristics(
+        "kelvin", params_a, params_b, mass_a=MASS_A, mass_b=MASS_B, closing_speed=SPEED
+    )
+    t_end, t_common = done.t_events[0][0], done.t_events[1][0]
+    end, at_common = done.sol(t_end), done.sol(t_common)
+    assert float(found["t_end"]) == pytest.approx(t_end, rel=1e-7)
+    assert float(found["t_common_velocity"]) == pytest.approx(t_common, rel=1e-7)
+    assert float(found["mutual_crush"]) == pytest.approx(at_common[0] - at_common[2], rel=1e-7)
+    assert float(found["residual_mutual_crush"]) == pytest.approx(end[0] - end[2], rel=1e-6)
+    assert float(found["restitution"]) == pytest.approx(-(end[1] - end[3]) / SPEED, rel=1e-6)
+    fine = np.linspace(0.0, t_end, 4001)
+    forces = np.array([joint(done.sol(ti))[0] for ti in fine])
+    assert float(found["peak_accel_a"]) == pytest.approx(-forces.max() / MASS_A, rel=1e-6)
 
 
 def test_mchenry_pair_against_two_bilinear_fronts_integrated():

@@ -30,6 +30,7 @@ import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
 
+from . import kelvin_series
 from ._errors import ModelError, ModelKind
 from ._numerics import as_inexact, bracketed_root, polynomial
 from ._protocol import (
@@ -458,12 +459,16 @@ __all__ = [
 ]
 
 
+#: The element ``jaxcrash.pair`` drives with :func:`pair_params`: two Kelvin fronts in series.
+PAIR_ELEMENT = kelvin_series
+
+
 def pair_params(
     params_a: Params, params_b: Params, *, mass_a: ArrayLike, mass_b: ArrayLike, closing_speed: ArrayLike
-) -> Params:
-    """Two Kelvin fronts in series (3.80–3.85): k_c = k_A·k_B/(k_A + k_B), c_c = c_A·c_B/(c_A + c_B).
-    Exact only where c_A/k_A = c_B/k_B: otherwise the series of two spring–dampers is a
-    three-parameter element, not a Kelvin one.
+) -> kelvin_series.Params:
+    """Two Kelvin fronts in series, exactly (:mod:`jaxcrash.models.kelvin_series`): for
+    c_A/k_A = c_B/k_B the Kelvin element of k_c = k_A k_B/(k_A + k_B), c_c = c_A c_B/(c_A + c_B)
+    (3.80–3.85), otherwise a three-parameter element.
 
     Args:
         params_a: vehicle A's parameters.
@@ -473,8 +478,7 @@ def pair_params(
         closing_speed: the closing speed V_R = V_A − V_B (m/s).
 
     Returns:
-        The Params of the barrier element the relative motion α = x_A − x_B follows, met by the
-        effective mass m_c (3.17) at V_R.
+        The series element's Params, which the relative motion α = x_A − x_B follows, met by
+        the effective mass m_c (3.17) at V_R.
     """
-    k_a, c_a, k_b, c_b = (jnp.asarray(value) for value in (params_a.k, params_a.c, params_b.k, params_b.c))
-    return Params(k=k_a * k_b / (k_a + k_b), c=c_a * c_b / (c_a + c_b))
+    return kelvin_series.Params(k_a=params_a.k, c_a=params_a.c, k_b=params_b.k, c_b=params_b.c)

@@ -25,6 +25,7 @@ import jax
 import jax.numpy as jnp
 from jax.typing import ArrayLike
 
+from ..compilation import quick_jit
 from ..models import ModelError, ModelKind
 from ..models import get as get_model
 from ..models._protocol import Kinematics
@@ -57,8 +58,9 @@ class Pair(NamedTuple):
 
 
 class Element(NamedTuple):
-    """The barrier element of the relative motion: the model, its combined Params, the
-    effective mass m_c and the mass reduction factors (g_A, g_B)."""
+    """The barrier element of the relative motion: its model (the pair's model, or the one it
+    names as ``PAIR_ELEMENT``), its Params, the effective mass m_c and the mass reduction
+    factors (g_A, g_B)."""
 
     model: Any
     params: Any
@@ -102,7 +104,8 @@ def element(
     mass_a, mass_b = jnp.asarray(mass_a), jnp.asarray(mass_b)
     total = mass_a + mass_b
     combined = pair_params(params_a, params_b, mass_a=mass_a, mass_b=mass_b, closing_speed=closing_speed)
-    return Element(module, combined, mass_a * mass_b / total, mass_b / total, mass_a / total)
+    driven = getattr(module, "PAIR_ELEMENT", module)  # the model itself unless it names another
+    return Element(driven, combined, mass_a * mass_b / total, mass_b / total, mass_a / total)
 
 
 def response(
@@ -133,7 +136,7 @@ def response(
     """
     pair = element(model, params_a, params_b, mass_a=mass_a, mass_b=mass_b, closing_speed=closing_speed)
     speed, t = jnp.asarray(closing_speed), jnp.asarray(t)
-    alpha, alpha_rate, alpha_accel = pair.model.response(pair.params, t, v0=speed, mass=pair.mass)
+    alpha, alpha_rate, alpha_accel = _element_response(pair.params, t, speed, pair.mass, model=pair.model)
     approach, closing = alpha - speed * t, alpha_rate - speed  # the relative motion's change
     g_a, g_b = pair.reduction_a, pair.reduction_b
     return Pair(
@@ -170,7 +173,7 @@ def characteristics(
     """
     pair = element(model, params_a, params_b, mass_a=mass_a, mass_b=mass_b, closing_speed=closing_speed)
     speed = jnp.asarray(closing_speed)
-    found = pair.model.characteristics(pair.params, v0=speed, mass=pair.mass)
+    found = _element_characteristics(pair.params, speed, pair.mass, model=pair.model)
     restitution = jnp.asarray(found["restitution"])
     stops = jnp.isfinite(found["dynamic_crush"]) & (restitution >= 0.0)
     undefined = jnp.where(stops, 0.0, jnp.nan)
@@ -192,6 +195,20 @@ def characteristics(
     }
     dtype = jnp.result_type(*values.values())
     return {key: jnp.asarray(value, dtype) * jnp.ones_like(speed, dtype) for key, value in values.items()}
+
+
+# The element's barrier response and characteristics, each one compiled program per model and
+# shapes, compiled quickly (``compilation.quick_jit``: a pair is evaluated a few times per call);
+# lambdas, so that they are not kept between processes (``program_cache``): a model module may
+# come from outside jaxcrash, whose source the kept program's key does not cover.
+_element_response = quick_jit(
+    lambda params, t, speed, mass, *, model: model.response(params, t, v0=speed, mass=mass),
+    static_argnames=("model",),
+)
+_element_characteristics = quick_jit(
+    lambda params, speed, mass, *, model: model.characteristics(params, v0=speed, mass=mass),
+    static_argnames=("model",),
+)
 
 
 def translated(pair: Pair, t: ArrayLike, velocity: ArrayLike) -> Pair:

@@ -1,0 +1,188 @@
+"""Model layer: two Kelvin fronts in series, the exact element of a two-vehicle Kelvin impact
+(§3.1.3, the extension of 3.80–3.85 to unequal c/k).
+
+Each front is a spring k_i and a damper c_i in parallel; in series they meet at a massless
+joint, so both carry one force F = k_A u_A + c_A u̇_A = k_B u_B + c_B u̇_B with u_A + u_B = x.
+A mass m driven by that element (the barrier form; ``jaxcrash.pair`` uses it for the relative
+motion with the effective mass) is the linear three-state system z = (x, ẋ, u_A):
+
+    u̇_A = (k_B (x − u_A) + c_B ẋ − k_A u_A)/(c_A + c_B),   m ẍ = −F,
+
+from x = u_A = 0, ẋ = V, solved exactly as z(t) = exp(M t)·z(0). Contact ends when the force
+returns to zero (the fronts cannot pull). Where c_A/k_A = c_B/k_B the joint's mode is not
+excited and the element is the Kelvin one of k_c = k_A k_B/(k_A + k_B), c_c = c_A c_B/(c_A + c_B)
+(3.80–3.85); otherwise it is a three-parameter element. Not registered as a model of its own.
+Pure JAX; sign convention in ``jaxcrash.models._protocol``.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+from jax import lax
+from jax.typing import ArrayLike
+
+from ._numerics import bracketed_root
+from ._protocol import Kinematics, assemble_characteristics, extend_beyond_contact, require_mass
+
+NAME = "kelvin_series"
+NEEDS_MASS = True
+PARAM_UNITS = {"k_a": "N/m", "c_a": "N*s/m", "k_b": "N/m", "c_b": "N*s/m"}
+#: Samples of the coarse search that brackets the element's events (common velocity, end of
+#: contact, peak force) before each is refined to machine precision.
+SEARCH_SAMPLES = 256
+
+
+class Params(NamedTuple):
+    """The two fronts: stiffness and damping of A, then of B."""
+
+    k_a: ArrayLike
+    c_a: ArrayLike
+    k_b: ArrayLike
+    c_b: ArrayLike
+
+
+def _system(params: Params, mass: jax.Array) -> tuple[jax.Array, jax.Array]:
+    """(M, f): ż = M z and F = f·z for z = (x, ẋ, u_A)."""
+    k_a, c_a, k_b, c_b = (jnp.asarray(value) for value in params)
+    damping = c_a + c_b
+    joint = jnp.stack([k_b, c_b, -(k_a + k_b)]) / damping  # u̇_A
+    force = jnp.stack([jnp.zeros_like(k_a), jnp.zeros_like(k_a), k_a]) + c_a * joint
+    zero, one = jnp.zeros_like(k_a), jnp.ones_like(k_a)
+    matrix = jnp.stack([jnp.stack([zero, one, zero]), -force / mass, joint])
+    return matrix, force
+
+
+#: Taylor terms of exp(M t / 2^j), with j chosen so that ‖M t‖/2^j ≤ :data:`SCALED_NORM`.
+TAYLOR_TERMS = 12
+SCALED_NORM = 0.05
+
+
+def _exponential(generator: jax.Array) -> jax.Array:
+    """exp(G) of a 3×3 matrix by scaling and squaring: exp(G/2^j) from its Taylor series
+    (error below 1e-25 relative at ‖G/2^j‖ ≤ 0.05), squared j times. One small program (JAX's
+    ``expm`` evaluates several Padé orders at every call site, which made this element's
+    program compile for seconds)."""
+    norm = jnp.max(jnp.sum(jnp.abs(generator), axis=-1))
+    squarings = jnp.maximum(jnp.ceil(jnp.log2(jnp.maximum(norm, 1e-300) / SCALED_NORM)), 0.0)
+    scaled = generator / 2.0**squarings
+    term = jnp.eye(3, dtype=generator.dtype)
+    total = term
+    for order in range(1, TAYLOR_TERMS + 1):
+        term = term @ scaled / order
+        total = total + term
+    return lax.fori_loop(0, squarings.astype(jnp.int32), lambda _, square: square @ square, total)
+
+
+def _state(matrix: jax.Array, v0: jax.Array, t: jax.Array) -> jax.Array:
+    """z(t) = exp(M t)·(0, V, 0) at scalar t."""
+    return _exponential(matrix * t)[:, 1] * v0
+
+
+def _states(matrix: jax.Array, v0: jax.Array, t: jax.Array) -> jax.Array:
+    """z at every t (any shape), on the last axis."""
+    flat = jnp.ravel(t)
+    return jax.vmap(lambda ti: _state(matrix, v0, ti))(flat).reshape(*jnp.shape(t), 3)
+
+
+def _approximate_end(params: Params, mass: jax.Array) -> jax.Array:
+    """The end of contact of the Kelvin element of the series k and c (3.80–3.85), exact for
+    equal c/k: the scale of the event search."""
+    k_a, c_a, k_b, c_b = (jnp.asarray(value) for value in params)
+    k, c = k_a * k_b / (k_a + k_b), c_a * c_b / (c_a + c_b)
+    sigma, q = c / (2.0 * mass), k / mass - (c / (2.0 * mass)) ** 2
+    root = jnp.sqrt(jnp.abs(q))
+    overdamped = jnp.arctanh(jnp.minimum(root / sigma, 1.0 - 1e-12))
+    t_x = jnp.where(q > 0, jnp.arctan2(root, sigma), overdamped) / root
+    return 2.0 * jnp.where(jnp.abs(q) * t_x**2 < 1e-12, 1.0 / sigma, t_x)
+
+
+def _first_fall(values: jax.Array, grid: jax.Array) -> tuple[jax.Array, jax.Array, jax.Array]:
+    """(lo, hi, found): the first interval of the grid where ``values`` falls to ≤ 0."""
+    falls = values[1:] <= 0.0
+    index = jnp.argmax(falls)
+    return grid[index], grid[index + 1], jnp.any(falls)
+
+
+def _events(params: Params, v0: jax.Array, mass: jax.Array) -> tuple[jax.Array, ...]:
+    """(t_X, t_f, t_peak, M, f): common velocity ẋ = 0, end of contact F = 0 and the largest
+    force, each bracketed on a grid to four times the series Kelvin end and refined (NaN where
+    the event is not on the grid)."""
+    matrix, force = _system(params, mass)
+    grid = jnp.linspace(0.0, 4.0 * _approximate_end(params, mass), SEARCH_SAMPLES)
+    states = jax.vmap(lambda ti: _state(matrix, v0, ti))(grid)
+
+    def velocity(t: jax.Array) -> jax.Array:
+        return _state(matrix, v0, t)[1]
+
+    def contact_force(t: jax.Array) -> jax.Array:
+        return force @ _state(matrix, v0, t)
+
+    def force_rate(t: jax.Array) -> jax.Array:
+        return force @ (matrix @ _state(matrix, v0, t))
+
+    lo, hi, stops = _first_fall(states[:, 1], grid)
+    t_x = jnp.where(stops, bracketed_root(velocity, lo, hi), jnp.nan)
+    forces = states @ force
+    lo, hi, ends = _first_fall(forces, grid)
+    t_f = jnp.where(ends, bracketed_root(contact_force, lo, hi), jnp.nan)
+    # The largest force: at first contact (the dampers' jump) unless the force first rises,
+    # then where dF/dt falls through 0 next to the grid's largest (within its first step
+    # where the force rises only briefly).
+    best = jnp.argmax(jnp.where(grid <= t_f, forces, -jnp.inf))
+    rises = force_rate(grid[0]) > 0.0
+    lo = grid[jnp.maximum(best - 1, 0)]
+    hi = grid[jnp.minimum(best + 1, SEARCH_SAMPLES - 1)]
+    t_peak = jnp.where(rises, bracketed_root(force_rate, lo, hi), 0.0)
+    return t_x, t_f, t_peak, matrix, force
+
+
+def response(params: Params, t: ArrayLike, *, v0: ArrayLike, mass: ArrayLike | None = None) -> Kinematics:
+    """x, ẋ from z(t) = exp(M t)·z(0) and ẍ = −F/m while the force is positive; then free.
+
+    Args:
+        params: the two fronts' k and c.
+        t: times (s).
+        v0: impact speed V (m/s).
+        mass: the mass m the element stops (kg), required.
+
+    Returns:
+        (x, v, a) at ``t``.
+    """
+    mass, v0 = require_mass(NAME, mass), jnp.asarray(v0)
+    _, t_f, _, matrix, force = _events(params, v0, mass)
+
+    def contact(tc: jax.Array) -> Kinematics:
+        z = _states(matrix, v0, tc)
+        return z[..., 0], z[..., 1], -(z @ force) / mass
+
+    return extend_beyond_contact(contact, t, t_f)
+
+
+def characteristics(params: Params, *, v0: ArrayLike, mass: ArrayLike | None = None) -> dict[str, jax.Array]:
+    """t_X (ẋ = 0), X = x(t_X), t_f (F = 0), C = x(t_f), ε = −ẋ(t_f)/V and the peak, from the
+    exact solution (NaN where the element never stops the mass).
+
+    Args:
+        params: the two fronts' k and c.
+        v0: impact speed V (m/s).
+        mass: the mass m (kg), required.
+
+    Returns:
+        The characteristics (keys of ``CHARACTERISTIC_UNITS``).
+    """
+    mass, v0 = require_mass(NAME, mass), jnp.asarray(v0)
+    t_x, t_f, t_peak, matrix, force = _events(params, v0, mass)
+    at_x, at_f, at_peak = (_state(matrix, v0, time) for time in (t_x, t_f, t_peak))
+    return assemble_characteristics(
+        v0=v0,
+        t_dynamic_crush=t_x,
+        dynamic_crush=at_x[0],
+        t_end=t_f,
+        residual_crush=at_f[0],
+        restitution=-at_f[1] / v0,
+        peak_accel=-(force @ at_peak) / mass,
+        t_peak=t_peak,
+    )
