@@ -169,14 +169,14 @@ def test_ev5_absurd_closing_speed(tmp_path):
     assert "CLSSPD" in check_error(info.value, "v12345.EV5", row + 1)
 
 
-def test_ev5_struck_vehicle_at_rest_reads_but_is_no_impact_speed(tmp_path):
+def test_a_negative_impact_speed_is_refused(tmp_path):
     spec = ev5_spec(n_vehicles=2, n=400, nfp=-150)
     write_ev5(tmp_path / "gen", spec)
     test = read_ev5(tmp_path / "gen")
     assert test.vehicles[1].speed_mps == 0.0  # at rest: a legitimate header value
     with pytest.raises(DataError) as info:
-        condition(test.trace(2), cfc=None)
-    assert "no positive impact speed" in check_error(info.value, "v12345.002", None)
+        condition(test.trace(2), cfc=None, impact_speed_mps=-3.0)
+    assert "no impact speed" in check_error(info.value, "v12345.002", None)
 
 
 @pytest.mark.parametrize(

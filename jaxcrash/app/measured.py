@@ -467,7 +467,10 @@ def plot_pulse(pulse: Pulse, barrier: BarrierForce | None = None) -> Figure:
             color="C2",
             label=f"C = {m['residual_crush'] * 1e3:.0f} mm at t_end, ε = {m['restitution']:.3f}",
         )
-    crush.set_ylabel("Displacement (crush) [mm]")
+    # Displacement is crush only for a vehicle the pulse brings to rest (not a struck vehicle,
+    # nor one still moving on after the impact).
+    stops = math.isfinite(m["dynamic_crush"])
+    crush.set_ylabel("Displacement (crush) [mm]" if stops else "Displacement [mm] (does not stop)")
     crush.set_xlabel("Time after first contact [ms]")
 
     span = max(pulse.metrics["t_end"] * 1.6, 0.05) * 1e3

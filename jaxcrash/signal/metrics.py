@@ -10,20 +10,24 @@ Definitions (MODELS.md §3.1 and the Euro NCAP OLC protocol):
 
 - v(t) = v0 + ∫₀ᵗ a, x(t) = ∫₀ᵗ v (trapezoid rule; v(0) = v0 and x(0) = 0 at t = 0 even when
   t = 0 falls between samples).
-- t_X: first time after 0 at which v = 0 (dynamic crush); X = x(t_X).
+- t_X: first time after 0 at which v = 0 (dynamic crush); X = x(t_X). Undefined (NaN) for a
+  vehicle at rest before the impact (v0 = 0, a struck vehicle) and one the pulse never stops.
 - t_end: end of the pulse, the time of the velocity minimum (v then reaches its rebound
-  value and the vehicle leaves); rebound velocity v(t_end) ≤ 0; ΔV = v(t_end) − v0;
+  value and the vehicle leaves; for a pulse that speeds the vehicle up along its axis, a
+  struck vehicle pushed forward, the velocity maximum); rebound velocity v(t_end) ≤ 0 for a
+  vehicle that stopped; ΔV = v(t_end) − v0;
   ε = −v(t_end)/v0; residual crush C = x(t_end).  When the velocity minimum falls on the last
   sample the record ends before the pulse does: ``pulse_complete`` is False and C and ε are NaN
   (they would be under-estimates).
 - t_C = X/v0, the time centroid of the area under a(t) on [0, t_X] (MODELS.md); the ratio
   t_C/t_X decides whether a Kelvin model fits (< 2/π).
-- peak: the most negative acceleration on [0, t_end] and its time.
+- peak: the most negative acceleration on [0, t_end] (the most positive for a pulse that
+  speeds the vehicle up) and its time.
 - mean acceleration: ΔV/t_end.
 - OLC (occupant load criterion, Euro NCAP): a virtual occupant moves on at v0 until it has
   moved 65 mm relative to the vehicle (t1), then decelerates uniformly so that it has moved a
   further 235 mm when its velocity meets the vehicle's (t2); OLC = (v0 − v(t2))/(t2 − t1),
-  reported positive.
+  reported positive; undefined for a vehicle at rest before the impact.
 
 Quantities not reached by the record (no zero crossing of v, occupant never travels 300 mm)
 are NaN rather than an exception, so a batch of pulses stays one array computation: nothing
@@ -141,7 +145,7 @@ def pulse_metrics(
     Args:
         t: increasing times (s), containing t = 0.
         a: acceleration (m/s²).
-        v0: impact speed (m/s, > 0).
+        v0: impact speed (m/s, > 0; 0 for a vehicle at rest before the impact).
         kinematics_: (v, x) from :func:`kinematics` when the caller has them already.
 
     Returns:
@@ -150,19 +154,23 @@ def pulse_metrics(
     t, a, v0 = as_inexact(t, a, v0)
     v, x = kinematics(t, a, v0=v0) if kinematics_ is None else kinematics_
     after_zero = t >= 0.0
+    # The pulse's direction: −1 where it slows the vehicle down (a barrier, a striking
+    # vehicle), +1 where it speeds it up along its axis (a struck vehicle pushed forward).
+    direction = jnp.where(v[-1] - v0 > 0.0, 1.0, -1.0)
 
-    t_x = _first_reach(t, v, jnp.zeros_like(v0), after_zero, falling=True)
+    # Dynamic crush needs a moving vehicle that the pulse brings to rest.
+    t_x = jnp.where(v0 > 0.0, _first_reach(t, v, jnp.zeros_like(v0), after_zero, falling=True), jnp.nan)
     crush = _value_at(t_x, t, x)
 
-    i_end = jnp.argmin(jnp.where(after_zero, v, jnp.inf))
+    i_end = jnp.argmax(jnp.where(after_zero, direction * (v - v0), -jnp.inf))
     t_end, v_end = t[i_end], v[i_end]
     complete = (i_end < t.shape[0] - 1) & ~jnp.isnan(t_x)
 
     in_pulse = after_zero & (t <= t_end)
-    i_peak = jnp.argmin(jnp.where(in_pulse, a, jnp.inf))
+    i_peak = jnp.argmax(jnp.where(in_pulse, direction * a, -jnp.inf))
     delta_v = v_end - v0
     centroid = crush / v0
-    olc_value, t1, t2 = olc(t, v, x, v0=v0)
+    olc_value, t1, t2 = (jnp.where(v0 > 0.0, value, jnp.nan) for value in olc(t, v, x, v0=v0))
     return {
         "peak_accel": a[i_peak],
         "t_peak": t[i_peak],

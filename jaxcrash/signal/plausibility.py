@@ -86,6 +86,8 @@ STOP_DEPENDENT = frozenset(
         "centroid_ratio",
     }
 )
+#: Metrics undefined for a vehicle at rest before the impact (a struck vehicle).
+AT_REST_UNDEFINED = STOP_DEPENDENT | {"olc", "t_olc_free_flight", "t_olc_end"}
 #: Every metric that describes the pulse (all but the plain integral to the record end).
 PULSE_DEPENDENT = frozenset(METRIC_UNITS) - {"delta_v_record_end", "pulse_complete"}
 
@@ -104,25 +106,27 @@ def violations(quantities: Mapping[str, Quantity], v0: Quantity) -> dict[str, Qu
     Args:
         quantities: ``delta_v``, ``restitution``, ``residual_crush``, ``dynamic_crush`` (SI),
             e.g. ``pulse_metrics`` or a model's ``characteristics``.
-        v0: impact speed (m/s, > 0).
+        v0: impact speed (m/s, > 0; 0 for a vehicle at rest before the impact, which breaks
+            no rule: its ΔV, peak and timing are measured, and what needs it to stop is NaN).
 
     Returns:
         One boolean (array) per rule, True where the rule is broken.
     """
     delta_v, eps = quantities["delta_v"], quantities["restitution"]
     crush, dynamic = quantities["residual_crush"], quantities["dynamic_crush"]
+    moving = v0 > 0  # a vehicle at rest before the impact (struck) obeys none of these
     return {
-        "no_deceleration": ~(delta_v < -MIN_DELTA_V_FRACTION * v0),
+        "no_deceleration": ~(delta_v < -MIN_DELTA_V_FRACTION * v0) & moving,
         "restitution": (eps < -RESTITUTION_TOLERANCE) | (eps > 1.0 + RESTITUTION_TOLERANCE),
         "residual_crush": crush < -CRUSH_TOLERANCE * abs(dynamic),
-        "delta_v": -delta_v > (2.0 + RESTITUTION_TOLERANCE) * v0,
+        "delta_v": (-delta_v > (2.0 + RESTITUTION_TOLERANCE) * v0) & moving,
     }
 
 
 class PulseCheck(NamedTuple):
     """What :func:`pulse_check` found: ``findings`` (one line each: the quantity, its numbers,
     the likely cause), ``rules`` (the name of each finding's rule: those of :func:`violations`,
-    ``"record_end"``, ``"never_stops"``) and ``undefined`` (the metric keys they leave without
+    ``"record_end"``, ``"never_stops"``, ``"at_rest"``) and ``undefined`` (the metric keys they leave without
     a meaningful value)."""
 
     findings: tuple[str, ...]
@@ -189,7 +193,15 @@ def pulse_check(metrics: Mapping[str, Any], *, v0: float, record_end_s: float) -
             f"{record_end_s * 1e3:.1f} ms): t_end, ΔV, C and ε are undefined (ΔV to the record end, ",
             f"{_speed(delta_v)}, is a lower bound)",
         )
-    if math.isnan(metrics["t_dynamic_crush"]):
+    if not v0 > 0:
+        finding(
+            "at_rest",
+            AT_REST_UNDEFINED,
+            "the vehicle was at rest before the impact (a struck vehicle): its ΔV, peak and timing ",
+            "are measured, but t_X, X, t_C, C, ε and the OLC describe a vehicle that is brought to ",
+            "rest and are undefined",
+        )
+    elif math.isnan(metrics["t_dynamic_crush"]):
         finding(
             "never_stops",
             STOP_DEPENDENT,

@@ -290,13 +290,13 @@ def condition(
     if time_zero not in ("record", "detect"):
         raise SignalError(f"time_zero must be 'record' or 'detect', got {time_zero!r}", SignalKind.SETTING)
     v0 = impact_speed_mps if impact_speed_mps is not None else combined.impact_speed_mps
-    if v0 is None or not v0 > 0:  # a struck vehicle at rest has 0
+    if v0 is None or not v0 >= 0:
         raise DataError(
             name,
-            f"no positive impact speed for vehicle {combined.vehicle_number} "
-            f"(got {v0!r}); give it explicitly",
+            f"no impact speed for vehicle {combined.vehicle_number} (got {v0!r}); give it explicitly "
+            "(0 for a vehicle at rest before the impact)",
         )
-    if out_of_range(v0, SPEED_RANGE_MPS):
+    if v0 != 0 and out_of_range(v0, SPEED_RANGE_MPS):  # 0: a struck vehicle, at rest
         low, high = (to_kmh(limit) for limit in SPEED_RANGE_MPS)
         raise DataError(
             name,
