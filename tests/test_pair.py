@@ -367,3 +367,23 @@ def test_the_centre_of_mass_frame_holds_no_momentum():
     )
     (_, v_a, _), (_, v_b, _) = pair.translated(motion, T, -MASS_A * SPEED / (MASS_A + MASS_B))
     np.testing.assert_allclose(MASS_A * np.asarray(v_a) + MASS_B * np.asarray(v_b), 0.0, atol=1e-9)
+
+
+@pytest.mark.parametrize(
+    "masses, speed, kind, fragment",
+    [
+        ((None, MASS_B), SPEED, ModelKind.MISSING_MASS, "mass_a="),
+        ((MASS_A, None), SPEED, ModelKind.MISSING_MASS, "mass_b="),
+        ((MASS_A, -1.0), SPEED, ModelKind.NO_SOLUTION, "mass_b"),
+        ((MASS_A, MASS_B), 0.0, ModelKind.NO_SOLUTION, "must close on each other"),
+        ((MASS_A, MASS_B), math.inf, ModelKind.NO_SOLUTION, "closing_speed"),
+    ],
+)
+def test_a_pair_without_both_masses_or_a_closing_speed_is_refused_on_one_line(masses, speed, kind, fragment):
+    params = campbell.Params(k=1.0e6)
+    with pytest.raises(ModelError) as raised:
+        pair.characteristics(
+            "campbell", params, params, mass_a=masses[0], mass_b=masses[1], closing_speed=speed
+        )
+    assert raised.value.kind is kind and fragment in str(raised.value)
+    assert "\n" not in str(raised.value)

@@ -23,6 +23,7 @@ from typing import Any, NamedTuple
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 from jax.typing import ArrayLike
 
 from ..compilation import quick_jit
@@ -92,8 +93,10 @@ def element(
         The :class:`Element`.
 
     Raises:
-        ModelError: a model without a two-vehicle form (``ModelKind.NO_PAIR_FORM``), or two
-            vehicles' parameters that describe no collision (``ModelKind.INCONSISTENT_PAIR``).
+        ModelError: a model without a two-vehicle form (``ModelKind.NO_PAIR_FORM``), a missing
+            mass (``ModelKind.MISSING_MASS``), a concrete mass or closing speed that is not
+            positive and finite (``ModelKind.NO_SOLUTION``), or two vehicles' parameters that
+            describe no collision (``ModelKind.INCONSISTENT_PAIR``).
     """
     module = get_model(model) if isinstance(model, str) else model
     pair_params = getattr(module, "pair_params", None)
@@ -101,11 +104,33 @@ def element(
         raise ModelError(
             f"the {module.NAME} model has no two-vehicle form in jaxcrash.pair", ModelKind.NO_PAIR_FORM
         )
+    for label, mass in (("mass_a", mass_a), ("mass_b", mass_b)):
+        if mass is None:
+            raise ModelError(
+                f"a {module.NAME} pair needs both vehicles' masses: pass {label}=... in kg",
+                ModelKind.MISSING_MASS,
+            )
+    _require_positive({"mass_a": mass_a, "mass_b": mass_b, "closing_speed": closing_speed}, module.NAME)
     mass_a, mass_b = jnp.asarray(mass_a), jnp.asarray(mass_b)
     total = mass_a + mass_b
     combined = pair_params(params_a, params_b, mass_a=mass_a, mass_b=mass_b, closing_speed=closing_speed)
     driven = getattr(module, "PAIR_ELEMENT", module)  # the model itself unless it names another
     return Element(driven, combined, mass_a * mass_b / total, mass_b / total, mass_a / total)
+
+
+def _require_positive(values: dict[str, ArrayLike], name: str) -> None:
+    """Concrete masses and closing speed must be positive and finite (traced ones are the
+    caller's: a non-positive one gives NaN or nonsense, as for the barrier models)."""
+    for label, value in values.items():
+        if isinstance(value, jax.core.Tracer):
+            continue
+        array = np.asarray(value, float)
+        if not np.all(np.isfinite(array) & (array > 0)):
+            raise ModelError(
+                f"a {name} pair needs a positive, finite {label}; got {value!r}"
+                + (" (the vehicles must close on each other)" if label == "closing_speed" else ""),
+                ModelKind.NO_SOLUTION,
+            )
 
 
 def response(
