@@ -245,7 +245,7 @@ def write_ev5(folder: Path, spec, *, crlf=False, trailing=False, blank_lines=Fal
                 "OTH",
                 "OTH",
                 spec["vehicles"][0]["speed_kmh"],
-                0,
+                spec.get("impang", 0),
                 0,
                 0,
                 len(spec["channels"]),

@@ -193,7 +193,19 @@ def _build_parser(command: str | None = None) -> argparse.ArgumentParser:
         action="append",
         required=True,
         metavar="N",
-        help="curve number; repeat to average channels (e.g. left and right crossmember)",
+        help=(
+            "curve number; repeat to average one vehicle's channels (e.g. left and right "
+            "crossmember), or give both vehicles' of a vehicle-to-vehicle test"
+        ),
+    )
+    pulse.add_argument(
+        "--heading-deg",
+        type=float,
+        metavar="H",
+        help=(
+            "with two vehicles: vehicle 2's axis from vehicle 1's, degrees (180 head-on, 0 from "
+            "behind; default: inferred from the two records)"
+        ),
     )
     pulse.add_argument(
         "--cfc",

@@ -14,6 +14,7 @@ import argparse
 import math
 import sys
 import textwrap
+from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -25,8 +26,10 @@ from ..units import STANDARD_GRAVITY, from_kmh, to_g, to_kmh
 if TYPE_CHECKING:  # the signal layer (JAX) and matplotlib load only for `pulse`: `info` starts fast
     from matplotlib.figure import Figure
 
+    from ..pair.measured import MeasuredPair
     from ..signal import BarrierForce, Pulse
 
+from .inputs import UsageError
 from .outputs import (
     check_outputs,
     given,
@@ -514,6 +517,148 @@ def plot_pulse(pulse: Pulse, barrier: BarrierForce | None = None) -> Figure:
 # --------------------------------------------------------------------------- the command
 
 
+def pair_document(pulses: Sequence[Pulse], measured: MeasuredPair) -> dict[str, Any]:
+    """The JSON document of a two-vehicle test: each vehicle's :func:`pulse_document` under
+    ``vehicles`` (its own axes) and the pair's numbers under ``pair`` (vehicle 1's frame, said
+    under ``frame``).
+
+    Args:
+        pulses: the two vehicles' conditioned pulses, vehicle 1 first.
+        measured: their :func:`jaxcrash.pair.measured.measure`.
+
+    Returns:
+        The document.
+    """
+    return {
+        "jaxcrash_version": __version__,
+        "test": pulses[0].test_id,
+        "vehicles": [pulse_document(pulse) for pulse in pulses],
+        "frame": {
+            "convention": measured.convention,
+            "heading_deg": [0.0, measured.heading_deg],
+            "heading_source": measured.heading_source,
+        },
+        "pair": {
+            "closing_speed_mps": json_number(measured.closing_speed_mps),
+            "closing_speed_kmh": json_number(to_kmh(measured.closing_speed_mps)),
+            "delta_v_mps": [json_number(measured.delta_v_1_mps), json_number(measured.delta_v_2_mps)],
+            "relative_delta_v_mps": json_number(measured.relative_delta_v_mps),
+            "mutual_crush_m": json_number(measured.mutual_crush_m),
+            "t_common_velocity_s": json_number(measured.t_common_velocity_s),
+            "restitution": json_number(measured.restitution),
+            "momentum_residual": json_number(measured.momentum_residual),
+            "notes": list(measured.notes),
+        },
+    }
+
+
+def pair_text(pulses: Sequence[Pulse], measured: MeasuredPair) -> str:
+    """A readable summary of :func:`pair_document`: each vehicle's :func:`pulse_text`, then the
+    pair in vehicle 1's frame.
+
+    Args:
+        pulses: the two vehicles' pulses.
+        measured: their pair.
+
+    Returns:
+        The text.
+    """
+
+    def number(value: float, fmt: str) -> str:
+        return "—" if not math.isfinite(value) else fmt.format(value)
+
+    lines = [pulse_text(pulse) for pulse in pulses]
+    lines += [
+        f"Pair, in {measured.convention}:",
+        f"  closing speed V_R     {number(to_kmh(measured.closing_speed_mps), '{:.2f}'):>8} km/h",
+        f"  delta-V 1 / 2         {number(to_kmh(measured.delta_v_1_mps), '{:.2f}'):>8} / "
+        f"{number(to_kmh(measured.delta_v_2_mps), '{:.2f}')} km/h   relative "
+        f"{number(to_kmh(measured.relative_delta_v_mps), '{:.2f}')} km/h",
+        f"  mutual crush          {number(measured.mutual_crush_m * 1e3, '{:.0f}'):>8} mm   "
+        f"at common velocity t = {number(measured.t_common_velocity_s * 1e3, '{:.1f}')} ms",
+        f"  restitution (pair)    {number(measured.restitution, '{:.3f}'):>8}",
+        f"  momentum residual     {number(measured.momentum_residual, '{:+.3f}'):>8}   "
+        "(m1·ΔV1 + m2·ΔV2)/(m1·|ΔV1|)",
+    ]
+    lines += [f"  note: {note}" for note in measured.notes]
+    return "\n".join(lines)
+
+
+def plot_pair(pulses: Sequence[Pulse], measured: MeasuredPair) -> Figure:
+    """Both pulses (each in its own axes), both velocities in vehicle 1's frame and the relative
+    displacement α = x1 − x2 against time.
+
+    Args:
+        pulses: the two vehicles' pulses.
+        measured: their pair.
+
+    Returns:
+        The figure.
+    """
+    from matplotlib.figure import Figure
+
+    figure = Figure(figsize=(8.5, 9.0), dpi=130, layout="constrained")
+    accel, velocity, gap = figure.subplots(3, 1, sharex=True)
+    for index, pulse in enumerate(pulses):
+        label = f"vehicle {pulse.vehicle_number}, curves {', '.join(map(str, pulse.channels))}"
+        accel.plot(pulse.time_s * 1e3, to_g(pulse.accel_mps2), color=f"C{index}", linewidth=1.2, label=label)
+    velocity.plot(pulses[0].time_s * 1e3, to_kmh(pulses[0].velocity_mps), color="C0", label="vehicle 1")
+    velocity.plot(measured.time_s * 1e3, to_kmh(measured.velocity_2_mps), color="C1", label="vehicle 2")
+    gap.plot(measured.time_s * 1e3, measured.relative_displacement_m * 1e3, color="C2")
+    if math.isfinite(measured.mutual_crush_m):
+        gap.plot(
+            measured.t_common_velocity_s * 1e3,
+            measured.mutual_crush_m * 1e3,
+            "o",
+            color="C3",
+            label=f"mutual crush {measured.mutual_crush_m * 1e3:.0f} mm",
+        )
+        gap.legend(fontsize=8)
+    accel.set_ylabel("Acceleration, own axes [g]")
+    velocity.set_ylabel("Velocity, vehicle 1's frame [km/h]")
+    gap.set_ylabel("Relative displacement α = x1 − x2 [mm]")
+    gap.set_xlabel("Time after first contact [ms]")
+    for axes in (accel, velocity, gap):
+        axes.grid(True, color="0.88")
+    accel.legend(fontsize=8)
+    velocity.legend(fontsize=8)
+    figure.suptitle(f"Test {pulses[0].test_id}: two vehicles; {measured.convention}", fontsize=9)
+    return figure
+
+
+def _run_two_vehicles(args: argparse.Namespace, test: Any, by_vehicle: dict, cfc: int | None, plot) -> int:
+    """``jaxcrash pulse`` with the channels of two vehicles: each conditioned on its own, then
+    the pair in vehicle 1's frame."""
+    from ..pair.measured import measure
+    from ..signal import condition
+
+    if args.speed_kmh is not None or args.mass_kg is not None:
+        raise UsageError(
+            "--speed-kmh and --mass-kg set one vehicle's; with two vehicles' channels each comes "
+            "from the header"
+        )
+    pulses = [
+        condition(
+            group,
+            cfc=cfc,
+            standard=args.standard,
+            time_zero=args.time_zero,
+            remove_pre_impact_bias=not args.no_bias,
+        )
+        for _, group in sorted(by_vehicle.items())
+    ]
+    measured = measure(
+        *pulses,
+        heading_deg=args.heading_deg,
+        impact_angle_deg=test.impact_angle_deg,
+        header_closing_speed_mps=test.closing_speed_mps,
+    )
+    show(json_text(pair_document(pulses, measured)) if args.json else pair_text(pulses, measured))
+    if plot is not None:
+        write_all([(plot, lambda: png(plot_pair(pulses, measured)))], sys.stderr if args.json else sys.stdout)
+    return 0
+
+
 def run_info(args: argparse.Namespace) -> int:
     """``jaxcrash info``: prints the summary of a test (its JSON document with ``--json``).
 
@@ -565,6 +710,18 @@ def run_pulse(args: argparse.Namespace) -> int:
     test = read_test(args.path)
     traces = [test.trace(curve) for curve in args.channel]
     cfc = None if args.cfc == "none" else int(args.cfc)
+    by_vehicle: dict[int, list[Any]] = {}
+    for trace in traces:
+        by_vehicle.setdefault(trace.vehicle_number, []).append(trace)
+    if len(by_vehicle) > 2:
+        raise UsageError(
+            f"--channel: curves of {len(by_vehicle)} vehicles ({', '.join(map(str, sorted(by_vehicle)))}); "
+            "give one vehicle's channels, or two vehicles' of a vehicle-to-vehicle test"
+        )
+    if len(by_vehicle) == 2:
+        return _run_two_vehicles(args, test, by_vehicle, cfc, plot)
+    if args.heading_deg is not None:
+        raise UsageError("--heading-deg needs the channels of two vehicles")
     pulse = condition(
         traces,
         cfc=cfc,
