@@ -89,6 +89,7 @@ def _count(least: int, most: int):
 
 
 _finite = _number_in(-math.inf, math.inf, "s")
+_heading_deg = _number_in(-360.0, 360.0, "deg")
 _speed_kmh = _number_in(*SPEED_RANGE_MPS, "km/h", to_kmh)
 _mass_kg = _number_in(*MASS_RANGE_KG, "kg")
 _curve = _count(1, 1_000_000)
@@ -198,15 +199,7 @@ def _build_parser(command: str | None = None) -> argparse.ArgumentParser:
             "crossmember), or give both vehicles' of a vehicle-to-vehicle test"
         ),
     )
-    pulse.add_argument(
-        "--heading-deg",
-        type=float,
-        metavar="H",
-        help=(
-            "with two vehicles: vehicle 2's axis from vehicle 1's, degrees (180 head-on, 0 from "
-            "behind; default: inferred from the two records)"
-        ),
-    )
+    _heading_argument(pulse)
     pulse.add_argument(
         "--cfc",
         choices=("60", "180", "600", "1000", "none"),
@@ -266,6 +259,18 @@ def _build_parser(command: str | None = None) -> argparse.ArgumentParser:
     return parser
 
 
+def _heading_argument(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--heading-deg",
+        type=_heading_deg,
+        metavar="H",
+        help=(
+            "with two vehicles: vehicle 2's axis from vehicle 1's, degrees (180 head-on, 0 from "
+            "behind; default: from the header's impact angle, else the two records)"
+        ),
+    )
+
+
 def _fit_arguments(parser: argparse.ArgumentParser) -> None:
     from ..fit.problem import LOSSES, SOLVERS
     from ..models import fittable_models
@@ -276,7 +281,10 @@ def _fit_arguments(parser: argparse.ArgumentParser) -> None:
         type=_curve,
         action="append",
         metavar="N",
-        help="curve number; repeat to average channels (needed unless PATH is a case)",
+        help=(
+            "curve number; repeat to average one vehicle's channels, or give both vehicles' of a "
+            "vehicle-to-vehicle test to fit them together (needed unless PATH is a case)"
+        ),
     )
     parser.add_argument(
         "--model",
@@ -313,6 +321,7 @@ def _fit_arguments(parser: argparse.ArgumentParser) -> None:
         metavar="NAME=VALUE",
         help="hold a parameter at a value (SI units); repeatable",
     )
+    _heading_argument(parser)
     parser.add_argument(
         "--speed-kmh", type=_speed_kmh, metavar="V", help="impact speed, km/h (default: the header's)"
     )

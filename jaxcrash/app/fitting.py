@@ -24,7 +24,7 @@ from ..models import get as get_model
 from ..signal import Pulse, violations
 from ..units import to_g, to_kmh
 from .inputs import UsageError, data_root
-from .measured import speed_mps
+from .measured import speed_mps, vehicle_groups
 from .outputs import (
     Input,
     Output,
@@ -407,6 +407,26 @@ def run_fit(args: argparse.Namespace) -> int:
     test = read_test(source)
     traces = [test.trace(curve) for curve in channels]
     settings = dict(loss=loss, solver=args.solver, max_steps=args.max_steps)
+    groups = vehicle_groups(traces)
+    if len(groups) == 1 and args.heading_deg is not None:
+        raise UsageError("--heading-deg needs the channels of two vehicles")
+    if len(groups) == 2:
+        from .pair_fits import run_pair_fit
+
+        return run_pair_fit(
+            args,
+            test,
+            groups,
+            models,
+            explicit_model=args.model not in (None, "all"),
+            cfc=cfc,
+            fixed=fixed,
+            window=window,
+            json_output=json_output,
+            plot_output=plot_output,
+            title=title,
+            **settings,
+        )
     _precompile(traces, models, fixed, v0=speed_mps(args), mass=args.mass_kg, **settings)
     pulse = condition(traces, cfc=cfc, impact_speed_mps=speed_mps(args), mass_kg=args.mass_kg)
     results, refused = _fit_all(pulse, models, fixed=fixed, window=window, **settings)

@@ -626,7 +626,31 @@ def plot_pair(pulses: Sequence[Pulse], measured: MeasuredPair) -> Figure:
     return figure
 
 
-def _run_two_vehicles(args: argparse.Namespace, test: Any, by_vehicle: dict, cfc: int | None, plot) -> int:
+def vehicle_groups(traces: Sequence[Any]) -> list[list[Any]]:
+    """The traces grouped by vehicle, in vehicle order: one group (a vehicle's channels,
+    averaged) or two (a vehicle-to-vehicle test).
+
+    Args:
+        traces: the traces of the channels asked for.
+
+    Returns:
+        One list of traces per vehicle.
+
+    Raises:
+        UsageError: channels of more than two vehicles.
+    """
+    by_vehicle: dict[int, list[Any]] = {}
+    for trace in traces:
+        by_vehicle.setdefault(trace.vehicle_number, []).append(trace)
+    if len(by_vehicle) > 2:
+        raise UsageError(
+            f"--channel: curves of {len(by_vehicle)} vehicles ({', '.join(map(str, sorted(by_vehicle)))}); "
+            "give one vehicle's channels, or two vehicles' of a vehicle-to-vehicle test"
+        )
+    return [by_vehicle[number] for number in sorted(by_vehicle)]
+
+
+def _run_two_vehicles(args: argparse.Namespace, test: Any, groups: list, cfc: int | None, plot) -> int:
     """``jaxcrash pulse`` with the channels of two vehicles: each conditioned on its own, then
     the pair in vehicle 1's frame."""
     from ..pair.measured import measure
@@ -645,7 +669,7 @@ def _run_two_vehicles(args: argparse.Namespace, test: Any, by_vehicle: dict, cfc
             time_zero=args.time_zero,
             remove_pre_impact_bias=not args.no_bias,
         )
-        for _, group in sorted(by_vehicle.items())
+        for group in groups
     ]
     measured = measure(
         *pulses,
@@ -710,16 +734,9 @@ def run_pulse(args: argparse.Namespace) -> int:
     test = read_test(args.path)
     traces = [test.trace(curve) for curve in args.channel]
     cfc = None if args.cfc == "none" else int(args.cfc)
-    by_vehicle: dict[int, list[Any]] = {}
-    for trace in traces:
-        by_vehicle.setdefault(trace.vehicle_number, []).append(trace)
-    if len(by_vehicle) > 2:
-        raise UsageError(
-            f"--channel: curves of {len(by_vehicle)} vehicles ({', '.join(map(str, sorted(by_vehicle)))}); "
-            "give one vehicle's channels, or two vehicles' of a vehicle-to-vehicle test"
-        )
-    if len(by_vehicle) == 2:
-        return _run_two_vehicles(args, test, by_vehicle, cfc, plot)
+    groups = vehicle_groups(traces)
+    if len(groups) == 2:
+        return _run_two_vehicles(args, test, groups, cfc, plot)
     if args.heading_deg is not None:
         raise UsageError("--heading-deg needs the channels of two vehicles")
     pulse = condition(

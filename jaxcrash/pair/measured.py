@@ -50,8 +50,9 @@ class MeasuredPair:
     vehicle 1's, and ``heading_source``: ``"given"`` or ``"records"``), the pair quantities (SI,
     NaN where undefined) and the ``notes`` on what is undefined and why (or where the header and
     the records disagree). ``time_s`` and
-    ``relative_displacement_m`` are α(t) = x1 − x2 on vehicle 1's times; ``velocity_2_mps``
-    vehicle 2's velocity in vehicle 1's frame."""
+    ``relative_displacement_m`` are α(t) = x1 − x2 on vehicle 1's times (the test's clock
+    aligns the two records); ``velocity_2_mps`` and ``accel_2_mps2`` are vehicle 2's velocity
+    and acceleration in vehicle 1's frame (NaN outside its record)."""
 
     heading_deg: float
     heading_source: str
@@ -66,6 +67,7 @@ class MeasuredPair:
     notes: tuple[str, ...]
     time_s: np.ndarray
     velocity_2_mps: np.ndarray
+    accel_2_mps2: np.ndarray
     relative_displacement_m: np.ndarray
 
     @property
@@ -80,9 +82,10 @@ class MeasuredPair:
         )
 
 
-def _on_times(pulse: Pulse, times: np.ndarray, values: np.ndarray) -> np.ndarray:
-    """``values`` of ``pulse`` at ``times``, NaN outside its record."""
-    return np.interp(times, pulse.time_s, values, left=math.nan, right=math.nan)
+def _on_times(pulse: Pulse, record_times: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """``values`` of ``pulse`` at the test's record times (the clock both vehicles share,
+    before each pulse's own time zero), NaN outside its record."""
+    return np.interp(record_times, pulse.time_s + pulse.time_zero_s, values, left=math.nan, right=math.nan)
 
 
 def measure(
@@ -143,8 +146,11 @@ def measure(
 
     t = first.time_s
     v1, x1 = first.velocity_mps, first.displacement_m
-    v2 = projection * _on_times(second, t, second.velocity_mps)
-    x2 = projection * _on_times(second, t, second.displacement_m)
+    clock = t + first.time_zero_s
+    v2, x2, a2 = (
+        projection * _on_times(second, clock, values)
+        for values in (second.velocity_mps, second.displacement_m, second.accel_mps2)
+    )
     after = (t >= 0.0) & np.isfinite(v2)
     if not after.any():
         raise DataError(name, "the two vehicles' records share no time after first contact")
@@ -203,5 +209,6 @@ def measure(
         notes=tuple(notes),
         time_s=t,
         velocity_2_mps=v2,
+        accel_2_mps2=a2,
         relative_displacement_m=alpha,
     )

@@ -1,0 +1,274 @@
+"""Joint fits of both vehicles' traces (``jaxcrash.pair.joint``, ``jaxcrash fit`` with two
+vehicles' channels). Oracles: labelled synthetic vehicle-to-vehicle EV5 tests made by the pair
+model (``jaxcrash.pair.response``) with known parameters and white noise; identical vehicles
+head-on at 2V against the barrier fit at V; momentum; the noise level itself (the records'
+part no pair explains is the noise)."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import jax
+import numpy as np
+import pytest
+from cli_contract import run
+from test_ev5 import make_spec, write_ev5
+
+from jaxcrash import pair
+from jaxcrash.fit import fit
+from jaxcrash.io import read_ev5
+from jaxcrash.models import get as get_model
+from jaxcrash.pair.joint import composite, fit_batch, fit_pair
+from jaxcrash.pair.measured import measure
+from jaxcrash.signal import condition
+from jaxcrash.units import STANDARD_GRAVITY
+
+N, NFP, RATE = 2000, -100, 10_000.0
+NOISE_G = 0.3
+
+
+def _pair_records(model, params_a, params_b, *, mass_a, mass_b, speed, noise_g=0.0, seed=1):
+    """Both vehicles' accelerations in A's frame (the pair model's) on the record's times."""
+    t = (np.arange(N) + NFP) / RATE
+    with jax.enable_x64(True):
+        (_, _, a_a), (_, _, a_b) = pair.response(
+            model, params_a, params_b, t, mass_a=mass_a, mass_b=mass_b, closing_speed=speed
+        )
+        truth = pair.characteristics(
+            model, params_a, params_b, mass_a=mass_a, mass_b=mass_b, closing_speed=speed
+        )
+    noise = np.random.default_rng(seed).normal(0.0, noise_g * STANDARD_GRAVITY, (2, N))
+    return t, np.asarray(a_a) + noise[0], np.asarray(a_b) + noise[1], {k: float(v) for k, v in truth.items()}
+
+
+def _write_head_on(folder, a_a, a_b, *, mass_a, mass_b, speed):
+    """A head-on EV5 test: B faces A, so its own X axis reads −a_B."""
+    spec = make_spec(n_vehicles=2, n=N, nfp=NFP, barrier=False)
+    spec["test"] = 4242
+    spec["vehicles"][0].update(mass=mass_a, speed_kmh=round(speed * 3.6, 6))
+    spec["vehicles"][1].update(mass=mass_b)
+    spec["channels"][0].update(
+        values=[float(x) for x in a_a / STANDARD_GRAVITY], inivel=round(speed * 3.6, 6)
+    )
+    spec["channels"][1]["values"] = [float(x) for x in -a_b / STANDARD_GRAVITY]
+    write_ev5(folder, spec)
+    return read_ev5(folder)
+
+
+KELVIN_A = get_model("kelvin").Params(k=1.2e6, c=1.8e4)
+KELVIN_B = get_model("kelvin").Params(k=0.8e6, c=1.2e4)  # the same c/k: a Kelvin element
+MASS_A, MASS_B, SPEED = 1600, 1100, 15.0
+
+
+@pytest.fixture(scope="module")
+def kelvin_test(tmp_path_factory):
+    t, a_a, a_b, truth = _pair_records(
+        "kelvin", KELVIN_A, KELVIN_B, mass_a=MASS_A, mass_b=MASS_B, speed=SPEED, noise_g=NOISE_G
+    )
+    folder = tmp_path_factory.mktemp("vtv") / "kelvin"
+    test = _write_head_on(folder, a_a, a_b, mass_a=MASS_A, mass_b=MASS_B, speed=SPEED)
+    pulses = [condition(test.trace(curve), cfc=None) for curve in (1, 2)]
+    return folder, test, pulses, truth
+
+
+def test_a_joint_kelvin_fit_recovers_the_series_element_within_its_errors(kelvin_test):
+    _, test, pulses, truth = kelvin_test
+    result = fit_pair(*pulses, "kelvin", impact_angle_deg=test.impact_angle_deg)
+    assert result.converged, result.element.reason
+    k_c = KELVIN_A.k * KELVIN_B.k / (KELVIN_A.k + KELVIN_B.k)
+    c_c = KELVIN_A.c * KELVIN_B.c / (KELVIN_A.c + KELVIN_B.c)
+    for name, true in (("k", k_c), ("c", c_c)):
+        value, error = getattr(result.element.params, name), result.element.stderr[name]
+        assert 0 < error < 0.05 * true
+        assert abs(value - true) < 3.5 * error, (name, value, true, error)
+    for key, true_key in (
+        ("delta_v_a", "delta_v_a"),
+        ("delta_v_b", "delta_v_b"),
+        ("mutual_crush", "mutual_crush"),
+    ):
+        value, error = result.pair[key]
+        assert abs(value - truth[true_key]) < 3.5 * error + 1e-9, key
+    # Momentum is built in: exact for the fitted ΔVs.
+    dv_a, dv_b = result.pair["delta_v_a"][0], result.pair["delta_v_b"][0]
+    assert MASS_A * dv_a + MASS_B * dv_b == pytest.approx(0.0, abs=1e-9 * MASS_A * abs(dv_a))
+    # What no pair explains is the noise: its RMS is the noise's σ, and each vehicle's RMSE too.
+    assert result.momentum_rms_g == pytest.approx(NOISE_G, rel=0.1)
+    assert result.rmse_g[0] == pytest.approx(NOISE_G, rel=0.1)
+    assert result.rmse_g[1] == pytest.approx(NOISE_G, rel=0.1)
+
+
+def test_identical_vehicles_head_on_at_2v_fit_as_the_barrier_fit_at_v():
+    kelvin = get_model("kelvin")
+    params, mass, speed = kelvin.Params(k=1.0e6, c=2.0e4), 1500.0, 14.0
+    t = (np.arange(N) + NFP) / RATE
+    with jax.enable_x64(True):
+        _, _, barrier = kelvin.response(params, t, v0=speed, mass=mass)
+    barrier = np.asarray(barrier)
+    folder_pulse = _pulse_of(t, barrier, speed, mass)
+    alone = fit(folder_pulse, "kelvin", rating=False)
+    first, second = _pulse_of(t, barrier, 2 * speed, mass), _pulse_of(t, -barrier, 0.0, mass, vehicle=2)
+    together = fit_pair(first, second, "kelvin", heading_deg=0.0, rating=False)
+    assert together.element.params.k == pytest.approx(params.k / 2, rel=1e-6)  # identical springs in series
+    assert together.element.params.c == pytest.approx(params.c / 2, rel=1e-6)
+    for key, barrier_key in (("delta_v_a", "delta_v"), ("peak_accel_a", "peak_accel")):
+        assert together.pair[key][0] == pytest.approx(alone.derived[barrier_key][0], rel=1e-6)
+    assert together.pair["delta_v_b"][0] == pytest.approx(-alone.derived["delta_v"][0], rel=1e-6)
+    assert together.pair["mutual_crush"][0] == pytest.approx(2 * alone.derived["dynamic_crush"][0], rel=1e-6)
+    assert together.pair["restitution"][0] == pytest.approx(alone.derived["restitution"][0], rel=1e-6)
+    assert together.pair["t_common_velocity"][0] == pytest.approx(
+        alone.derived["t_dynamic_crush"][0], rel=1e-6
+    )
+
+
+def _pulse_of(t, accel, v0, mass, vehicle=1):
+    """A conditioned pulse of a bare acceleration record (no filter, no bias removal)."""
+    from jaxcrash.io import Trace
+
+    trace = Trace(
+        time_s=t,
+        values=accel,
+        quantity="acceleration",
+        unit="m/s^2",
+        test_id=1,
+        vehicle_number=vehicle,
+        vehicle_mass_kg=mass,
+        impact_speed_mps=v0,
+        initial_velocity_mps=v0,
+        channel=vehicle,
+        name=f"VEHICLE {vehicle} X",
+        location="",
+        attachment="",
+        sensor_type="AC",
+        axis="XG",
+        original_unit="m/s^2",
+        sample_rate_hz=RATE,
+        status="AM",
+    )
+    return condition(trace, cfc=None, remove_pre_impact_bias=False)
+
+
+@pytest.mark.parametrize("model", ["haversine", "halfsine", "triangular"])
+def test_a_joint_pulse_fit_has_one_duration_and_momentum_balanced_peaks(tmp_path, model):
+    module = get_model(model)
+    duration = 0.08
+    peak_a = 2.0 * 1.15 * SPEED * MASS_B / (MASS_A + MASS_B) / duration  # ε ≈ 0.15 for the haversine
+    shape = {"k_peak": 0.4} if model == "triangular" else {}
+    params_a = module.Params(P=peak_a, T=duration, **shape)
+    params_b = params_a._replace(P=peak_a * MASS_A / MASS_B)
+    t, a_a, a_b, truth = _pair_records(
+        model, params_a, params_b, mass_a=MASS_A, mass_b=MASS_B, speed=SPEED, noise_g=NOISE_G
+    )
+    test = _write_head_on(tmp_path / model, a_a, a_b, mass_a=MASS_A, mass_b=MASS_B, speed=SPEED)
+    pulses = [condition(test.trace(curve), cfc=None) for curve in (1, 2)]
+    result = fit_pair(*pulses, model, impact_angle_deg=test.impact_angle_deg)
+    params, errors = result.element.params, result.element.stderr
+    assert abs(params.T - duration) < 3.5 * errors["T"]
+    assert abs(params.P - (params_a.P + params_b.P)) < 3.5 * errors["P"]  # the relative pulse
+    if shape:
+        assert abs(params.k_peak - shape["k_peak"]) < 3.5 * errors["k_peak"]
+    peak_a_fit, peak_b_fit = result.pair["peak_accel_a"][0], result.pair["peak_accel_b"][0]
+    assert MASS_A * peak_a_fit == pytest.approx(-MASS_B * peak_b_fit, rel=1e-12)
+    assert abs(result.pair["delta_v_a"][0] - truth["delta_v_a"]) < 3.5 * result.pair["delta_v_a"][1]
+
+
+def test_the_composite_of_records_that_keep_momentum_is_the_relative_acceleration(tmp_path):
+    t, a_a, a_b, _ = _pair_records("kelvin", KELVIN_A, KELVIN_B, mass_a=MASS_A, mass_b=MASS_B, speed=SPEED)
+    test = _write_head_on(tmp_path / "clean", a_a, a_b, mass_a=MASS_A, mass_b=MASS_B, speed=SPEED)
+    pulses = [condition(test.trace(curve), cfc=None, remove_pre_impact_bias=False) for curve in (1, 2)]
+    measured = measure(*pulses, impact_angle_deg=test.impact_angle_deg)
+    relative = composite(*pulses, measured)
+    assert relative.impact_speed_mps == pytest.approx(SPEED)
+    assert relative.mass_kg == pytest.approx(MASS_A * MASS_B / (MASS_A + MASS_B))
+    # Records that keep momentum give ã = a_A − a_B, the relative motion's α̈ (EV5 rounds to
+    # the written digits).
+    scale = np.abs(a_a).max()
+    assert np.allclose(relative.accel_mps2, np.interp(relative.time_s, t, a_a - a_b), atol=1e-5 * scale)
+    assert relative.metrics["dynamic_crush"] == pytest.approx(measured.mutual_crush_m, rel=1e-3)
+
+
+def test_fit_batch_of_pairs_matches_the_single_joint_fits():
+    kelvin = get_model("kelvin")
+    cases = [
+        (1.0e6, 1.5e4, 1400, 1200, 13.0),
+        (1.6e6, 2.0e4, 1800, 1000, 16.0),
+        (0.7e6, 0.9e4, 1100, 1500, 11.0),
+    ]
+    accel_a, accel_b, singles = [], [], []
+    for k, c, mass_a, mass_b, speed in cases:
+        params = kelvin.Params(k=k, c=c)
+        t, a_a, a_b, _ = _pair_records(
+            "kelvin", params, params, mass_a=mass_a, mass_b=mass_b, speed=speed, noise_g=0.2
+        )
+        accel_a.append(a_a)
+        accel_b.append(a_b)
+        first, second = _pulse_of(t, a_a, speed, mass_a), _pulse_of(t, -a_b, 0.0, mass_b, vehicle=2)
+        singles.append(fit_pair(first, second, "kelvin", heading_deg=180.0, rating=False))
+    masses_a, masses_b, speeds = (np.array([case[i] for case in cases], float) for i in (2, 3, 4))
+    batch = fit_batch(
+        t,
+        np.array(accel_a),
+        np.array(accel_b),
+        mass_a=masses_a,
+        mass_b=masses_b,
+        closing_speed=speeds,
+        model="kelvin",
+    )
+    assert len(batch) == 3 and batch.element.converged.all()
+    for i, single in enumerate(singles):
+        for name in ("k", "c"):
+            assert batch.element.params[name][i] == pytest.approx(
+                getattr(single.element.params, name), rel=1e-4
+            )
+        for key in ("delta_v_a", "delta_v_b", "mutual_crush"):
+            assert batch.pair[key][i] == pytest.approx(single.pair[key][0], rel=1e-4)
+        assert batch.momentum_rms_g[i] == pytest.approx(single.momentum_rms_g, rel=1e-3)
+
+
+def test_fit_with_both_vehicles_channels_json_text_and_plot(capsys, kelvin_test, tmp_path):
+    folder, _, _, truth = kelvin_test
+    base = ["fit", str(folder), "--channel", "1", "--channel", "2", "--model", "kelvin", "--cfc", "none"]
+    status, out, err = run(capsys, *base, "--json")
+    assert status == 0, err
+    document = json.loads(out)
+    for key in ("model", "params", "stderr", "derived", "rmse_g", "converged", "vehicles", "pair"):
+        assert key in document, key
+    assert [vehicle["vehicle"] for vehicle in document["vehicles"]] == [1, 2]
+    quantities = document["pair"]["quantities"]
+    assert quantities["delta_v_a"]["unit"] == "m/s"
+    assert (
+        abs(quantities["delta_v_b"]["value"] - truth["delta_v_b"]) < 3.5 * quantities["delta_v_b"]["stderr"]
+    )
+    assert document["pair"]["heading_source"] == "header" and document["pair"]["heading_deg"] == 180.0
+    picture = tmp_path / "joint.png"
+    status, out, err = run(capsys, *base, "--plot", str(picture))
+    assert status == 0, err
+    assert "Pair (vehicle 1's frame" in out and "mutual crush" in out
+    assert picture.read_bytes()[:4] == b"\x89PNG"
+
+
+@pytest.mark.parametrize(
+    ("extra", "message"),
+    [
+        (("--model", "macmillan"), "--model macmillan: it has no two-vehicle form"),
+        (("--model", "kelvin", "--mass-kg", "1500"), "--speed-kmh and --mass-kg"),
+        (("--model", "kelvin", "--heading-deg", "90"), "not a near-collinear impact"),
+    ],
+)
+def test_joint_fit_bad_input_is_one_line_and_exit_2(capsys, kelvin_test, extra, message):
+    folder = kelvin_test[0]
+    status, out, err = run(capsys, "fit", str(folder), "--channel", "1", "--channel", "2", *extra)
+    assert status == 2 and out == ""
+    assert message in err and len(err.strip().splitlines()) == 1
+
+
+def test_a_vehicle_without_a_mass_is_refused_by_the_joint_fit(tmp_path):
+    from dataclasses import replace
+
+    from jaxcrash.io import DataError
+
+    t, a_a, a_b, _ = _pair_records("kelvin", KELVIN_A, KELVIN_B, mass_a=MASS_A, mass_b=MASS_B, speed=SPEED)
+    first, second = _pulse_of(t, a_a, SPEED, MASS_A), _pulse_of(t, -a_b, 0.0, MASS_B, vehicle=2)
+    with pytest.raises(DataError, match="vehicle 2 has no mass"):
+        fit_pair(first, replace(second, mass_kg=None), "kelvin", heading_deg=180.0)
+    assert math.isfinite(first.mass_kg)
