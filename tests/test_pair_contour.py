@@ -21,7 +21,7 @@ DT, STEPS, PRE = 5e-5, 3000, 100
 MASS_A, MASS_B, SPEED = 1500.0, 1100.0, 13.9
 
 
-def _contour_run(rear_end: bool):
+def contour_run(rear_end: bool):
     """A runs into B along +x; B faces A (head-on) or away from it (struck from behind)."""
 
     def car(mass, stiffness):
@@ -55,7 +55,7 @@ def _own_axis(result, vehicle):
     )
 
 
-def _write(folder, result, *, rear_end, axis_b):
+def write_contour_test(folder, result, *, rear_end, axis_b):
     """The run as an EV5 test: PRE samples at rest before the run's start, 1/DT Hz."""
     n = STEPS + 1 + PRE
     spec = make_spec(n_vehicles=2, rate=1.0 / DT, nfp=-PRE, n=n, barrier=False)
@@ -74,8 +74,9 @@ def _write(folder, result, *, rear_end, axis_b):
 @pytest.fixture(scope="module", params=[(False, "XG"), (True, "XL")], ids=["head-on-XG", "rear-end-XL"])
 def contour_test(request, tmp_path_factory):
     rear_end, axis_b = request.param
-    result = _contour_run(rear_end)
-    folder = _write(tmp_path_factory.mktemp("contour") / "vtv", result, rear_end=rear_end, axis_b=axis_b)
+    result = contour_run(rear_end)
+    folder = tmp_path_factory.mktemp("contour") / "vtv"
+    write_contour_test(folder, result, rear_end=rear_end, axis_b=axis_b)
     return folder, result, rear_end
 
 
@@ -88,7 +89,7 @@ def test_info_lists_both_vehicles_of_the_contour_test(capsys, contour_test):
     assert speeds == pytest.approx([SPEED, 0.0], abs=1e-3)
 
 
-def test_pulse_of_both_vehicles_matches_the_contour_run(capsys, contour_test):
+def test_pulse_of_both_vehicles_matches_thecontour_run(capsys, contour_test):
     folder, result, rear_end = contour_test
     status, out, err = run(
         capsys, "pulse", str(folder), "--channel", "1", "--channel", "2", "--cfc", "none", "--json"
@@ -139,3 +140,35 @@ def test_a_joint_fit_of_the_contour_test_keeps_its_momentum(capsys, contour_test
     # ΔVs are the run's within a few percent (a model's fit, not an identity).
     end_dv = result.velocity[-1, :, 0] - result.velocity[0, :, 0]
     assert [dv_a, dv_b] == pytest.approx(list(end_dv), rel=0.05)
+
+
+def test_the_synthetic_vtv_fit_case_reproduces_its_committed_results(capsys):
+    from pathlib import Path
+
+    fits = Path(__file__).resolve().parents[1] / "fits"
+    status, out, err = run(capsys, "fit", str(fits / "synthetic-vtv.toml"), "--json")
+    assert status == 0, err
+    document = json.loads(out)
+    committed = json.loads((fits / "synthetic-vtv.json").read_text(encoding="utf-8"))
+    assert list(document["fits"]) == list(committed["fits"])
+    assert (
+        document["not_fitted"]
+        == committed["not_fitted"]
+        == {"macmillan": "no two-vehicle form (jaxcrash.pair)"}
+    )
+    for name, fit in document["fits"].items():
+        assert fit["converged"], name
+        for parameter, value in fit["params"].items():
+            assert value == pytest.approx(committed["fits"][name]["params"][parameter], rel=1e-6), (
+                name,
+                parameter,
+            )
+        for key, quantity in fit["pair"]["quantities"].items():
+            expected = committed["fits"][name]["pair"]["quantities"][key]["value"]
+            assert quantity["value"] == pytest.approx(expected, rel=1e-6, nan_ok=True), (name, key)
+        # The committed test is the contour run's: its records keep momentum.
+        assert fit["pair"]["momentum_rms_g"] < 0.01
+    # Campbell's element is the fronts' springs in series (3.18): the run's 1.0 and 0.8 MN/m.
+    series = 1.0 / (1.0 / 1.0e6 + 1.0 / 0.8e6)
+    assert document["fits"]["campbell"]["params"]["k"] == pytest.approx(series, rel=0.05)
+    assert "wrote" not in out

@@ -155,16 +155,26 @@ def run_pair_fit(
             **settings,
         )
     document = pair_fits_document(fits, pulses, title=title)
+    if unpaired:
+        document["not_fitted"] = {name: "no two-vehicle form (jaxcrash.pair)" for name in unpaired}
     if args.json:
         only = next(iter(fits))
         show(json_text({**document, **document["fits"][only]} if len(fits) == 1 else document))
     else:
         print(title or f"Test {pulses[0].test_id}, vehicles 1 and 2 fitted together")
+        measured = next(iter(fits.values())).measured
+        print(
+            f"measured: ΔV {to_kmh(measured.delta_v_1_mps):.2f} / {to_kmh(measured.delta_v_2_mps):.2f} km/h, "
+            f"mutual crush {measured.mutual_crush_m * 1e3:.0f} mm, ε {measured.restitution:.3f} "
+            f"(vehicle 1's frame; vehicle 2's axis at {measured.heading_deg:g}°, {measured.heading_source})"
+        )
         if len(fits) == 1:
             print(next(iter(fits.values())).report())
         else:
             for name, result in fits.items():
                 print(_summary(name, result))
+        for name in unpaired:
+            print(f"{name}: not fitted: no two-vehicle form (jaxcrash.pair)")
     files = []
     if json_output is not None:
         files.append((json_output, lambda: json_content(document)))
