@@ -272,3 +272,20 @@ def test_a_vehicle_without_a_mass_is_refused_by_the_joint_fit(tmp_path):
     with pytest.raises(DataError, match="vehicle 2 has no mass"):
         fit_pair(first, replace(second, mass_kg=None), "kelvin", heading_deg=180.0)
     assert math.isfinite(first.mass_kg)
+
+
+def test_a_struck_vehicle_alone_is_refused_by_the_barrier_fit_with_the_way_out(kelvin_test):
+    import subprocess
+    import sys
+
+    folder = kelvin_test[0]
+    # In a process of its own: the exit status must be 2 even while a compile thread runs.
+    done = subprocess.run(
+        [sys.executable, "-m", "jaxcrash", "fit", str(folder), "--channel", "2", "--model", "kelvin"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert done.returncode == 2 and done.stdout == ""
+    assert "at rest before the impact" in done.stderr and "--channel N1 --channel N2" in done.stderr
+    assert len(done.stderr.strip().splitlines()) == 1

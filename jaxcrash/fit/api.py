@@ -12,6 +12,7 @@ through ``jaxcrash.batching.map_chunked``.
 
 from __future__ import annotations
 
+import atexit
 import contextlib
 import math
 import threading
@@ -145,6 +146,13 @@ def _settings(
 
 
 def _require(model: Any, v0: float | None, mass: float | None, where: str) -> None:
+    if v0 == 0.0:  # a struck vehicle: a barrier model needs an impact speed
+        raise FitError(
+            f"{where}: the vehicle is at rest before the impact (v0 = 0), and a barrier model needs "
+            "an impact speed: fit it together with the striking vehicle's channels (jaxcrash.pair."
+            "joint; jaxcrash fit PATH --channel N1 --channel N2), or pass v0= in m/s",
+            FitKind.DATA,
+        )
     if v0 is None or out_of_range(v0, SPEED_RANGE_MPS):
         raise FitError(
             f"{where}: no impact speed in the accepted range, {SPEED_RANGE_MPS[0]:.3g} to "
@@ -265,6 +273,8 @@ def _warm_up(
         v0 = float(v0)
     except Exception:  # the fit reports it, with its context
         return None
+    if not v0 > 0:  # a vehicle at rest: the fit refuses it (and says why)
+        return None
     t_bucket, _ = _bucketed(np.asarray(t, float))
     key = (structure, t_bucket.size)
     if key in _COMPILING:
@@ -288,9 +298,18 @@ def _warm_up(
 
     with _COMPILING_LOCK:
         if key not in _COMPILING:
+            if not _COMPILING:
+                atexit.register(_finish_compiling)
             _COMPILING[key] = threading.Thread(target=compile_solve, name="jaxcrash-compile", daemon=True)
             _COMPILING[key].start()
         return _COMPILING[key]
+
+
+def _finish_compiling() -> None:
+    """Waits for the compile threads at exit: a process that ends (on an error, say) while XLA
+    compiles in a daemon thread is aborted by the C++ runtime instead of exiting with its status."""
+    for thread in list(_COMPILING.values()):
+        thread.join()
 
 
 def _warm_up_traces(
