@@ -1096,11 +1096,12 @@ def _solve_in_rounds(
     accel, scalars, start, state = block
     active = np.flatnonzero(state_reason(state) == 0)
     while active.size:
-        steps = steps_per_round if active.size > chunk else int(options.max_steps)
+        last = active.size <= chunk
+        steps = int(options.max_steps) if last else steps_per_round
         advanced = map_chunked(
             _with_options(advance, options, steps),
             (accel, scalars, start, state),
-            chunk,
+            _straggler_chunk(chunk) if last else chunk,
             rows=active,
             shared=t,
             devices=devices,
@@ -1110,6 +1111,13 @@ def _solve_in_rounds(
     return map_chunked(
         _with_options(finish, options), (accel, scalars, start, state), chunk, shared=t, devices=devices
     )
+
+
+def _straggler_chunk(chunk: int) -> int:
+    """The chunk the last few running traces finish in: a quarter of ``chunk`` (a vmapped loop
+    computes every lane until its slowest stops, so a full chunk of padding would cost each of
+    the stragglers' steps four times over)."""
+    return max(1, chunk // 4)
 
 
 def _scatter(whole: np.ndarray, idx: np.ndarray, part: np.ndarray) -> np.ndarray:
