@@ -213,3 +213,15 @@ def test_records_at_different_sample_rates_cannot_be_paired(tmp_path):
     slower = replace(second, time_s=second.time_s * 2.0, sample_rate_hz=second.sample_rate_hz / 2.0)
     with pytest.raises(DataError, match="sampled at 10000 Hz and vehicle 2 at 5000 Hz"):
         measure(condition(test.trace(1), cfc=None), condition(slower, cfc=None))
+
+
+def test_a_header_closing_speed_the_vehicles_speeds_do_not_give_is_noted(tmp_path):
+    from jaxcrash.pair.measured import measure
+
+    test, found, _ = _vtv_test(tmp_path / "gen")
+    pulses = [condition(test.trace(curve), cfc=None) for curve in (1, 2)]
+    agreeing = measure(*pulses, impact_angle_deg=0.0, header_closing_speed_mps=found["closing_speed"])
+    assert agreeing.notes == ()
+    measured = measure(*pulses, impact_angle_deg=0.0, header_closing_speed_mps=1.5 * found["closing_speed"])
+    assert any("header's closing speed" in note for note in measured.notes)
+    assert measured.closing_speed_mps == pytest.approx(found["closing_speed"])  # the vehicles' speeds rule
