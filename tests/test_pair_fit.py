@@ -289,3 +289,15 @@ def test_a_struck_vehicle_alone_is_refused_by_the_barrier_fit_with_the_way_out(k
     assert done.returncode == 2 and done.stdout == ""
     assert "at rest before the impact" in done.stderr and "--channel N1 --channel N2" in done.stderr
     assert len(done.stderr.strip().splitlines()) == 1
+
+
+def test_a_case_of_two_vehicles_with_only_unpaired_models_is_refused(capsys, kelvin_test, tmp_path):
+    folder = kelvin_test[0]
+    case = tmp_path / "case.toml"
+    case.write_text(
+        f'[test]\npath = "{folder}"\nchannels = [1, 2]\ncfc = "none"\n[fit]\nmodels = ["macmillan"]\n',
+        encoding="utf-8",
+    )
+    status, out, err = run(capsys, "fit", str(case))
+    assert status == 2 and out == ""
+    assert "macmillan: no two-vehicle form" in err and len(err.strip().splitlines()) == 1

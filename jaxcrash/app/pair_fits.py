@@ -139,6 +139,11 @@ def run_pair_fit(
             f"--model {unpaired[0]}: it has no two-vehicle form to fit to both vehicles' traces; choose one "
             f"of {', '.join(name for name in fittable_models() if pair_fittable(name))}"
         )
+    if len(unpaired) == len(models):
+        raise UsageError(
+            f"{', '.join(models)}: no two-vehicle form to fit to both vehicles' traces; choose one of "
+            f"{', '.join(name for name in fittable_models() if pair_fittable(name))}"
+        )
     pulses = [condition(list(group), cfc=cfc) for group in groups]
     fits: dict[str, PairFit] = {}
     for name in (name for name in models if pair_fittable(name)):
