@@ -301,3 +301,30 @@ def test_a_case_of_two_vehicles_with_only_unpaired_models_is_refused(capsys, kel
     status, out, err = run(capsys, "fit", str(case))
     assert status == 2 and out == ""
     assert "macmillan: no two-vehicle form" in err and len(err.strip().splitlines()) == 1
+
+
+def test_vehicle_2_running_into_vehicle_1_from_behind_is_the_same_pair_seen_from_the_struck_car(
+    capsys, tmp_path
+):
+    """Vehicle 1 at rest, struck from behind by vehicle 2 (same heading): the approach runs the
+    other way in vehicle 1's frame, and every number is the pair's, signed in that frame."""
+    t, a_a, a_b, truth = _pair_records(
+        "kelvin", KELVIN_A, KELVIN_B, mass_a=MASS_A, mass_b=MASS_B, speed=SPEED
+    )
+    struck = _pulse_of(t, a_b, 0.0, MASS_B, vehicle=1)  # pushed forward along its own axis
+    striking = _pulse_of(t, a_a, SPEED, MASS_A, vehicle=2)
+    measured = measure(struck, striking, heading_deg=0.0)
+    assert measured.sense == -1.0 and measured.notes == ()
+    assert measured.closing_speed_mps == pytest.approx(SPEED)
+    assert measured.mutual_crush_m == pytest.approx(truth["mutual_crush"], rel=1e-3)
+    assert measured.restitution == pytest.approx(truth["restitution"], abs=5e-3)
+    assert measured.delta_v_1_mps == pytest.approx(truth["delta_v_b"], rel=1e-3)
+    result = fit_pair(struck, striking, "kelvin", heading_deg=0.0, rating=False)
+    assert result.converged
+    k_c = KELVIN_A.k * KELVIN_B.k / (KELVIN_A.k + KELVIN_B.k)
+    assert result.element.params.k == pytest.approx(k_c, rel=1e-6)
+    assert result.pair["delta_v_a"][0] == pytest.approx(truth["delta_v_b"], rel=1e-6)  # vehicle 1: the struck
+    assert result.pair["delta_v_b"][0] == pytest.approx(truth["delta_v_a"], rel=1e-6)
+    assert result.pair["peak_accel_a"][0] == pytest.approx(truth["peak_accel_b"], rel=1e-5)
+    assert result.pair["mutual_crush"][0] == pytest.approx(truth["mutual_crush"], rel=1e-6)
+    assert result.rmse_g[0] < 1e-6 and result.rmse_g[1] < 1e-6

@@ -537,6 +537,7 @@ def pair_document(pulses: Sequence[Pulse], measured: MeasuredPair) -> dict[str, 
             "convention": measured.convention,
             "heading_deg": [0.0, measured.heading_deg],
             "heading_source": measured.heading_source,
+            "approach": "vehicle 1 into vehicle 2" if measured.sense > 0 else "vehicle 2 into vehicle 1",
         },
         "pair": {
             "closing_speed_mps": json_number(measured.closing_speed_mps),

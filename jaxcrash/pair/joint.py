@@ -42,7 +42,8 @@ from .measured import MeasuredPair, measure
 
 __all__ = ["PAIR_FIT_UNITS", "PairBatchFit", "PairFit", "composite", "fit_batch", "fit_pair", "pair_fittable"]
 
-#: Keys of :attr:`PairFit.pair` and their units (SI; signs as :func:`jaxcrash.pair.characteristics`).
+#: Keys of :attr:`PairFit.pair` and their units (SI; "a" is vehicle 1 and "b" vehicle 2, signed in
+#: vehicle 1's frame: as :func:`jaxcrash.pair.characteristics` where vehicle 1 runs into vehicle 2).
 PAIR_FIT_UNITS: dict[str, str] = {
     "delta_v_a": "m/s",
     "delta_v_b": "m/s",
@@ -184,8 +185,10 @@ def _masses(first: Pulse, second: Pulse) -> tuple[float, float]:
 
 
 def composite(first: Pulse, second: Pulse, measured: MeasuredPair) -> Pulse:
-    """The composite pulse ã = (g_A a_1 − g_B a_2)/(g_A² + g_B²) of the two records in vehicle
-    1's frame, at V_R with m_c, on the times both records cover (module docstring).
+    """The composite pulse ã = s·(g_A a_1 − g_B a_2)/(g_A² + g_B²) of the two records in vehicle
+    1's frame, s the sense of the approach (``measured.sense``: the element's frame is the one in
+    which the vehicles close at V_R > 0), with m_c, on the times both records cover (module
+    docstring).
 
     Args:
         first: vehicle 1's conditioned pulse.
@@ -208,7 +211,12 @@ def composite(first: Pulse, second: Pulse, measured: MeasuredPair) -> Pulse:
     g_a, g_b = mass_b / (mass_a + mass_b), mass_a / (mass_a + mass_b)
     both = np.isfinite(measured.accel_2_mps2)
     t = measured.time_s[both]
-    accel = (g_a * first.accel_mps2[both] - g_b * measured.accel_2_mps2[both]) / (g_a**2 + g_b**2)
+    # Along the approach (measured.sense): the vehicle running into the other is A of the pair.
+    accel = (
+        measured.sense
+        * (g_a * first.accel_mps2[both] - g_b * measured.accel_2_mps2[both])
+        / (g_a**2 + g_b**2)
+    )
     velocity, displacement, metrics = measure_pulse(t, accel, v0=measured.closing_speed_mps)
     return replace(
         first,
@@ -276,7 +284,8 @@ def fit_pair(
 def _pair_fit(element: FitResult, measured: MeasuredPair, first: Pulse, second: Pulse) -> PairFit:
     mass_a, mass_b = _masses(first, second)
     g_a, g_b = mass_b / (mass_a + mass_b), mass_a / (mass_a + mass_b)
-    factor = {"a": g_a, "b": -g_b, "": 1.0}
+    sense = measured.sense  # the element's frame is the approach's: back to vehicle 1's
+    factor = {"a": sense * g_a, "b": -sense * g_b, "": 1.0}
     pair = {}
     for key, (source, vehicle) in _FROM_ELEMENT.items():
         value, error = element.derived[source]
@@ -286,7 +295,7 @@ def _pair_fit(element: FitResult, measured: MeasuredPair, first: Pulse, second: 
     a_1, a_2 = first.accel_mps2[both], measured.accel_2_mps2[both]
     relative = np.interp(t, element.time_s, element.fitted[2])
     inside = (t >= element.window_s[0]) & (t <= element.window_s[1])
-    fitted_1, fitted_2 = g_a * relative, -g_b * relative
+    fitted_1, fitted_2 = sense * g_a * relative, -sense * g_b * relative
 
     def rms_g(values: np.ndarray) -> float:
         return float(np.sqrt(np.mean(values[inside] ** 2)) / STANDARD_GRAVITY) if inside.any() else math.nan

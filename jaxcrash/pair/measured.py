@@ -14,12 +14,14 @@ pushed forward: rear-end). Which one was used is part of the result, and a heade
 contradict is noted. Only near-collinear impacts are measured (h within 45° of 0° or 180°): in a
 side impact the pair's line is not vehicle 2's X axis.
 
-Pair quantities (SI, vehicle 1's frame): closing speed V_R = v1(0) − v2(0); the relative
-velocity change; the mutual dynamic crush, the largest α = x1 − x2 after first contact; the
-time of common velocity (α̇ = 0); the pair's restitution −α̇(t_end)/V_R at the later of the two
-pulse ends; and the momentum residual (m1·ΔV1 + m2·ΔV2)/(m1·|ΔV1|), a data-quality figure (0
-for records that keep momentum). Where a quantity has no meaning (the vehicles never reach a
-common velocity, a restitution outside [0, 1], a missing mass) it is NaN and ``notes`` says why.
+Pair quantities (SI, vehicle 1's frame): closing speed V_R = |v1(0) − v2(0)| and the sense s of
+the approach (+1 where vehicle 1 runs into vehicle 2 along +x, −1 where vehicle 2 runs into
+vehicle 1); each ΔV and the relative velocity change; the mutual dynamic crush, the largest
+α = s·(x1 − x2) after first contact; the time of common velocity (α̇ = 0); the pair's
+restitution −α̇(t_end)/V_R at the later of the two pulse ends; and the momentum residual
+(m1·ΔV1 + m2·ΔV2)/(m1·|ΔV1|), a data-quality figure (0 for records that keep momentum). Where
+a quantity has no meaning (the vehicles never reach a common velocity, a restitution outside
+[0, 1], a missing mass) it is NaN and ``notes`` says why.
 """
 
 from __future__ import annotations
@@ -50,13 +52,14 @@ class MeasuredPair:
     vehicle 1's, and ``heading_source``: ``"given"`` or ``"records"``), the pair quantities (SI,
     NaN where undefined) and the ``notes`` on what is undefined and why (or where the header and
     the records disagree). ``time_s`` and
-    ``relative_displacement_m`` are α(t) = x1 − x2 on vehicle 1's times (the test's clock
+    ``relative_displacement_m`` are α(t) = s·(x1 − x2) on vehicle 1's times (the test's clock
     aligns the two records); ``velocity_2_mps`` and ``accel_2_mps2`` are vehicle 2's velocity
     and acceleration in vehicle 1's frame (NaN outside its record)."""
 
     heading_deg: float
     heading_source: str
     closing_speed_mps: float
+    sense: float
     delta_v_1_mps: float
     delta_v_2_mps: float
     relative_delta_v_mps: float
@@ -154,7 +157,12 @@ def measure(
     after = (t >= 0.0) & np.isfinite(v2)
     if not after.any():
         raise DataError(name, "the two vehicles' records share no time after first contact")
-    closing = first.impact_speed_mps - projection * second.impact_speed_mps
+    # The sense of the approach: +1 where vehicle 1 runs into vehicle 2 along +x, −1 where
+    # vehicle 2 runs into vehicle 1 (struck from behind, or vehicle 1 at rest hit head-on
+    # from −x); α and the closing rate are taken along it, so both grow in the compression.
+    approach = first.impact_speed_mps - projection * second.impact_speed_mps
+    sense = -1.0 if approach < 0.0 else 1.0
+    closing = abs(approach)
     if (
         header_closing_speed_mps is not None
         and header_closing_speed_mps > 0
@@ -165,11 +173,11 @@ def measure(
             f"speeds in this frame ({closing:.3g} m/s): check the heading and the speeds"
         )
     dv1, dv2 = dv1_local, projection * dv2_local
-    alpha, closing_rate = x1 - x2, v1 - v2
+    alpha, closing_rate = sense * (x1 - x2), sense * (v1 - v2)
 
     reached = after & (closing_rate <= 0.0)
-    if closing <= 0.0:
-        notes.append(f"the vehicles do not close on each other (V_R = {closing:.3g} m/s in this frame)")
+    if closing == 0.0:
+        notes.append("the vehicles do not close on each other (both speeds give V_R = 0 in this frame)")
         mutual, t_common, restitution = math.nan, math.nan, math.nan
     elif not reached.any():
         notes.append(
@@ -199,6 +207,7 @@ def measure(
         heading_deg=heading,
         heading_source=source,
         closing_speed_mps=closing,
+        sense=sense,
         delta_v_1_mps=dv1,
         delta_v_2_mps=dv2,
         relative_delta_v_mps=dv1 - dv2,
