@@ -328,3 +328,46 @@ def test_vehicle_2_running_into_vehicle_1_from_behind_is_the_same_pair_seen_from
     assert result.pair["peak_accel_a"][0] == pytest.approx(truth["peak_accel_b"], rel=1e-5)
     assert result.pair["mutual_crush"][0] == pytest.approx(truth["mutual_crush"], rel=1e-6)
     assert result.rmse_g[0] < 1e-6 and result.rmse_g[1] < 1e-6
+
+
+def test_an_iso_mme_vehicle_to_vehicle_test_is_paired_from_its_records(capsys, tmp_path):
+    """ISO-MME (two test objects, no impact angle in the header): the heading comes from the
+    records, and the joint fit is the EV5 one's."""
+    from test_mme import make_spec as make_mme_spec
+    from test_mme import write_mme
+
+    t, a_a, a_b, truth = _pair_records(
+        "kelvin", KELVIN_A, KELVIN_B, mass_a=MASS_A, mass_b=MASS_B, speed=SPEED, noise_g=NOISE_G
+    )
+    spec = make_mme_spec(n_objects=2, n_channels=2)
+    spec["objects"][0].update(mass=MASS_A, speed_kmh=SPEED * 3.6)
+    spec["objects"][1].update(mass=MASS_B, speed_kmh=0.0)
+    for number, (channel, values) in enumerate(zip(spec["channels"], (a_a, -a_b)), start=1):
+        channel.update(obj=number, unit="m/s**2", rate=RATE, dt=1.0 / RATE, t0=float(t[0]), n=N)
+        channel.update(code=f"{number}0SILLLE0000ACXP", values=[float(x) for x in values])
+    root = str(write_mme(tmp_path, spec))
+    status, out, err = run(
+        capsys, "pulse", root, "--channel", "1", "--channel", "2", "--cfc", "none", "--json"
+    )
+    assert status == 0, err
+    document = json.loads(out)
+    assert document["frame"]["heading_source"] == "records" and document["frame"]["heading_deg"][1] == 180.0
+    assert document["pair"]["mutual_crush_m"] == pytest.approx(truth["mutual_crush"], rel=5e-3)
+    status, out, err = run(
+        capsys,
+        "fit",
+        root,
+        "--channel",
+        "1",
+        "--channel",
+        "2",
+        "--model",
+        "kelvin",
+        "--cfc",
+        "none",
+        "--json",
+    )
+    assert status == 0, err
+    quantities = json.loads(out)["pair"]["quantities"]
+    for key in ("delta_v_a", "delta_v_b", "mutual_crush"):
+        assert abs(quantities[key]["value"] - truth[key]) < 3.5 * quantities[key]["stderr"], key
