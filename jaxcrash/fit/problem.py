@@ -47,6 +47,7 @@ from ..models import CHARACTERISTIC_UNITS
 from ..models import get as get_model
 from ..signal import kinematics, violations
 from ..units import STANDARD_GRAVITY
+from . import small_linalg
 from .bijections import Bijection, kind_of
 from .losses import LOSSES_BY_NAME, Linear, Loss
 from .solvers import (
@@ -487,7 +488,7 @@ def summarise(
     usable = live & ~at_bound
     scale = jnp.where(usable, jnp.sqrt(jnp.where(usable, d, 1.0)), 1.0)
     both = usable[:, None] & usable[None, :]
-    eigenvalues, vectors = jnp.linalg.eigh(jnp.where(both, normal / jnp.outer(scale, scale), jnp.eye(p)))
+    eigenvalues, vectors = small_linalg.eigh(jnp.where(both, normal / jnp.outer(scale, scale), jnp.eye(p)))
     kept = eigenvalues > RANK_RTOL**2 * eigenvalues[-1]
     rank = jnp.sum(kept) - jnp.sum(~usable)
     unidentified = (jnp.sum(jnp.where(kept[None, :], 0.0, vectors**2), axis=1) > 1e-6) | (~live & ~at_bound)

@@ -16,15 +16,19 @@ under ``vmap`` and against a SciPy loop.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass
 from enum import IntEnum
-from typing import NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import jax
 import jax.numpy as jnp
-import optax  # type: ignore[import-untyped]
 from jax import lax
+
+from . import small_linalg
+
+if TYPE_CHECKING:  # optax loads with the first Optax solver: "lm" fits never pay its import
+    import optax  # type: ignore[import-untyped]
 
 Array = jax.Array
 ResidualFunction = Callable[[Array], Array]
@@ -165,7 +169,7 @@ def _newton_decrement(a: Array, g: Array) -> Array:
     """½·gᵀA⁻¹g: the decrease a full Gauss–Newton step would make, by the quadratic model
     (in Marquardt's scaling, frozen parameters left out, a relative 1e-12 ridge)."""
     a_hat, g_hat, _, _ = _scaled(a, g)
-    return 0.5 * g_hat @ jnp.linalg.solve(a_hat + 1e-12 * jnp.eye(a.shape[0], dtype=a.dtype), g_hat)
+    return 0.5 * g_hat @ small_linalg.solve(a_hat + 1e-12 * jnp.eye(a.shape[0], dtype=a.dtype), g_hat)
 
 
 def lm_init(z0: Array) -> LMState:
@@ -240,7 +244,7 @@ def lm_run(
         first = state.steps < 0
         # (JᵀJ + λ·diag(JᵀJ)) δ = −Jᵀr, solved in the scaled variables.
         a_hat, g_hat, scale, live = _scaled(a, g)
-        step_hat = jnp.linalg.solve(a_hat + lam * jnp.eye(a.shape[0], dtype=a.dtype), -g_hat)
+        step_hat = small_linalg.solve(a_hat + lam * jnp.eye(a.shape[0], dtype=a.dtype), -g_hat)
         delta = jnp.where(live & ~first, step_hat / scale, 0.0)
         a_new, g_new, cost_new = _normal_equations(residuals, z + delta, fused)
         finite = jnp.isfinite(cost_new) & jnp.all(jnp.isfinite(a_new)) & jnp.all(jnp.isfinite(g_new))
@@ -404,6 +408,7 @@ class Optax(Solver):
             The :class:`SolverOutput` at the last point (no JᵀJ): ``SMALL_GRADIENT``,
             ``MAX_STEPS`` or ``NONFINITE_RESIDUALS``.
         """
+        optax = _optax()
         z0 = jnp.asarray(z0)
         tiny = jnp.finfo(z0.dtype).tiny
         gtol = jnp.sqrt(tolerances.gtol)
@@ -446,9 +451,39 @@ class Optax(Solver):
         return SolverOutput(z=z, cost=final, steps=steps, reason=reason, converged=reason > 0)
 
 
-#: The solvers by name (one instance each, so a name always finds the same compiled fit).
-SOLVERS_BY_NAME = {
-    "lm": LevenbergMarquardt(),
-    "lbfgs": Optax(optax.lbfgs(), "lbfgs"),
-    "adam": Optax(optax.adam(0.05), "adam"),
-}
+def _optax() -> Any:
+    """optax, imported on first use."""
+    import optax
+
+    return optax
+
+
+class _Solvers(Mapping[str, Solver]):
+    """The solvers by name, one instance each (so a name always finds the same compiled fit),
+    built on first use: the optax ones import optax (0.1 s), which a Levenberg–Marquardt fit,
+    the default, does not need."""
+
+    def __init__(self, factories: dict[str, Callable[[], Solver]]) -> None:
+        self._factories = factories
+        self._built: dict[str, Solver] = {}
+
+    def __getitem__(self, name: str) -> Solver:
+        if name not in self._built:
+            self._built[name] = self._factories[name]()  # KeyError for an unknown name
+        return self._built[name]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._factories)
+
+    def __len__(self) -> int:
+        return len(self._factories)
+
+
+#: The solvers by name.
+SOLVERS_BY_NAME: Mapping[str, Solver] = _Solvers(
+    {
+        "lm": LevenbergMarquardt,
+        "lbfgs": lambda: Optax(_optax().lbfgs(), "lbfgs"),
+        "adam": lambda: Optax(_optax().adam(0.05), "adam"),
+    }
+)
