@@ -15,6 +15,7 @@ import math
 import sys
 import textwrap
 from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -728,7 +729,7 @@ def run_pulse(args: argparse.Namespace) -> int:
         OutputPathError: The plot cannot or must not be written.
         DataError: The test cannot be read or the pulse cannot be conditioned.
     """
-    from ..signal import barrier_force, condition
+    from ..signal import barrier_force, barrier_traces, condition
 
     plot = optional(args.plot, "--plot", ".png")
     check_outputs(given(plot), protected(*test_inputs(args.path)))
@@ -740,17 +741,25 @@ def run_pulse(args: argparse.Namespace) -> int:
         return _run_two_vehicles(args, test, groups, cfc, plot)
     if args.heading_deg is not None:
         raise UsageError("--heading-deg needs the channels of two vehicles")
-    pulse = condition(
-        traces,
-        cfc=cfc,
-        standard=args.standard,
-        time_zero=args.time_zero,
-        remove_pre_impact_bias=not args.no_bias,
-        impact_speed_mps=speed_mps(args),
-        mass_kg=args.mass_kg,
-    )
     # The barrier's load cells belong to a barrier test's vehicle; skip them for a struck car.
-    barrier = barrier_force(test, cfc=cfc, standard=args.standard) if _barrier(test) is not None else None
+    # Their files are read in a thread while the pulse's program compiles (XLA releases
+    # Python's lock): a full-width barrier has some 170 of them.
+    with ThreadPoolExecutor(max_workers=1) as reader:
+        cells = reader.submit(barrier_traces, test) if _barrier(test) is not None else None
+        pulse = condition(
+            traces,
+            cfc=cfc,
+            standard=args.standard,
+            time_zero=args.time_zero,
+            remove_pre_impact_bias=not args.no_bias,
+            impact_speed_mps=speed_mps(args),
+            mass_kg=args.mass_kg,
+        )
+        barrier = (
+            None
+            if cells is None
+            else barrier_force(test, cfc=cfc, standard=args.standard, traces=cells.result())
+        )
     show(json_text(pulse_document(pulse, barrier)) if args.json else pulse_text(pulse, barrier))
     if plot is not None:
         write_all([(plot, lambda: png(plot_pulse(pulse, barrier)))], sys.stderr if args.json else sys.stdout)

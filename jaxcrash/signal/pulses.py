@@ -399,13 +399,34 @@ class BarrierForce:
         return float(np.sum(0.5 * np.diff(t) * (f[1:] + f[:-1])))
 
 
-def barrier_force(test: Test, *, cfc: int | None = 60, standard: str = "j211") -> BarrierForce | None:
+def barrier_traces(test: Test) -> list[Trace]:
+    """The barrier's load-cell force records (vehicle 0, XG, with data), each cut to its valid
+    part: what :func:`barrier_force` sums (read apart, e.g. in a thread while a pulse compiles).
+
+    Args:
+        test: the test.
+
+    Returns:
+        The force traces, in table order (empty for a test without load cells).
+
+    Raises:
+        DataError: a load cell's file cannot be read.
+    """
+    cells = [ch for ch in test.select(vehicle=0, axis="XG", available=True) if ch.sensor_type.upper() == "LC"]
+    traces = [_valid_part(test.trace(ch.curve)) for ch in cells]
+    return [trace for trace in traces if trace.quantity == "force"]
+
+
+def barrier_force(
+    test: Test, *, cfc: int | None = 60, standard: str = "j211", traces: Sequence[Trace] | None = None
+) -> BarrierForce | None:
     """F(t) of a load-cell barrier test.
 
     Args:
         test: the test.
         cfc: the CFC class of the filter, or None for no filter.
         standard: ``"j211"`` or ``"iso6487"``.
+        traces: its :func:`barrier_traces`, where already read.
 
     Returns:
         The :class:`BarrierForce`, or ``None`` when the test has no barrier force channels
@@ -414,9 +435,7 @@ def barrier_force(test: Test, *, cfc: int | None = 60, standard: str = "j211") -
     Raises:
         DataError: load cells on different clocks, or records too short for the filter.
     """
-    cells = [ch for ch in test.select(vehicle=0, axis="XG", available=True) if ch.sensor_type.upper() == "LC"]
-    traces = [_valid_part(test.trace(ch.curve)) for ch in cells]
-    traces = [trace for trace in traces if trace.quantity == "force"]
+    traces = barrier_traces(test) if traces is None else list(traces)
     if not traces:
         return None
     n = min(trace.time_s.size for trace in traces)
