@@ -225,3 +225,11 @@ def test_a_header_closing_speed_the_vehicles_speeds_do_not_give_is_noted(tmp_pat
     measured = measure(*pulses, impact_angle_deg=0.0, header_closing_speed_mps=1.5 * found["closing_speed"])
     assert any("header's closing speed" in note for note in measured.notes)
     assert measured.closing_speed_mps == pytest.approx(found["closing_speed"])  # the vehicles' speeds rule
+
+
+@pytest.mark.parametrize("command", ["pulse", "fit"])
+def test_a_heading_with_one_vehicles_channels_is_refused(capsys, tmp_path, command):
+    _vtv_test(tmp_path / "gen")
+    status, out, err = run(capsys, command, str(tmp_path / "gen"), "--channel", "1", "--heading-deg", "180")
+    assert status == 2 and out == ""
+    assert "--heading-deg needs the channels of two vehicles" in err and len(err.strip().splitlines()) == 1

@@ -407,9 +407,7 @@ def run_fit(args: argparse.Namespace) -> int:
     test = read_test(source)
     traces = [test.trace(curve) for curve in channels]
     settings = dict(loss=loss, solver=args.solver, max_steps=args.max_steps)
-    groups = vehicle_groups(traces)
-    if len(groups) == 1 and args.heading_deg is not None:
-        raise UsageError("--heading-deg needs the channels of two vehicles")
+    groups = vehicle_groups(traces, args)
     if len(groups) == 2:
         from .pair_fits import run_pair_fit
 

@@ -628,18 +628,20 @@ def plot_pair(pulses: Sequence[Pulse], measured: MeasuredPair) -> Figure:
     return figure
 
 
-def vehicle_groups(traces: Sequence[Any]) -> list[list[Any]]:
+def vehicle_groups(traces: Sequence[Any], args: argparse.Namespace) -> list[list[Any]]:
     """The traces grouped by vehicle, in vehicle order: one group (a vehicle's channels,
-    averaged) or two (a vehicle-to-vehicle test).
+    averaged) or two (a vehicle-to-vehicle test), with the options that fit that case.
 
     Args:
         traces: the traces of the channels asked for.
+        args: the parsed command line (``--speed-kmh``, ``--mass-kg``, ``--heading-deg``).
 
     Returns:
         One list of traces per vehicle.
 
     Raises:
-        UsageError: channels of more than two vehicles.
+        UsageError: channels of more than two vehicles; one vehicle's speed or mass given
+            with two vehicles' channels, or a heading with one vehicle's.
     """
     by_vehicle: dict[int, list[Any]] = {}
     for trace in traces:
@@ -649,6 +651,13 @@ def vehicle_groups(traces: Sequence[Any]) -> list[list[Any]]:
             f"--channel: curves of {len(by_vehicle)} vehicles ({', '.join(map(str, sorted(by_vehicle)))}); "
             "give one vehicle's channels, or two vehicles' of a vehicle-to-vehicle test"
         )
+    if len(by_vehicle) == 2 and (args.speed_kmh is not None or args.mass_kg is not None):
+        raise UsageError(
+            "--speed-kmh and --mass-kg set one vehicle's; with two vehicles' channels each comes "
+            "from the header"
+        )
+    if len(by_vehicle) == 1 and args.heading_deg is not None:
+        raise UsageError("--heading-deg needs the channels of two vehicles")
     return [by_vehicle[number] for number in sorted(by_vehicle)]
 
 
@@ -658,11 +667,6 @@ def _run_two_vehicles(args: argparse.Namespace, test: Any, groups: list, cfc: in
     from ..pair.measured import measure
     from ..signal import condition
 
-    if args.speed_kmh is not None or args.mass_kg is not None:
-        raise UsageError(
-            "--speed-kmh and --mass-kg set one vehicle's; with two vehicles' channels each comes "
-            "from the header"
-        )
     pulses = [
         condition(
             group,
@@ -736,11 +740,9 @@ def run_pulse(args: argparse.Namespace) -> int:
     test = read_test(args.path)
     traces = [test.trace(curve) for curve in args.channel]
     cfc = None if args.cfc == "none" else int(args.cfc)
-    groups = vehicle_groups(traces)
+    groups = vehicle_groups(traces, args)
     if len(groups) == 2:
         return _run_two_vehicles(args, test, groups, cfc, plot)
-    if args.heading_deg is not None:
-        raise UsageError("--heading-deg needs the channels of two vehicles")
     # The barrier's load cells belong to a barrier test's vehicle; skip them for a struck car.
     # Their files are read in a thread while the pulse's program compiles (XLA releases
     # Python's lock): a full-width barrier has some 170 of them.

@@ -128,11 +128,6 @@ def run_pair_fit(
     from ..pair.joint import fit_pair, pair_fittable
     from ..signal import condition
 
-    if args.speed_kmh is not None or args.mass_kg is not None:
-        raise UsageError(
-            "--speed-kmh and --mass-kg set one vehicle's; with two vehicles' channels each comes from "
-            "the header"
-        )
     unpaired = [name for name in models if not pair_fittable(name)]
     if explicit_model and unpaired:
         raise UsageError(

@@ -153,7 +153,8 @@ class PairFit:
             return f"{value * scale:.4g}{spread} {unit}"
 
         lines = [
-            f"The pair's element: the relative motion α = x1 − x2, m_c = {self.element.mass_kg:.5g} kg "
+            f"The pair's element: the relative motion α = s·(x1 − x2) along the approach, "
+            f"m_c = {self.element.mass_kg:.5g} kg "
             f"at V_R = {self.element.v0_mps * 3.6:.4g} km/h (its parameters are the fronts' in series)",
             self.element.report(),
             f"Pair (vehicle 1's frame; m = {self.mass_a_kg:g} / {self.mass_b_kg:g} kg, "
