@@ -9,6 +9,7 @@ to stop the vehicle (|ΔV| < V, so ε < 0) there is no dynamic crush: t_X, X, C 
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import Any
 
 import jax
 import jax.numpy as jnp
@@ -125,3 +126,45 @@ def pair_peak(
             )
     consistent = jnp.all(jnp.stack([jnp.all(flag) for flag in checks.values()]))
     return jnp.where(consistent, jnp.asarray(peak_a) + jnp.asarray(peak_b), jnp.nan)
+
+
+def pulse_pair_params(name: str, params_class: Any) -> Callable[..., Any]:
+    """The ``pair_params`` of a prescribed-pulse model whose ``Params`` are the peak P and the
+    shape parameters (T, k_peak, …): :func:`pair_peak` with every field but P shared.
+
+    Args:
+        name: the model's name, for messages.
+        params_class: the model's ``Params``.
+
+    Returns:
+        ``pair_params(params_a, params_b, *, mass_a, mass_b, closing_speed)``.
+    """
+    shape = [field for field in params_class._fields if field != "P"]
+
+    def pair_params(
+        params_a: Any, params_b: Any, *, mass_a: ArrayLike, mass_b: ArrayLike, closing_speed: ArrayLike
+    ) -> Any:
+        """Each vehicle's pulse of one shape and duration, with m_A·P_A = m_B·P_B (action =
+        reaction; the derivations around 3.89–3.97): the relative motion is the pulse P_A + P_B
+        of that shape at the closing speed.
+
+        Args:
+            params_a: vehicle A's parameters.
+            params_b: vehicle B's parameters.
+            mass_a: vehicle A's mass (kg).
+            mass_b: vehicle B's mass (kg).
+            closing_speed: the closing speed V_R = V_A − V_B (m/s).
+
+        Raises:
+            ModelError: concrete pulses of different shapes or durations, or peaks that break
+                momentum (``ModelKind.INCONSISTENT_PAIR``; traced, the peak is NaN).
+
+        Returns:
+            The Params of the barrier element the relative motion α = x_A − x_B follows, met by
+            the effective mass m_c (3.17) at V_R.
+        """
+        shared = {field: (getattr(params_a, field), getattr(params_b, field)) for field in shape}
+        peak = pair_peak(name, shared, params_a.P, params_b.P, mass_a=mass_a, mass_b=mass_b)
+        return params_class(P=peak, **{field: jnp.asarray(getattr(params_a, field)) for field in shape})
+
+    return pair_params

@@ -17,7 +17,7 @@ from jax.typing import ArrayLike
 
 from ._numerics import as_inexact
 from ._protocol import Kinematics, extend_beyond_contact
-from ._pulse import pair_peak, pulse_characteristics, stops_vehicle
+from ._pulse import pulse_characteristics, pulse_pair_params, stops_vehicle
 
 NAME = "halfsine"
 NEEDS_MASS = False
@@ -151,28 +151,4 @@ def initial_params(
     return params_from_delta_v(measured["delta_v"], measured["t_end"])
 
 
-def pair_params(
-    params_a: Params, params_b: Params, *, mass_a: ArrayLike, mass_b: ArrayLike, closing_speed: ArrayLike
-) -> Params:
-    """Each vehicle's pulse of one shape and duration, with m_A·P_A = m_B·P_B (action = reaction;
-    the derivations around 3.89–3.97): the relative motion is the pulse P_A + P_B of that shape
-    at the closing speed.
-
-    Args:
-        params_a: vehicle A's parameters.
-        params_b: vehicle B's parameters.
-        mass_a: vehicle A's mass (kg).
-        mass_b: vehicle B's mass (kg).
-        closing_speed: the closing speed V_R = V_A − V_B (m/s).
-
-    Raises:
-        ModelError: concrete pulses of different shapes or durations, or peaks that break
-            momentum (``ModelKind.INCONSISTENT_PAIR``; traced, the peak is NaN).
-
-    Returns:
-        The Params of the barrier element the relative motion α = x_A − x_B follows, met by the
-        effective mass m_c (3.17) at V_R.
-    """
-    shared = {"T": (params_a.T, params_b.T)}
-    peak = pair_peak(NAME, shared, params_a.P, params_b.P, mass_a=mass_a, mass_b=mass_b)
-    return Params(P=peak, T=jnp.asarray(params_a.T))
+pair_params = pulse_pair_params(NAME, Params)
