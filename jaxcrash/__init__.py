@@ -6,7 +6,9 @@ command line does this at start-up, and says so in ``--help``). Every function f
 dtype of its inputs.
 
 ``jaxcrash.fit(pulse, "kelvin")`` fits a model to a measured pulse; ``jaxcrash.fit_batch``
-fits thousands of traces in one compiled call (:mod:`jaxcrash.fit`).
+fits thousands of traces in one compiled call (:mod:`jaxcrash.fit`); ``jaxcrash.pair`` is any
+lumped model as a two-vehicle collision, and ``jaxcrash.fit_pair(pulse_1, pulse_2, "kelvin")``
+fits one to both vehicles' traces of a test (:mod:`jaxcrash.pair.joint`).
 
 The names below are loaded on first use, so ``import jaxcrash`` (and the commands that need no
 JAX, such as ``jaxcrash info``) does not import JAX.
@@ -26,15 +28,18 @@ _EXPORTS = {
     "units": "jaxcrash.units",
     "FitResult": "jaxcrash.fit",
     "fit_batch": "jaxcrash.fit",
+    "pair": "jaxcrash.pair",
+    "fit_pair": "jaxcrash.pair.joint",
     "Parameter": "jaxcrash.fit",
     "MODELS": "jaxcrash.models",
     "get": "jaxcrash.models",
 }
 
 if TYPE_CHECKING:
-    from . import fit, models, units
+    from . import fit, models, pair, units
     from .fit import FitResult, Parameter, fit_batch
     from .models import MODELS, get
+    from .pair.joint import fit_pair
 
 
 def __getattr__(name: str) -> Any:
@@ -50,4 +55,16 @@ def __dir__() -> list[str]:
     return sorted([*globals(), *_EXPORTS])
 
 
-__all__ = ["MODELS", "FitResult", "Parameter", "fit", "fit_batch", "get", "models", "units", "__version__"]
+__all__ = [
+    "MODELS",
+    "FitResult",
+    "Parameter",
+    "fit",
+    "fit_batch",
+    "fit_pair",
+    "get",
+    "models",
+    "pair",
+    "units",
+    "__version__",
+]

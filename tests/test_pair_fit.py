@@ -371,3 +371,16 @@ def test_an_iso_mme_vehicle_to_vehicle_test_is_paired_from_its_records(capsys, t
     quantities = json.loads(out)["pair"]["quantities"]
     for key in ("delta_v_a", "delta_v_b", "mutual_crush"):
         assert abs(quantities[key]["value"] - truth[key]) < 3.5 * quantities[key]["stderr"], key
+
+
+def test_the_facade_names_the_pair_layer_without_importing_jax_first():
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, jaxcrash; assert 'jax' not in sys.modules; "
+        "from jaxcrash.pair.joint import fit_pair; "
+        "assert jaxcrash.fit_pair is fit_pair and jaxcrash.pair.response is not None"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
