@@ -5,12 +5,15 @@ report, the JSON document and the plot."""
 from __future__ import annotations
 
 import argparse
+import math
+import os
 import sys
 from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
 from typing import TYPE_CHECKING, Any
 
 from .. import __version__
-from ..fit import fittable_models
+from ..fit import FitError, FitKind, fittable_models
 from ..models import get as get_model
 from ..units import to_g, to_kmh
 from .fitting import NOT_CONVERGED
@@ -77,6 +80,10 @@ def plot_pair_fits(fits: dict[str, PairFit], pulses: Sequence[Pulse], *, title: 
     return figure
 
 
+def _shown(value: float, fmt: str, unit: str = "") -> str:
+    return f"{value:{fmt}}{unit}" if math.isfinite(value) else "undefined"
+
+
 def _summary(name: str, result: PairFit) -> str:
     dv_a, _ = result.pair["delta_v_a"]
     dv_b, _ = result.pair["delta_v_b"]
@@ -84,8 +91,9 @@ def _summary(name: str, result: PairFit) -> str:
     eps, _ = result.pair["restitution"]
     state = "converged" if result.converged else f"not converged: {result.element.reason}"
     return (
-        f"{name}: ΔV {to_kmh(dv_a):.2f} / {to_kmh(dv_b):.2f} km/h, mutual crush {crush * 1e3:.0f} mm, "
-        f"ε {eps:.3f}, RMSE {result.rmse_g[0]:.3g} / {result.rmse_g[1]:.3g} g ({state})"
+        f"{name}: ΔV {_shown(to_kmh(dv_a), '.2f')} / {_shown(to_kmh(dv_b), '.2f', ' km/h')}, "
+        f"mutual crush {_shown(crush * 1e3, '.0f', ' mm')}, ε {_shown(eps, '.3f')}, "
+        f"RMSE {result.rmse_g[0]:.3g} / {result.rmse_g[1]:.3g} g ({state})"
     )
 
 
@@ -125,7 +133,8 @@ def run_pair_fit(
     Returns:
         The exit status: 0, or :data:`NOT_CONVERGED`.
     """
-    from ..pair.joint import fit_pair, pair_fittable
+    from ..pair.joint import composite, fit_composite, pair_fittable
+    from ..pair.measured import measure
     from ..signal import condition
 
     unpaired = [name for name in models if not pair_fittable(name)]
@@ -140,32 +149,48 @@ def run_pair_fit(
             f"{', '.join(name for name in fittable_models() if pair_fittable(name))}"
         )
     pulses = [condition(list(group), cfc=cfc) for group in groups]
-    fits: dict[str, PairFit] = {}
-    for name in (name for name in models if pair_fittable(name)):
+    measured = measure(
+        *pulses,
+        heading_deg=args.heading_deg,
+        impact_angle_deg=test.impact_angle_deg,
+        header_closing_speed_mps=test.closing_speed_mps,
+    )
+    relative = composite(pulses[0], pulses[1], measured)
+
+    def fit_one(name: str) -> PairFit:
         fields = get_model(name).Params._fields
-        fits[name] = fit_pair(
-            pulses[0],
-            pulses[1],
-            name,
-            heading_deg=getattr(args, "heading_deg", None),
-            impact_angle_deg=test.impact_angle_deg,
-            header_closing_speed_mps=test.closing_speed_mps,
-            window=window,
-            fixed={key: value for key, value in fixed.items() if key in fields},
-            **settings,
+        chosen = {key: value for key, value in fixed.items() if key in fields}
+        return fit_composite(
+            relative, measured, pulses[0], pulses[1], name, window=window, fixed=chosen, **settings
         )
+
+    # As for one vehicle: the models compile in threads, one per core (XLA releases the lock).
+    paired = [name for name in models if pair_fittable(name)]
+    with ThreadPoolExecutor(max_workers=max(1, min(len(paired), os.cpu_count() or 1))) as pool:
+        futures = {name: pool.submit(fit_one, name) for name in paired}
+    fits: dict[str, PairFit] = {}
+    refused = {name: "no two-vehicle form (jaxcrash.pair)" for name in unpaired}
+    for name, future in futures.items():
+        try:
+            fits[name] = future.result()
+        except FitError as error:
+            if len(paired) == 1:
+                raise
+            refused[name] = str(error)
+    if not fits:
+        raise FitError("; ".join(f"{name}: {reason}" for name, reason in refused.items()), FitKind.SETUP)
     document = pair_fits_document(fits, pulses, title=title)
-    if unpaired:
-        document["not_fitted"] = {name: "no two-vehicle form (jaxcrash.pair)" for name in unpaired}
+    if refused:
+        document["not_fitted"] = refused
     if args.json:
         only = next(iter(fits))
         show(json_text({**document, **document["fits"][only]} if len(fits) == 1 else document))
     else:
         print(title or f"Test {pulses[0].test_id}, vehicles 1 and 2 fitted together")
-        measured = next(iter(fits.values())).measured
         print(
             f"measured: ΔV {to_kmh(measured.delta_v_1_mps):.2f} / {to_kmh(measured.delta_v_2_mps):.2f} km/h, "
-            f"mutual crush {measured.mutual_crush_m * 1e3:.0f} mm, ε {measured.restitution:.3f} "
+            f"mutual crush {_shown(measured.mutual_crush_m * 1e3, '.0f', ' mm')}, "
+            f"ε {_shown(measured.restitution, '.3f')} "
             f"(vehicle 1's frame; vehicle 2's axis at {measured.heading_deg:g}°, {measured.heading_source})"
         )
         if len(fits) == 1:
@@ -173,8 +198,8 @@ def run_pair_fit(
         else:
             for name, result in fits.items():
                 print(_summary(name, result))
-        for name in unpaired:
-            print(f"{name}: not fitted: no two-vehicle form (jaxcrash.pair)")
+        for name, reason in refused.items():
+            print(f"{name}: not fitted: {reason}")
     files = []
     if json_output is not None:
         files.append((json_output, lambda: json_content(document)))

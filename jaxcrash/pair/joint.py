@@ -40,7 +40,16 @@ from ..signal import measure as measure_pulse
 from ..units import STANDARD_GRAVITY
 from .measured import MeasuredPair, measure
 
-__all__ = ["PAIR_FIT_UNITS", "PairBatchFit", "PairFit", "composite", "fit_batch", "fit_pair", "pair_fittable"]
+__all__ = [
+    "PAIR_FIT_UNITS",
+    "PairBatchFit",
+    "PairFit",
+    "composite",
+    "fit_batch",
+    "fit_composite",
+    "fit_pair",
+    "pair_fittable",
+]
 
 #: Keys of :attr:`PairFit.pair` and their units (SI; "a" is vehicle 1 and "b" vehicle 2, signed in
 #: vehicle 1's frame: as :func:`jaxcrash.pair.characteristics` where vehicle 1 runs into vehicle 2).
@@ -277,12 +286,31 @@ def fit_pair(
         impact_angle_deg=impact_angle_deg,
         header_closing_speed_mps=header_closing_speed_mps,
     )
-    relative = composite(first, second, measured)
+    return fit_composite(composite(first, second, measured), measured, first, second, model, **options)
+
+
+def fit_composite(
+    relative: Pulse, measured: MeasuredPair, first: Pulse, second: Pulse, model: str, **options: Any
+) -> PairFit:
+    """:func:`fit_pair` from its measured pair and composite, made once for several models.
+
+    Args:
+        relative: the :func:`composite` of ``first`` and ``second``.
+        measured: their :func:`~jaxcrash.pair.measured.measure`.
+        first: vehicle 1's conditioned pulse.
+        second: vehicle 2's.
+        model: a registry name with a pair form (:func:`pair_fittable`).
+        **options: :func:`jaxcrash.fit` settings.
+
+    Returns:
+        The :class:`PairFit`.
+    """
+    if not pair_fittable(model):
+        raise ModelError(
+            f"the {model} model has no two-vehicle form to fit to both vehicles' traces",
+            ModelKind.NO_PAIR_FORM,
+        )
     element = fit(relative, model, **options)
-    return _pair_fit(element, measured, first, second)
-
-
-def _pair_fit(element: FitResult, measured: MeasuredPair, first: Pulse, second: Pulse) -> PairFit:
     mass_a, mass_b = _masses(first, second)
     g_a, g_b = mass_b / (mass_a + mass_b), mass_a / (mass_a + mass_b)
     sense = measured.sense  # the element's frame is the approach's: back to vehicle 1's
@@ -294,9 +322,9 @@ def _pair_fit(element: FitResult, measured: MeasuredPair, first: Pulse, second: 
     both = np.isfinite(measured.accel_2_mps2)
     t = measured.time_s[both]
     a_1, a_2 = first.accel_mps2[both], measured.accel_2_mps2[both]
-    relative = np.interp(t, element.time_s, element.fitted[2])
+    fitted_relative = np.interp(t, element.time_s, element.fitted[2])
     inside = (t >= element.window_s[0]) & (t <= element.window_s[1])
-    fitted_1, fitted_2 = sense * g_a * relative, -sense * g_b * relative
+    fitted_1, fitted_2 = sense * g_a * fitted_relative, -sense * g_b * fitted_relative
 
     def rms_g(values: np.ndarray) -> float:
         return float(np.sqrt(np.mean(values[inside] ** 2)) / STANDARD_GRAVITY) if inside.any() else math.nan
