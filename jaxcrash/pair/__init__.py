@@ -31,7 +31,7 @@ from ..models import ModelError, ModelKind
 from ..models import get as get_model
 from ..models._protocol import Kinematics
 
-__all__ = ["PAIR_UNITS", "Pair", "characteristics", "element", "response", "translated"]
+__all__ = ["PAIR_UNITS", "Pair", "characteristics", "element", "reduction_factors", "response", "translated"]
 
 #: Keys of :func:`characteristics` and their units (SI; signs in the module docstring).
 PAIR_UNITS: dict[str, str] = {
@@ -112,10 +112,24 @@ def element(
             )
     _require_positive({"mass_a": mass_a, "mass_b": mass_b, "closing_speed": closing_speed}, module.NAME)
     mass_a, mass_b = jnp.asarray(mass_a), jnp.asarray(mass_b)
-    total = mass_a + mass_b
     combined = pair_params(params_a, params_b, mass_a=mass_a, mass_b=mass_b, closing_speed=closing_speed)
     driven = getattr(module, "PAIR_ELEMENT", module)  # the model itself unless it names another
-    return Element(driven, combined, mass_a * mass_b / total, mass_b / total, mass_a / total)
+    return Element(driven, combined, *reduction_factors(mass_a, mass_b))
+
+
+def reduction_factors(mass_a: Any, mass_b: Any) -> tuple[Any, Any, Any]:
+    """The effective mass m_c = m_A m_B/(m_A + m_B) (3.17) and the mass reduction factors
+    g_A = m_B/(m_A + m_B), g_B = m_A/(m_A + m_B) (3.23), for numbers or arrays.
+
+    Args:
+        mass_a: vehicle A's mass (kg).
+        mass_b: vehicle B's mass (kg).
+
+    Returns:
+        (m_c, g_A, g_B).
+    """
+    total = mass_a + mass_b
+    return mass_a * mass_b / total, mass_b / total, mass_a / total
 
 
 def _require_positive(values: dict[str, ArrayLike], name: str) -> None:

@@ -38,6 +38,7 @@ from ..models import get as get_model
 from ..signal import Pulse
 from ..signal import measure as measure_pulse
 from ..units import STANDARD_GRAVITY
+from . import _require_positive, reduction_factors
 from .measured import MeasuredPair, measure
 
 __all__ = [
@@ -79,6 +80,14 @@ _FROM_ELEMENT: dict[str, tuple[str, str]] = {
     "peak_accel_a": ("peak_accel", "a"),
     "peak_accel_b": ("peak_accel", "b"),
 }
+
+
+def _require_pair_form(model: str) -> None:
+    if not pair_fittable(model):
+        raise ModelError(
+            f"the {model} model has no two-vehicle form to fit to both vehicles' traces",
+            ModelKind.NO_PAIR_FORM,
+        )
 
 
 def pair_fittable(model: str) -> bool:
@@ -218,7 +227,7 @@ def composite(first: Pulse, second: Pulse, measured: MeasuredPair) -> Pulse:
             f"the vehicles do not close on each other (V_R = {measured.closing_speed_mps:.3g} m/s "
             "in vehicle 1's frame): check the heading and the speeds",
         )
-    g_a, g_b = mass_b / (mass_a + mass_b), mass_a / (mass_a + mass_b)
+    effective_mass, g_a, g_b = reduction_factors(mass_a, mass_b)
     both = np.isfinite(measured.accel_2_mps2)
     t = measured.time_s[both]
     # Along the approach (measured.sense): the vehicle running into the other is A of the pair.
@@ -233,7 +242,7 @@ def composite(first: Pulse, second: Pulse, measured: MeasuredPair) -> Pulse:
         channels=first.channels + second.channels,
         names=first.names + second.names,
         sources=first.sources + second.sources,
-        mass_kg=mass_a * mass_b / (mass_a + mass_b),
+        mass_kg=effective_mass,
         impact_speed_mps=measured.closing_speed_mps,
         time_s=t,
         raw_accel_mps2=accel,
@@ -274,11 +283,6 @@ def fit_pair(
         ModelError: a model without a pair form (``ModelKind.NO_PAIR_FORM``).
         FitError: a fit that cannot be set up.
     """
-    if not pair_fittable(model):
-        raise ModelError(
-            f"the {model} model has no two-vehicle form to fit to both vehicles' traces",
-            ModelKind.NO_PAIR_FORM,
-        )
     measured = measure(
         first,
         second,
@@ -305,14 +309,10 @@ def fit_composite(
     Returns:
         The :class:`PairFit`.
     """
-    if not pair_fittable(model):
-        raise ModelError(
-            f"the {model} model has no two-vehicle form to fit to both vehicles' traces",
-            ModelKind.NO_PAIR_FORM,
-        )
+    _require_pair_form(model)
     element = fit(relative, model, **options)
     mass_a, mass_b = _masses(first, second)
-    g_a, g_b = mass_b / (mass_a + mass_b), mass_a / (mass_a + mass_b)
+    _, g_a, g_b = reduction_factors(mass_a, mass_b)
     sense = measured.sense  # the element's frame is the approach's: back to vehicle 1's
     factor = {"a": sense * g_a, "b": -sense * g_b, "": 1.0}
     pair = {}
@@ -394,28 +394,21 @@ def fit_batch(
         ModelError: a model without a pair form, or masses or closing speeds that are not
             positive.
     """
-    if not pair_fittable(model):
-        raise ModelError(
-            f"the {model} model has no two-vehicle form to fit to both vehicles' traces",
-            ModelKind.NO_PAIR_FORM,
-        )
+    _require_pair_form(model)
     accel_a, accel_b = np.atleast_2d(np.asarray(accel_a, float)), np.atleast_2d(np.asarray(accel_b, float))
     n = accel_a.shape[0]
     mass_a, mass_b, speed = (
         np.broadcast_to(np.asarray(v, float), (n,)) for v in (mass_a, mass_b, closing_speed)
     )
-    for label, values in (("mass_a", mass_a), ("mass_b", mass_b), ("closing_speed", speed)):
-        if not np.all(np.isfinite(values) & (values > 0)):
-            raise ModelError(
-                f"a {model} pair needs a positive, finite {label} for every test", ModelKind.NO_SOLUTION
-            )
-    g_a, g_b = (mass_b / (mass_a + mass_b))[:, None], (mass_a / (mass_a + mass_b))[:, None]
+    _require_positive({"mass_a": mass_a, "mass_b": mass_b, "closing_speed": speed}, model)
+    effective_mass, g_a, g_b = reduction_factors(mass_a, mass_b)
+    g_a, g_b = g_a[:, None], g_b[:, None]
     norm = g_a**2 + g_b**2
     element = fit_element_batch(
         t,
         (g_a * accel_a - g_b * accel_b) / norm,
         v0=speed,
-        mass=mass_a * mass_b / (mass_a + mass_b),
+        mass=effective_mass,
         model=model,
         **options,
     )
