@@ -23,6 +23,8 @@ from jaxcrash.models import (
     halfsine,
     haversine,
     kelvin,
+    macmillan,
+    macmillan_pair,
     mchenry,
     triangular,
 )
@@ -31,14 +33,12 @@ PAIRED = sorted(name for name, module in MODELS.items() if hasattr(module, "pair
 MASS_A, MASS_B = 1800.0, 1100.0
 SPEED = 20.0  # closing speed, m/s (72 km/h)
 T = np.linspace(-0.01, 0.25, 521)
+MACMILLAN_A = macmillan.Constants(beta0=2.0, K=2.96e6, K_r=1.59e5)
+MACMILLAN_B = macmillan.Constants(beta0=1.6, K=5.3e6, K_r=2.07e5)
 
 
-def test_every_model_but_macmillan_has_a_pair_form_and_macmillan_says_so():
-    assert set(PAIRED) == set(MODELS) - {"macmillan"}
-    params = MODELS["macmillan"].barrier_params(v0=10.0, mass=1500.0, restitution=0.2)
-    with pytest.raises(ModelError, match="no two-vehicle form") as raised:
-        pair.characteristics("macmillan", params, params, mass_a=1500.0, mass_b=1500.0, closing_speed=20.0)
-    assert raised.value.kind is ModelKind.NO_PAIR_FORM
+def test_every_model_has_a_pair_form():
+    assert set(PAIRED) == set(MODELS)
 
 
 # --- identical vehicles at 2V are each a vehicle into a rigid wall at V -----------------------
@@ -84,6 +84,8 @@ def _unequal_pair(name):
     params_a = model.barrier_params(v0=SPEED / 2, mass=MASS_A, restitution=0.12)
     if name in ("halfsine", "haversine", "triangular"):
         return params_a, params_a._replace(P=params_a.P * MASS_A / MASS_B)
+    if name == "macmillan":  # the two-vehicle system (3.144–3.148) of two vehicles' constants
+        return MACMILLAN_A, MACMILLAN_B
     params_b = model.barrier_params(v0=SPEED / 2, mass=MASS_B, restitution=0.25)
     if name == "campbell":
         return params_a, params_b._replace(k=params_b.k * 1.7)
@@ -316,6 +318,86 @@ def test_a_pulse_too_weak_to_stop_the_relative_motion_has_no_crush_or_restitutio
     assert float(found["delta_v_a"]) < 0 < float(found["delta_v_b"])  # still measured, and signed
 
 
+# --- Macmillan: the pair of two vehicles' constants (3.144–3.148) ---------------------------
+
+
+def test_macmillan_identical_constants_at_2v_are_each_the_barrier_pulse_at_v():
+    v, mass = 14.0, 1500.0
+    found = pair.characteristics(
+        "macmillan", MACMILLAN_A, MACMILLAN_A, mass_a=mass, mass_b=mass, closing_speed=2 * v
+    )
+    barrier = macmillan.from_constants(MACMILLAN_A, v0=v, mass=mass)
+    wall = macmillan.characteristics(barrier, v0=v)
+    for pair_key, wall_key, factor in [
+        ("delta_v_a", "delta_v", 1.0),
+        ("mutual_crush", "dynamic_crush", 2.0),
+        ("residual_mutual_crush", "residual_crush", 2.0),
+        ("t_common_velocity", "t_dynamic_crush", 1.0),
+        ("t_end", "t_end", 1.0),
+        ("restitution", "restitution", 1.0),
+        ("peak_accel_a", "peak_accel", 1.0),
+    ]:
+        assert float(found[pair_key]) == pytest.approx(factor * float(wall[wall_key]), rel=1e-8), pair_key
+
+
+def test_macmillan_pair_response_carries_the_reconstruction_of_3_148():
+    """The time history met by m_c at V_R reaches what (3.144)–(3.148) reconstruct from the two
+    vehicles' constants: the mutual residual crush C_A + C_B, the common peak force, the pair's
+    restitution and the energy both vehicles dissipate."""
+    found = pair.characteristics(
+        "macmillan", MACMILLAN_A, MACMILLAN_B, mass_a=MASS_A, mass_b=MASS_B, closing_speed=SPEED
+    )
+    solved = macmillan_pair.from_closing_speed(SPEED, MACMILLAN_A, MACMILLAN_B, mass_a=MASS_A, mass_b=MASS_B)
+    dissipated = 0.5 * MASS_A * solved.speed_a**2 * (
+        1.0 - solved.eps_a**2
+    ) + 0.5 * MASS_B * solved.speed_b**2 * (1.0 - solved.eps_b**2)
+    for ours, theirs in [
+        (found["residual_mutual_crush"], solved.crush_a + solved.crush_b),
+        (-MASS_A * found["peak_accel_a"], solved.peak_force),
+        (MASS_B * found["peak_accel_b"], solved.peak_force),
+        (found["restitution"], solved.eps_c),
+        (found["dissipated_energy"], dissipated),
+        (found["delta_v_a"], -(1.0 + solved.eps_c) * SPEED * MASS_B / (MASS_A + MASS_B)),
+    ]:
+        assert float(ours) == pytest.approx(float(theirs), rel=1e-9)
+    # The pulse's duration from K_c T_c² = m_c c_c (3.139 with m_c, K_c).
+    pulse = macmillan_pair.pair_pulse(
+        MACMILLAN_A, MACMILLAN_B, mass_a=MASS_A, mass_b=MASS_B, closing_speed=SPEED
+    )
+    m_c = MASS_A * MASS_B / (MASS_A + MASS_B)
+    constants = macmillan.to_constants(pulse, v0=SPEED, mass=m_c)
+    assert float(constants.K) == pytest.approx(float(solved.K_c), rel=1e-12)
+
+
+def test_macmillan_pair_against_each_vehicle_integrating_the_common_force():
+    pulse = macmillan_pair.pair_pulse(
+        MACMILLAN_A, MACMILLAN_B, mass_a=MASS_A, mass_b=MASS_B, closing_speed=SPEED
+    )
+    beta, duration, eps = (float(value) for value in pulse)
+    m_c = MASS_A * MASS_B / (MASS_A + MASS_B)
+    c = (1.0 + eps) * (beta + 1.0) * (beta + 2.0)
+
+    def force(t, y):  # F = m_c·|α̈| of (3.130) at V_R
+        tau = t / duration
+        return (m_c * c * SPEED / duration * tau * (1.0 - tau) ** beta if 0.0 <= tau <= 1.0 else 0.0), []
+
+    done = _solve(_two_bodies(force, T), [0.0, SPEED, 0.0, 0.0], duration, [])
+    _assert_matches("macmillan", MACMILLAN_A, MACMILLAN_B, _sampled([(0.0, done.t[-1], done.sol)], T))
+
+
+def test_macmillan_pairs_of_mixed_or_different_pulses_are_refused():
+    pulse = macmillan.barrier_params(v0=10.0, mass=MASS_A, restitution=0.2)
+    with pytest.raises(ModelError, match="not one of each") as raised:
+        pair.characteristics(
+            "macmillan", MACMILLAN_A, pulse, mass_a=MASS_A, mass_b=MASS_B, closing_speed=SPEED
+        )
+    assert raised.value.kind is ModelKind.INCONSISTENT_PAIR
+    with pytest.raises(ModelError, match="eps_a ≠ eps_b"):
+        pair.characteristics(
+            "macmillan", pulse, pulse._replace(eps=0.3), mass_a=MASS_A, mass_b=MASS_B, closing_speed=SPEED
+        )
+
+
 # --- JAX: jit, vmap, grad --------------------------------------------------------------------
 
 
@@ -342,7 +424,7 @@ def test_pair_characteristics_vmap_over_closing_speeds_and_match_one_by_one():
     )
 
 
-@pytest.mark.parametrize("name", ["kelvin", "mchenry", "haversine"])
+@pytest.mark.parametrize("name", ["kelvin", "mchenry", "haversine", "macmillan"])
 def test_gradients_of_the_pair_match_finite_differences(name):
     params_a, params_b = _unequal_pair(name)
 

@@ -151,11 +151,8 @@ def test_the_synthetic_vtv_fit_case_reproduces_its_committed_results(capsys):
     document = json.loads(out)
     committed = json.loads((fits / "synthetic-vtv.json").read_text(encoding="utf-8"))
     assert list(document["fits"]) == list(committed["fits"])
-    assert (
-        document["not_fitted"]
-        == committed["not_fitted"]
-        == {"macmillan": "no two-vehicle form (jaxcrash.pair)"}
-    )
+    assert "not_fitted" not in document and "not_fitted" not in committed  # every model has a pair form
+    assert "macmillan" in document["fits"]
     for name, fit in document["fits"].items():
         assert fit["converged"], name
         for parameter, value in fit["params"].items():

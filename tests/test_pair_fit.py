@@ -98,6 +98,36 @@ def test_a_joint_kelvin_fit_recovers_the_series_element_within_its_errors(kelvin
     assert result.rmse_g[1] == pytest.approx(NOISE_G, rel=0.1)
 
 
+def test_a_joint_macmillan_fit_recovers_the_pair_of_two_vehicles_constants(tmp_path):
+    """Records made by Macmillan's two-vehicle system (3.144–3.148) of two vehicles' constants:
+    the joint fit finds the relative pulse (β_c, T_c, ε_c) and, at m_c, the pair's K_c."""
+    from jaxcrash.models import macmillan, macmillan_pair
+
+    constants_a = macmillan.Constants(beta0=2.0, K=2.96e6, K_r=1.59e5)
+    constants_b = macmillan.Constants(beta0=1.6, K=5.3e6, K_r=2.07e5)
+    t, a_a, a_b, truth = _pair_records(
+        "macmillan", constants_a, constants_b, mass_a=MASS_A, mass_b=MASS_B, speed=SPEED, noise_g=NOISE_G
+    )
+    first, second = _pulse_of(t, a_a, SPEED, MASS_A), _pulse_of(t, -a_b, 0.0, MASS_B, vehicle=2)
+    result = fit_pair(first, second, "macmillan", heading_deg=180.0)
+    assert result.converged, result.element.reason
+    with jax.enable_x64(True):
+        pulse = macmillan_pair.pair_pulse(
+            constants_a, constants_b, mass_a=MASS_A, mass_b=MASS_B, closing_speed=SPEED
+        )
+        solved = macmillan_pair.from_closing_speed(
+            SPEED, constants_a, constants_b, mass_a=MASS_A, mass_b=MASS_B
+        )
+    for name, true in zip(pulse._fields, pulse):
+        value, error = getattr(result.element.params, name), result.element.stderr[name]
+        assert abs(value - float(true)) < 3.5 * error, (name, value, float(true), error)
+    value, error = result.element.derived["K"]
+    assert abs(value - float(solved.K_c)) < 3.5 * error
+    for key in ("delta_v_a", "delta_v_b", "mutual_crush", "restitution"):
+        value, error = result.pair[key]
+        assert abs(value - truth[key]) < 3.5 * error + 1e-9, key
+
+
 def test_identical_vehicles_head_on_at_2v_fit_as_the_barrier_fit_at_v():
     kelvin = get_model("kelvin")
     params, mass, speed = kelvin.Params(k=1.0e6, c=2.0e4), 1500.0, 14.0
@@ -247,6 +277,15 @@ def test_fit_with_both_vehicles_channels_json_text_and_plot(capsys, kelvin_test,
     assert picture.read_bytes()[:4] == b"\x89PNG"
 
 
+@pytest.fixture
+def macmillan_without_pair_form(monkeypatch):
+    """Macmillan as a model registered without a two-vehicle form (as one from outside jaxcrash
+    may be): every built-in fittable model has one."""
+    from jaxcrash.models import macmillan
+
+    monkeypatch.delattr(macmillan, "pair_params")
+
+
 @pytest.mark.parametrize(
     ("extra", "message"),
     [
@@ -255,7 +294,9 @@ def test_fit_with_both_vehicles_channels_json_text_and_plot(capsys, kelvin_test,
         (("--model", "kelvin", "--heading-deg", "90"), "not a near-collinear impact"),
     ],
 )
-def test_joint_fit_bad_input_is_one_line_and_exit_2(capsys, kelvin_test, extra, message):
+def test_joint_fit_bad_input_is_one_line_and_exit_2(
+    capsys, kelvin_test, macmillan_without_pair_form, extra, message
+):
     folder = kelvin_test[0]
     status, out, err = run(capsys, "fit", str(folder), "--channel", "1", "--channel", "2", *extra)
     assert status == 2 and out == ""
@@ -291,7 +332,9 @@ def test_a_struck_vehicle_alone_is_refused_by_the_barrier_fit_with_the_way_out(k
     assert len(done.stderr.strip().splitlines()) == 1
 
 
-def test_a_case_of_two_vehicles_with_only_unpaired_models_is_refused(capsys, kelvin_test, tmp_path):
+def test_a_case_of_two_vehicles_with_only_unpaired_models_is_refused(
+    capsys, kelvin_test, tmp_path, macmillan_without_pair_form
+):
     folder = kelvin_test[0]
     case = tmp_path / "case.toml"
     case.write_text(

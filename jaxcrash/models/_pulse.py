@@ -106,12 +106,38 @@ def pair_peak(
         ModelError: with concrete numbers, a condition broken (``ModelKind.INCONSISTENT_PAIR``).
     """
     force_a, force_b = jnp.asarray(mass_a) * jnp.asarray(peak_a), jnp.asarray(mass_b) * jnp.asarray(peak_b)
+    consistent = pair_consistent(name, shared, forces=(force_a, force_b))
+    return jnp.where(consistent, jnp.asarray(peak_a) + jnp.asarray(peak_b), jnp.nan)
+
+
+def pair_consistent(
+    name: str,
+    shared: dict[str, tuple[ArrayLike, ArrayLike]],
+    *,
+    forces: tuple[ArrayLike, ArrayLike] | None = None,
+) -> jax.Array:
+    """Whether two vehicles' pulses agree on the parameters they must share and, given their
+    peak forces, on action = reaction (m_a·P_a = m_b·P_b), to :data:`PAIR_TOLERANCE`.
+
+    Args:
+        name: the model's name, for the message.
+        shared: each parameter both pulses must share, as (vehicle A's, vehicle B's).
+        forces: the two peak forces m_a·P_a and m_b·P_b (N), or None where the pulses carry
+            no amplitude of their own.
+
+    Returns:
+        A boolean scalar (traced: the caller turns a broken pair into NaN).
+
+    Raises:
+        ModelError: with concrete numbers, a condition broken (``ModelKind.INCONSISTENT_PAIR``).
+    """
 
     def close(u: jax.Array, w: jax.Array) -> jax.Array:
         return jnp.abs(u - w) <= PAIR_TOLERANCE * jnp.maximum(jnp.abs(u), jnp.abs(w))
 
     checks = {key: close(jnp.asarray(a), jnp.asarray(b)) for key, (a, b) in shared.items()}
-    checks["momentum"] = close(force_a, force_b)
+    if forces is not None:
+        checks["momentum"] = close(jnp.asarray(forces[0]), jnp.asarray(forces[1]))
     if not any(isinstance(flag, jax.core.Tracer) for flag in checks.values()):
         broken = [key for key, flag in checks.items() if not bool(jnp.all(flag))]
         if broken:
@@ -119,13 +145,13 @@ def pair_peak(
                 "m_a·P_a ≠ m_b·P_b (action = reaction)" if key == "momentum" else f"{key}_a ≠ {key}_b"
                 for key in broken
             )
+            must = "have m_a·P_a = m_b·P_b" if forces is not None else "be one pulse"
             raise ModelError(
-                f"{name} pair: the two vehicles' pulses must share their shape and duration and have "
-                f"m_a·P_a = m_b·P_b; here {detail}",
+                f"{name} pair: the two vehicles' pulses must share their shape and duration and {must}; "
+                f"here {detail}",
                 ModelKind.INCONSISTENT_PAIR,
             )
-    consistent = jnp.all(jnp.stack([jnp.all(flag) for flag in checks.values()]))
-    return jnp.where(consistent, jnp.asarray(peak_a) + jnp.asarray(peak_b), jnp.nan)
+    return jnp.all(jnp.stack([jnp.all(flag) for flag in checks.values()]))
 
 
 def pulse_pair_params(name: str, params_class: Any) -> Callable[..., Any]:

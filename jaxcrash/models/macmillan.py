@@ -18,8 +18,10 @@ import jax
 import jax.numpy as jnp
 from jax.typing import ArrayLike
 
+from ._errors import ModelError, ModelKind
 from ._numerics import as_inexact, bracketed_root, safe_power
 from ._protocol import Kinematics, assemble_characteristics, extend_beyond_contact
+from ._pulse import pair_consistent
 
 NAME = "macmillan"
 NEEDS_MASS = False
@@ -257,6 +259,54 @@ def barrier_params(*, v0: float, mass: float, restitution: float) -> Params:
     """
     beta = BARRIER_BETA0 - (BARRIER_BETA0 - 1.0) * restitution
     return Params(beta=beta, T=BARRIER_T_S, eps=restitution)
+
+
+def pair_params(
+    params_a: Params | Constants,
+    params_b: Params | Constants,
+    *,
+    mass_a: ArrayLike,
+    mass_b: ArrayLike,
+    closing_speed: ArrayLike,
+) -> Params:
+    """The pulse of the relative motion α = x_A − x_B of a two-vehicle impact, met by the
+    effective mass m_c (3.17) at V_R.
+
+    Given each vehicle's constants (β0, K, K_r), the two-vehicle system (3.144)–(3.148):
+    :func:`jaxcrash.models.macmillan_pair.pair_pulse`. Given two pulses, they must be one
+    (β, T, ε): a Macmillan pulse carries no amplitude of its own, so each vehicle's follows from
+    V_R and the masses (the pulse at g_A·V_R and g_B·V_R, each vehicle's speed relative to the
+    centre of mass), and momentum holds by construction.
+
+    Args:
+        params_a: vehicle A's :class:`Constants` or :class:`Params`.
+        params_b: vehicle B's, of the same kind.
+        mass_a: vehicle A's mass (kg).
+        mass_b: vehicle B's mass (kg).
+        closing_speed: V_R (m/s).
+
+    Returns:
+        The relative motion's Params (β_c, T_c, ε_c).
+
+    Raises:
+        ModelError: constants for one vehicle and a pulse for the other, or concrete pulses that
+            differ (``ModelKind.INCONSISTENT_PAIR``; traced, the pulse is NaN).
+    """
+    from . import macmillan_pair  # builds on this module's Constants and Params
+
+    if isinstance(params_a, Constants) and isinstance(params_b, Constants):
+        return macmillan_pair.pair_pulse(
+            params_a, params_b, mass_a=mass_a, mass_b=mass_b, closing_speed=closing_speed
+        )
+    if isinstance(params_a, Constants) or isinstance(params_b, Constants):
+        raise ModelError(
+            "macmillan pair: give both vehicles' constants (β0, K, K_r) or both pulses (β, T, ε), "
+            "not one of each",
+            ModelKind.INCONSISTENT_PAIR,
+        )
+    shared = {field: (getattr(params_a, field), getattr(params_b, field)) for field in Params._fields}
+    consistent = pair_consistent(NAME, shared)
+    return Params(*(jnp.where(consistent, jnp.asarray(value), jnp.nan) for value in params_a))
 
 
 #: Physical domain of each parameter, for the fitter's smooth reparametrisation (the upper

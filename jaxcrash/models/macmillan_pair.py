@@ -16,7 +16,9 @@ equals reaction, so both reach one peak force F_max. From one vehicle's residual
    F_max = V_R β_c^β_c/(β_c+1)^(β_c+1)·√(K_c m_c (1+ε_c)(β_c+1)(β_c+2)).
 
 :func:`from_crush` runs these; :func:`from_closing_speed` finds the C_A whose V_R is the given
-closing speed (V_R grows with C_A). Oblique impacts take each vehicle's constants for its
+closing speed (V_R grows with C_A); :func:`pair_pulse` is the relative motion's pulse
+(β_c, T_c, ε_c), with K_c T_c² = m_c(1+ε_c)(β_c+1)(β_c+2) (3.139 for the pair), which
+``jaxcrash.pair`` drives. Oblique impacts take each vehicle's constants for its
 impact direction from the elliptical polar pattern, :func:`directional` (3.149, erratum in
 MODELS.md). Roots by bracketed bisection with an implicit-function step (``_numerics``):
 jit, vmap and grad work. Pure JAX.
@@ -31,7 +33,7 @@ import jax.numpy as jnp
 from jax.typing import ArrayLike
 
 from ._numerics import as_inexact, bracketed_root
-from .macmillan import Constants
+from .macmillan import Constants, Params
 
 #: The bracket of log ε for the restitution roots: ε from e^−30 to 1 − 1e−9.
 LOG_EPS_RANGE = (-30.0, -1e-9)
@@ -245,6 +247,35 @@ def from_closing_speed(
     return from_crush(
         jnp.exp(log_crush), Constants(*flat_a), Constants(*flat_b), mass_a=mass_a, mass_b=mass_b
     )
+
+
+def pair_pulse(
+    constants_a: Constants,
+    constants_b: Constants,
+    *,
+    mass_a: ArrayLike,
+    mass_b: ArrayLike,
+    closing_speed: ArrayLike,
+) -> Params:
+    """The Macmillan pulse of the relative motion α = x_A − x_B of two vehicles closing at V_R:
+    β_c and ε_c from (3.148) (:func:`from_closing_speed`) and T_c from K_c T_c² = m_c c_c
+    (3.139 with m_c, K_c), so that m_c met at V_R by this pulse reaches the pair's F_max, C_c
+    and dissipated energy.
+
+    Args:
+        constants_a: A's β0, K (N/m), K_r (N).
+        constants_b: B's.
+        mass_a: A's mass (kg).
+        mass_b: B's mass (kg).
+        closing_speed: V_R (m/s).
+
+    Returns:
+        The pair's :class:`~jaxcrash.models.macmillan.Params` (β_c, T_c, ε_c).
+    """
+    found = from_closing_speed(closing_speed, constants_a, constants_b, mass_a=mass_a, mass_b=mass_b)
+    beta, eps = found.beta_c, found.eps_c
+    duration = jnp.sqrt(found.mass_c * (1.0 + eps) * (beta + 1.0) * (beta + 2.0) / found.K_c)
+    return Params(beta=beta, T=duration, eps=eps)
 
 
 def directional(angle: ArrayLike, front: ArrayLike, side: ArrayLike, rear: ArrayLike) -> jax.Array:

@@ -6,7 +6,8 @@ Two vehicles A and B meet front to front along one line. In the frame used here 
 m_B ẍ_B = +F, so the relative motion α = x_A − x_B obeys m_c α̈ = −F with the effective mass
 m_c = m_A m_B/(m_A + m_B) (3.17): it is the barrier model of the two fronts' combined element
 (each model's ``pair_params``: springs in series for Campbell, McHenry and Kelvin (3.18, 3.80–3.85),
-one pulse of the summed peaks for the pulse models) met by m_c at V_R. Each vehicle follows by
+one pulse of the summed peaks for the pulse models, Macmillan's two-vehicle system (3.144–3.148)
+of both vehicles' constants) met by m_c at V_R. Each vehicle follows by
 the mass reduction factors g_A = m_B/(m_A + m_B), g_B = m_A/(m_A + m_B) (3.23):
 ẍ_A = g_A·α̈ and ẍ_B = −g_B·α̈, so momentum holds exactly, m_A ΔV_A + m_B ΔV_B = 0.
 

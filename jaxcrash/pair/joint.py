@@ -5,7 +5,8 @@ The pair's model (:mod:`jaxcrash.pair`) predicts, in vehicle 1's frame, a_1 = g_
 a_2 = −g_B·α̈, α̈ the relative acceleration of the barrier element (the model's own ``Params``
 read as the pair's: Campbell's and Kelvin's springs and dampers in series, k_c and c_c
 (3.18, 3.80–3.85, equal c/k); a pulse model's relative pulse P_A + P_B with the common T
-(3.89–3.97)) met by the effective mass m_c at the closing speed V_R (3.17, 3.23). With
+(3.89–3.97); Macmillan's relative pulse (β_c, T_c, ε_c), whose constants at m_c are the pair's
+K_c and K_r (3.139–3.148)) met by the effective mass m_c at the closing speed V_R (3.17, 3.23). With
 u = (g_A, −g_B), the least-squares cost of both traces splits exactly:
 
     Σ (a_1 − g_A α̈)² + (a_2 + g_B α̈)² = |u|² Σ (α̈ − ã)² + Σ (g_B a_1 + g_A a_2)²/|u|²,
@@ -91,8 +92,8 @@ def _require_pair_form(model: str) -> None:
 
 
 def pair_fittable(model: str) -> bool:
-    """Whether ``model`` is fitted to two vehicles' traces: a fittable model whose element is
-    itself (Macmillan has no pair form in these parameters).
+    """Whether ``model`` is fitted to two vehicles' traces: a fittable model with a two-vehicle
+    form (``pair_params``; a model registered from outside jaxcrash may have none).
 
     Args:
         model: a registry name.
