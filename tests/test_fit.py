@@ -120,7 +120,13 @@ def one_line(error) -> str:
 
 
 def test_fittable_models_are_those_the_registry_declares():
-    assert set(fittable_models()) == jaxcrash.models.FITTABLE == set(TRUTH)
+    assert set(fittable_models()) == set(TRUTH)
+    # Pair elements are fitted too, not listed among the models (tests/test_pair_fit.py).
+    assert (
+        jaxcrash.models.FITTABLE
+        == set(TRUTH) | set(jaxcrash.models.PAIR_ELEMENTS)
+        == set(TRUTH) | {"kelvin_series"}
+    )
     for name in fittable_models():
         module = jaxcrash.MODELS[name]
         assert set(module.BOUNDS) == set(module.Params._fields) and callable(module.initial_params)

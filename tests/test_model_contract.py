@@ -20,7 +20,7 @@ import numpy as np
 import pytest
 
 from jaxcrash import models
-from jaxcrash.models import CHARACTERISTIC_UNITS, FITTABLE, MODELS, ModelError, ModelKind
+from jaxcrash.models import CHARACTERISTIC_UNITS, FITTABLE, MODELS, PAIR_ELEMENTS, ModelError, ModelKind
 
 V0 = 56.0 / 3.6
 MASS = 1500.0
@@ -28,7 +28,7 @@ MASS = 1500.0
 #: spring has no rebound (§3.1.1, ε = 0).
 PLASTIC = {"campbell"}
 #: The registered models at collection time (a test may register a throwaway one for itself).
-NAMES = list(MODELS)
+NAMES = [*MODELS, *PAIR_ELEMENTS]  # pair elements follow the protocol as well
 
 
 def _mass(model):
@@ -42,7 +42,7 @@ def _float64_params(model, restitution=0.2):
 
 @pytest.mark.parametrize("name", NAMES)
 def test_parts_exist_and_agree(name):
-    model = MODELS[name]
+    model = models.get(name)
     assert name == model.NAME
     assert isinstance(model.NEEDS_MASS, bool)
     assert issubclass(model.Params, tuple) and model.Params._fields
@@ -59,7 +59,7 @@ def test_parts_exist_and_agree(name):
 
 @pytest.mark.parametrize("name", NAMES)
 def test_response_is_shaped_like_t_and_starts_at_v0(name):
-    model = MODELS[name]
+    model = models.get(name)
     with jax.enable_x64(True):
         params = _float64_params(model)
         for t in (
@@ -81,7 +81,7 @@ def test_response_is_shaped_like_t_and_starts_at_v0(name):
 
 @pytest.mark.parametrize("name", NAMES)
 def test_characteristics_have_the_protocol_keys(name):
-    model = MODELS[name]
+    model = models.get(name)
     with jax.enable_x64(True):
         found = model.characteristics(_float64_params(model), v0=V0, mass=_mass(model))
     assert list(found) == list(CHARACTERISTIC_UNITS)
@@ -93,9 +93,9 @@ def test_characteristics_have_the_protocol_keys(name):
         assert all(jnp.shape(value) == () for value in extra.values())
 
 
-@pytest.mark.parametrize("name", [name for name in NAMES if MODELS[name].NEEDS_MASS])
+@pytest.mark.parametrize("name", [name for name in NAMES if models.get(name).NEEDS_MASS])
 def test_a_missing_mass_is_an_error_with_a_kind(name):
-    model = MODELS[name]
+    model = models.get(name)
     params = _float64_params(model)
     with pytest.raises(ModelError, match="needs the vehicle mass") as raised:
         model.response(params, jnp.linspace(0.0, 0.1, 5), v0=V0)
@@ -113,7 +113,7 @@ def test_an_unknown_model_is_an_error_with_a_kind():
 @pytest.mark.parametrize("restitution", [0.1, 0.3])
 @pytest.mark.parametrize("name", NAMES)
 def test_barrier_params_give_that_restitution(name, restitution):
-    model = MODELS[name]
+    model = models.get(name)
     expected = 0.0 if name in PLASTIC else restitution
     with jax.enable_x64(True):
         params = _float64_params(model, restitution)
@@ -166,7 +166,7 @@ def _assert_close(gradient, finite, scale, what):
 
 @pytest.mark.parametrize("name", NAMES)
 def test_response_jits_and_its_gradients_match_finite_differences(name):
-    model = MODELS[name]
+    model = models.get(name)
     with jax.enable_x64(True):
         params = _float64_params(model)
         t = _times(float(model.characteristics(params, v0=V0, mass=_mass(model))["t_end"]))
@@ -186,7 +186,7 @@ def test_response_jits_and_its_gradients_match_finite_differences(name):
 
 @pytest.mark.parametrize("name", NAMES)
 def test_characteristics_gradients_match_finite_differences(name):
-    model = MODELS[name]
+    model = models.get(name)
     with jax.enable_x64(True):
         params = _float64_params(model)
 

@@ -128,6 +128,81 @@ def test_a_joint_macmillan_fit_recovers_the_pair_of_two_vehicles_constants(tmp_p
         assert abs(value - truth[key]) < 3.5 * error + 1e-9, key
 
 
+def test_each_vehicles_kelvin_front_is_recovered_where_their_c_over_k_differ(capsys, tmp_path):
+    """Two Kelvin fronts of c/k 25 ms and 5 ms: the pair element ``kelvin_series`` finds each
+    front's k and c (which front is which vehicle's the records cannot say: matched as a set)."""
+    kelvin = get_model("kelvin")
+    fronts = [kelvin.Params(k=1.2e6, c=3.0e4), kelvin.Params(k=0.8e6, c=4.0e3)]
+    t, a_a, a_b, truth = _pair_records(
+        "kelvin", *fronts, mass_a=MASS_A, mass_b=MASS_B, speed=SPEED, noise_g=NOISE_G
+    )
+    folder = tmp_path / "unequal"
+    _write_head_on(folder, a_a, a_b, mass_a=MASS_A, mass_b=MASS_B, speed=SPEED)
+    status, out, err = run(
+        capsys,
+        "fit",
+        str(folder),
+        "--channel",
+        "1",
+        "--channel",
+        "2",
+        "--model",
+        "kelvin_series",
+        "--cfc",
+        "none",
+        "--json",
+    )
+    assert status == 0, err
+    document = json.loads(out)
+    assert document["converged"], document["reason"]
+    params, errors = document["params"], document["stderr"]
+    fitted = sorted(
+        [
+            (params[f"k_{front}"], params[f"c_{front}"], errors[f"k_{front}"], errors[f"c_{front}"])
+            for front in "ab"
+        ],
+        key=lambda front: front[1] / front[0],
+    )
+    for (k, c, k_error, c_error), true in zip(fitted, sorted(fronts, key=lambda front: front.c / front.k)):
+        for value, error, true_value in ((k, k_error, true.k), (c, c_error, true.c)):
+            assert 0 < error < 0.1 * true_value
+            assert abs(value - true_value) < 3.5 * error, (value, true_value, error)
+    # Over short times the element is c_c ẋ + K x, K = (k_A c_B² + k_B c_A²)/(c_A + c_B)².
+    (k_a, c_a), (k_b, c_b) = fronts
+    short_time = {
+        "k_series": (k_a * c_b**2 + k_b * c_a**2) / (c_a + c_b) ** 2,
+        "c_series": c_a * c_b / (c_a + c_b),
+    }
+    for key, true in short_time.items():
+        assert abs(document["derived"][key]["value"] - true) < 3.5 * document["derived"][key]["stderr"], key
+    # One Kelvin element does not fit as well: the records tell the fronts apart.
+    tested = document["pair"]["nested_test"]
+    assert tested["model"] == "kelvin" and tested["determined"] and tested["p_value"] < 1e-6
+    for key in ("delta_v_a", "delta_v_b", "mutual_crush", "restitution"):
+        quantity = document["pair"]["quantities"][key]
+        assert abs(quantity["value"] - truth[key]) < 3.5 * quantity["stderr"] + 1e-9, key
+    assert any("which front is which vehicle's" in note for note in document["pair"]["notes"])
+
+
+def test_fronts_of_one_c_over_k_give_the_series_element_and_say_the_fronts_are_undetermined(kelvin_test):
+    """At equal c/k only the series k_c, c_c are in the records: the pair element's fit finds
+    them, and its report says that the fronts themselves are not determined."""
+    _, test, pulses, _ = kelvin_test
+    result = fit_pair(*pulses, "kelvin_series", impact_angle_deg=test.impact_angle_deg)
+    assert result.converged, result.element.reason
+    k_c = KELVIN_A.k * KELVIN_B.k / (KELVIN_A.k + KELVIN_B.k)
+    c_c = KELVIN_A.c * KELVIN_B.c / (KELVIN_A.c + KELVIN_B.c)
+    for key, true in (("k_series", k_c), ("c_series", c_c)):
+        value, error = result.element.derived[key]
+        assert 0 < error < 0.05 * true
+        assert abs(value - true) < 3.5 * error, (key, value, true, error)
+    # Its own errors need not show it (a far split of the fronts fits as well); the F-test
+    # against one Kelvin element does, and the report says so.
+    assert result.nested is not None and not result.nested.determined, result.nested
+    assert "do not tell the two fronts apart" in result.report()
+    assert result.as_dict()["pair"]["nested_test"]["determined"] is False
+
+
 def test_identical_vehicles_head_on_at_2v_fit_as_the_barrier_fit_at_v():
     kelvin = get_model("kelvin")
     params, mass, speed = kelvin.Params(k=1.0e6, c=2.0e4), 1500.0, 14.0

@@ -273,7 +273,7 @@ def _heading_argument(parser: argparse.ArgumentParser) -> None:
 
 def _fit_arguments(parser: argparse.ArgumentParser) -> None:
     from ..fit.problem import LOSSES, SOLVERS
-    from ..models import fittable_models
+    from ..models import PAIR_ELEMENTS, fittable_models
 
     parser.add_argument("path", metavar="PATH|CASE.toml")
     parser.add_argument(
@@ -290,7 +290,10 @@ def _fit_arguments(parser: argparse.ArgumentParser) -> None:
         "--model",
         default=None,
         metavar="NAME",
-        help=f"one of {', '.join(fittable_models())}, or all (default: all)",
+        help=(
+            f"one of {', '.join(fittable_models())}, or all (default: all); with two vehicles' "
+            f"channels also {', '.join(PAIR_ELEMENTS)} (each vehicle's Kelvin front)"
+        ),
     )
     parser.add_argument(
         "--cfc",

@@ -31,7 +31,7 @@ import numpy as np
 
 from ..fit import fittable_models
 from ..fit.problem import LOSSES
-from ..models import mchenry
+from ..models import FITTABLE, PAIR_ELEMENTS, mchenry
 from ..signal import Pulse, cfc_filter, kinematics, pulse_metrics
 from ..units import STANDARD_GRAVITY
 from .barrier_case import DemoCase
@@ -118,11 +118,11 @@ def _load(path: Path, document: dict) -> FitCase:
         models = fittable_models()
     if not (isinstance(models, list) and models and all(isinstance(m, str) for m in models)):
         raise Problem(f'[fit] models must be "all" or a non-empty list of model names, got {models!r}')
-    unknown = [m for m in models if m not in fittable_models()]
+    unknown = [m for m in models if m not in FITTABLE]
     if unknown:
         raise Problem(
             f"[fit] models: unknown or not fittable {unknown[0]!r}; "
-            f"choose from {', '.join(fittable_models())}"
+            f"choose from {', '.join(fittable_models())} (two vehicles: also {', '.join(PAIR_ELEMENTS)})"
         )
     window = None
     if "window_s" in fit:

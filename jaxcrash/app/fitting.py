@@ -20,6 +20,7 @@ from .. import __version__
 from ..fit import FitError, FitKind, FitResult, fittable_models, precompile
 from ..fit import fit as fit_pulse
 from ..io import read_test
+from ..models import FITTABLE, PAIR_ELEMENTS
 from ..models import get as get_model
 from ..signal import Pulse, violations
 from ..units import to_g, to_kmh
@@ -394,9 +395,10 @@ def run_fit(args: argparse.Namespace) -> int:
     if args.cfc is not None:
         cfc = None if args.cfc == "none" else int(args.cfc)
     if args.model is not None and args.model != "all":
-        if args.model not in fittable_models():
+        if args.model not in FITTABLE:
             raise UsageError(
-                f"unknown model {args.model!r}; choose one of {', '.join(fittable_models())} or all"
+                f"unknown model {args.model!r}; choose one of {', '.join(fittable_models())} or all "
+                f"(with two vehicles' channels also {', '.join(PAIR_ELEMENTS)})"
             )
         models = [args.model]
     fixed = _parse_fixed(args.fix, models)

@@ -29,7 +29,7 @@ from ..batching import map_chunked, progress_bar, wants_progress
 from ..compilation import bucket_length, quick_jit
 from ..io import Trace
 from ..limits import MASS_RANGE_KG, SPEED_RANGE_MPS, out_of_range
-from ..models import FittableModel, fittable_models
+from ..models import FITTABLE, FittableModel, fittable_models
 from ..models import get as get_model
 from ..signal import (
     Pulse,
@@ -84,7 +84,7 @@ def _check_options(model_name: str, loss: str | Loss, solver: str | Solver) -> t
         model = get_model(model_name)
     except ValueError as error:  # the registry's message names the known models
         raise FitError(str(error), FitKind.MODEL) from None
-    if model_name not in fittable_models():
+    if model_name not in FITTABLE:
         fittable = ", ".join(fittable_models())
         raise FitError(
             f"the {model_name} model has no fitting start (initial_params); fittable models: {fittable}",

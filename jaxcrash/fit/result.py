@@ -217,6 +217,16 @@ class FitResult:
                 f"  note: {name} ended on a bound of its domain ({name} = {float(value):.6g}): the optimum "
                 "lies on the bound, so it has no standard error and the other errors treat it as fixed"
             )
+        undetermined = [
+            name
+            for name in self.free
+            if name not in self.at_bound and self.stderr[name] > abs(float(getattr(self.params, name)))
+        ]
+        if undetermined:
+            lines.append(
+                f"  note: {', '.join(undetermined)}: standard error above the value, so this pulse does "
+                "not determine it (it trades against the other parameters with little change in fit)"
+            )
         if not self.identifiable:
             lines.append(
                 f"  warning: the Jacobian has rank {self.rank} < {len(self.free) - len(self.at_bound)} "

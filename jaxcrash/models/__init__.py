@@ -13,20 +13,23 @@ from __future__ import annotations
 
 from typing import cast
 
-from . import campbell, halfsine, haversine, kelvin, macmillan, mchenry, triangular
+from . import campbell, halfsine, haversine, kelvin, kelvin_series, macmillan, mchenry, triangular
 from ._errors import ModelError, ModelKind
 from ._protocol import CHARACTERISTIC_UNITS, FittableModel, Model, ModelWithExtras
 
 #: Every model, by name, in the order the tools list them (filled by :func:`register`).
 MODELS: dict[str, Model] = {}
-#: The names of the models ``jaxcrash.fit`` fits (each declared so by :func:`register`).
+#: Elements of a two-vehicle collision's relative motion that are no vehicle's front on their own,
+#: by name (``jaxcrash.pair.joint`` fits them to both vehicles' traces; not among :data:`MODELS`).
+PAIR_ELEMENTS: dict[str, Model] = {}
+#: The names of the models and pair elements ``jaxcrash.fit`` fits (declared by :func:`register`).
 FITTABLE: set[str] = set()
 
 _PROTOCOL = ("NAME", "NEEDS_MASS", "Params", "PARAM_UNITS", "response", "characteristics", "barrier_params")
 _FITTING_PARTS = ("BOUNDS", "initial_params")
 
 
-def register(module: object, *, fittable: bool) -> None:
+def register(module: object, *, fittable: bool, pair_element: bool = False) -> None:
     """Adds a model to the registry, checking it has the protocol's parts.
 
     Args:
@@ -35,6 +38,7 @@ def register(module: object, *, fittable: bool) -> None:
             static checker; this function checks the parts at run time.
         fittable: whether ``jaxcrash.fit`` fits it; it then needs ``BOUNDS`` (one (low, high)
             per ``Params`` field) and ``initial_params``.
+        pair_element: whether it is a pair element (:data:`PAIR_ELEMENTS`) rather than a model.
 
     Raises:
         TypeError: a part is missing, or the bounds do not name the parameters.
@@ -46,7 +50,7 @@ def register(module: object, *, fittable: bool) -> None:
     model = cast(FittableModel, module)  # checked above: every part of the protocol is there
     if fittable and set(model.BOUNDS) != set(model.Params._fields):
         raise TypeError(f"model {model.NAME!r}: BOUNDS must name each of {model.Params._fields}")
-    MODELS[model.NAME] = model
+    (PAIR_ELEMENTS if pair_element else MODELS)[model.NAME] = model
     if fittable:
         FITTABLE.add(model.NAME)
     else:
@@ -54,7 +58,7 @@ def register(module: object, *, fittable: bool) -> None:
 
 
 def fittable_models() -> list[str]:
-    """Names of the models ``jaxcrash.fit`` fits, in registry order.
+    """Names of the models ``jaxcrash.fit`` fits, in registry order (pair elements apart).
 
     Returns:
         The names in ``MODELS`` that are in ``FITTABLE``.
@@ -63,7 +67,7 @@ def fittable_models() -> list[str]:
 
 
 def get(name: str) -> Model:
-    """The model module called ``name``.
+    """The model (or pair element) called ``name``.
 
     Args:
         name: a registry name.
@@ -75,12 +79,13 @@ def get(name: str) -> Model:
         ModelError: an unknown name (``ModelKind.UNKNOWN_MODEL``, a ValueError); the message
             lists the known names.
     """
-    try:
-        return MODELS[name]
-    except KeyError:
+    found = MODELS.get(name) or PAIR_ELEMENTS.get(name)
+    if found is None:
         raise ModelError(
-            f"unknown model {name!r}: choose one of {', '.join(MODELS)}", ModelKind.UNKNOWN_MODEL
-        ) from None
+            f"unknown model {name!r}: choose one of {', '.join([*MODELS, *PAIR_ELEMENTS])}",
+            ModelKind.UNKNOWN_MODEL,
+        )
+    return found
 
 
 # The registry: one line per model.
@@ -91,11 +96,13 @@ register(halfsine, fittable=True)
 register(haversine, fittable=True)
 register(triangular, fittable=True)
 register(macmillan, fittable=True)
+register(kelvin_series, fittable=True, pair_element=True)  # two Kelvin fronts in series
 
 __all__ = [
     "CHARACTERISTIC_UNITS",
     "FITTABLE",
     "MODELS",
+    "PAIR_ELEMENTS",
     "FittableModel",
     "Model",
     "ModelError",
@@ -107,6 +114,7 @@ __all__ = [
     "campbell",
     "mchenry",
     "kelvin",
+    "kelvin_series",
     "halfsine",
     "haversine",
     "triangular",

@@ -11,12 +11,22 @@ motion with the effective mass) is the linear three-state system z = (x, ẋ, u_
 from x = u_A = 0, ẋ = V, solved exactly as z(t) = exp(M t)·z(0). Contact ends when the force
 returns to zero (the fronts cannot pull). Where c_A/k_A = c_B/k_B the joint's mode is not
 excited and the element is the Kelvin one of k_c = k_A k_B/(k_A + k_B), c_c = c_A c_B/(c_A + c_B)
-(3.80–3.85); otherwise it is a three-parameter element. Not registered as a model of its own.
+(3.80–3.85); otherwise it is a three-parameter element.
+
+Registered as a pair element (``jaxcrash.models.PAIR_ELEMENTS``): fitted to both vehicles'
+traces (``jaxcrash.pair.joint``) it finds each front's k and c where the records identify them.
+They do where c_A/k_A ≠ c_B/k_B: the contact force's transfer function
+(k_A + c_A s)(k_B + c_B s)/((k_A + k_B) + (c_A + c_B)s) has four free coefficients. It is
+symmetric in the two fronts, so which front is which vehicle's is not in the accelerations.
+Where the ratios are equal only the series k_c and c_c are (``extra_quantities``, which the
+records determine in either case).
 Pure JAX; sign convention in ``jaxcrash.models._protocol``.
 """
 
 from __future__ import annotations
 
+import math
+from collections.abc import Mapping
 from typing import NamedTuple
 
 import jax
@@ -24,6 +34,7 @@ import jax.numpy as jnp
 from jax import lax
 from jax.typing import ArrayLike
 
+from . import kelvin
 from ._numerics import bracketed_root
 from ._protocol import Kinematics, assemble_characteristics, extend_beyond_contact, require_mass
 
@@ -58,6 +69,9 @@ def _system(params: Params, mass: jax.Array) -> tuple[jax.Array, jax.Array]:
 #: Taylor terms of exp(M t / 2^j), with j chosen so that ‖M t‖/2^j ≤ :data:`SCALED_NORM`.
 TAYLOR_TERMS = 12
 SCALED_NORM = 0.05
+#: The most squarings: a fixed count, masked beyond j, so that reverse mode differentiates the
+#: loop (enough for ‖M t‖ up to 0.05·2^48 ≈ 1e13, far beyond any front's k/c times a pulse).
+MAX_SQUARINGS = 48
 
 
 def _exponential(generator: jax.Array) -> jax.Array:
@@ -66,14 +80,16 @@ def _exponential(generator: jax.Array) -> jax.Array:
     ``expm`` evaluates several Padé orders at every call site, which made this element's
     program compile for seconds)."""
     norm = jnp.max(jnp.sum(jnp.abs(generator), axis=-1))
-    squarings = jnp.maximum(jnp.ceil(jnp.log2(jnp.maximum(norm, 1e-300) / SCALED_NORM)), 0.0)
+    squarings = jnp.clip(jnp.ceil(jnp.log2(jnp.maximum(norm, 1e-300) / SCALED_NORM)), 0.0, MAX_SQUARINGS)
     scaled = generator / 2.0**squarings
     term = jnp.eye(3, dtype=generator.dtype)
     total = term
     for order in range(1, TAYLOR_TERMS + 1):
         term = term @ scaled / order
         total = total + term
-    return lax.fori_loop(0, squarings.astype(jnp.int32), lambda _, square: square @ square, total)
+    return lax.fori_loop(
+        0, MAX_SQUARINGS, lambda j, square: jnp.where(j < squarings, square @ square, square), total
+    )
 
 
 def _state(matrix: jax.Array, v0: jax.Array, t: jax.Array) -> jax.Array:
@@ -81,10 +97,42 @@ def _state(matrix: jax.Array, v0: jax.Array, t: jax.Array) -> jax.Array:
     return _exponential(matrix * t)[:, 1] * v0
 
 
+#: z at many times: t = h·(n + r) with h = max t/2^K, n an integer up to 2^K and 0 ≤ r < 1,
+#: so exp(M t)·z0 = Π_k exp(M h 2^k)^(bit k of n) · exp(M h r)·z0: the powers once for all
+#: times, then per time :data:`REMAINDER_TERMS` Taylor terms and the products, each a
+#: matrix–vector one (per-time matrix exponentials cost six times as much, mostly in the fit's
+#: forward-mode Jacobian). K is the fewest halvings that bring ‖M h‖ to :data:`STEP_NORM` (as
+#: few squarings as the scaling-and-squaring of exp(M·max t) would do, so rounding grows no
+#: more), at most :data:`MAX_POWER_STEPS` (‖M·max t‖ up to 1e8: dampers down to ~1e-3 N·s/m).
+STEP_NORM = 0.1
+REMAINDER_TERMS = 10
+MAX_POWER_STEPS = 30
+
+
 def _states(matrix: jax.Array, v0: jax.Array, t: jax.Array) -> jax.Array:
-    """z at every t (any shape), on the last axis."""
+    """z at every t ≥ 0 (any shape), on the last axis."""
     flat = jnp.ravel(t)
-    return jax.vmap(lambda ti: _state(matrix, v0, ti))(flat).reshape(*jnp.shape(t), 3)
+    horizon = jnp.maximum(jnp.max(flat), jnp.finfo(flat.dtype).tiny)
+    norm = jnp.max(jnp.sum(jnp.abs(matrix), axis=-1)) * horizon
+    halvings = jnp.clip(jnp.ceil(jnp.log2(jnp.maximum(norm, 1e-300) / STEP_NORM)), 0.0, MAX_POWER_STEPS)
+    step = horizon / 2.0**halvings
+    whole = jnp.minimum(jnp.floor(flat / step), 2.0**halvings)
+    remainder = flat - whole * step
+    first = _exponential(matrix * step)
+    _, powers = lax.scan(lambda power, _: (power @ power, power), first, None, length=MAX_POWER_STEPS + 1)
+
+    term = jnp.zeros((flat.size, 3), matrix.dtype).at[:, 1].set(v0)
+    z = term
+    for order in range(1, REMAINDER_TERMS + 1):
+        term = (term @ matrix.T) * (remainder[:, None] / order)
+        z = z + term
+    count = whole.astype(jnp.int32)  # at most 2^MAX_POWER_STEPS
+
+    def times_power(k: jax.Array, z: jax.Array) -> jax.Array:
+        return jnp.where((((count >> k) & 1) == 1)[:, None], z @ powers[k].T, z)
+
+    z = lax.fori_loop(0, MAX_POWER_STEPS + 1, times_power, z)
+    return z.reshape(*jnp.shape(t), 3)
 
 
 def _approximate_end(params: Params, mass: jax.Array) -> jax.Array:
@@ -112,7 +160,7 @@ def _events(params: Params, v0: jax.Array, mass: jax.Array) -> tuple[jax.Array, 
     the event is not on the grid)."""
     matrix, force = _system(params, mass)
     grid = jnp.linspace(0.0, 4.0 * _approximate_end(params, mass), SEARCH_SAMPLES)
-    states = jax.vmap(lambda ti: _state(matrix, v0, ti))(grid)
+    states = _states(matrix, v0, grid)
 
     def velocity(t: jax.Array) -> jax.Array:
         return _state(matrix, v0, t)[1]
@@ -186,3 +234,78 @@ def characteristics(params: Params, *, v0: ArrayLike, mass: ArrayLike | None = N
         peak_accel=-(force @ at_peak) / mass,
         t_peak=t_peak,
     )
+
+
+def barrier_params(*, v0: float, mass: float, restitution: float) -> Params:
+    """Two equal fronts whose series element is the representative Kelvin barrier pulse
+    (``kelvin.barrier_params``): each front 2k, 2c.
+
+    Args:
+        v0: impact speed (m/s).
+        mass: the mass the element stops (kg).
+        restitution: ε.
+
+    Returns:
+        The Params.
+    """
+    single = kelvin.barrier_params(v0=v0, mass=mass, restitution=restitution)
+    return Params(k_a=2.0 * single.k, c_a=2.0 * single.c, k_b=2.0 * single.k, c_b=2.0 * single.c)
+
+
+#: Each parameter's domain, for the fitter's reparametrisation.
+BOUNDS = {"k_a": (0.0, math.inf), "c_a": (0.0, math.inf), "k_b": (0.0, math.inf), "c_b": (0.0, math.inf)}
+#: c_A/k_A over c_B/k_B at the fitting start: unequal, so that the joint's mode is excited and
+#: the fit can tell the fronts apart (at equal ratios it cannot).
+START_RATIO = 4.0
+
+
+def initial_params(
+    measured: Mapping[str, ArrayLike], *, v0: ArrayLike, mass: ArrayLike | None = None
+) -> Params:
+    """A start for fitting: the Kelvin start's k and c (``kelvin.initial_params``) as two fronts
+    of stiffness 2k each and dampers in the ratio :data:`START_RATIO`, in series c.
+
+    Args:
+        measured: the measured pulse's quantities (as ``kelvin.initial_params``).
+        v0: impact speed V (m/s).
+        mass: the mass the element stops (kg), required.
+
+    Returns:
+        The Params (front a with the larger c/k).
+    """
+    k, c = kelvin.initial_params(measured, v0=v0, mass=require_mass(NAME, mass))
+    return Params(k_a=2.0 * k, c_a=c * (1.0 + START_RATIO), k_b=2.0 * k, c_b=c * (1.0 + 1.0 / START_RATIO))
+
+
+#: Units of :func:`extra_quantities`.
+EXTRA_UNITS = {"k_series": "N/m", "c_series": "N*s/m"}
+
+
+def extra_quantities(params: Params, *, v0: ArrayLike, mass: ArrayLike | None = None) -> dict[str, jax.Array]:
+    """The element as one spring–damper over times short against its joint's relaxation, which
+    the records determine whatever the fronts: with F = Z(s)·x,
+    Z(s) = (k_A + c_A s)(k_B + c_B s)/((k_A + k_B) + (c_A + c_B)s) = c_c s + k_series + O(1/s),
+    c_c = c_A c_B/(c_A + c_B) and k_series = (k_A c_B² + k_B c_A²)/(c_A + c_B)²; at
+    c_A/k_A = c_B/k_B they are the Kelvin element's k_c = k_A k_B/(k_A + k_B) and c_c (3.80–3.85).
+
+    Args:
+        params: the two fronts' k and c.
+        v0: not used.
+        mass: not used.
+
+    Returns:
+        ``k_series`` (N/m) and ``c_series`` (N·s/m).
+    """
+    k_a, c_a, k_b, c_b = (jnp.asarray(value) for value in params)
+    damping = c_a + c_b
+    return {"k_series": (k_a * c_b**2 + k_b * c_a**2) / damping**2, "c_series": c_a * c_b / damping}
+
+
+#: The model this element contains (at c_A/k_A = c_B/k_B): a joint fit tests against it
+#: whether the records tell the fronts apart (``jaxcrash.pair.joint.NestedTest``).
+NESTED_MODEL = "kelvin"
+#: What a joint fit of this element says beside its numbers (``jaxcrash.pair.joint``).
+PAIR_FIT_NOTE = (
+    "kelvin_series: fronts a and b are told apart by their c/k (a starts with the larger); which "
+    "front is which vehicle's is not in the accelerations (the element is symmetric in its fronts)"
+)

@@ -18,9 +18,12 @@ kept), is reported as ``momentum_rms_g``. White noise σ on each trace gives ã 
 σ/|u|, so the element's covariance is the joint fit's. Each vehicle's ΔV and peak follow
 from the relative ones by g_A and −g_B, their errors with them.
 
-What two accelerometers identify is the element: how the crush divides between the fronts
-(k_A against k_B) is not in the records, and Kelvin fronts with unequal c/k (a three-state
-element) are not fitted.
+What two accelerometers identify is the element: how the crush divides between springs in
+series (Campbell's k_A against k_B, Kelvin fronts of one c/k) is not in the records. Kelvin
+fronts of unequal c/k are: the pair element ``kelvin_series`` fits each front's k and c (the
+three-state element; which front is which vehicle's the records cannot say), and where the
+ratios are equal its fit says so by errors as large as the values, while its series k_c and
+c_c stay determined.
 """
 
 from __future__ import annotations
@@ -34,7 +37,7 @@ import numpy as np
 from ..fit import BatchFitResult, FitResult, fit
 from ..fit import fit_batch as fit_element_batch
 from ..io import DataError
-from ..models import ModelError, ModelKind
+from ..models import PAIR_ELEMENTS, ModelError, ModelKind
 from ..models import get as get_model
 from ..signal import Pulse
 from ..signal import measure as measure_pulse
@@ -44,12 +47,15 @@ from .measured import MeasuredPair, measure
 
 __all__ = [
     "PAIR_FIT_UNITS",
+    "SIGNIFICANCE",
+    "NestedTest",
     "PairBatchFit",
     "PairFit",
     "composite",
     "fit_batch",
     "fit_composite",
     "fit_pair",
+    "nested_test",
     "pair_fittable",
 ]
 
@@ -93,7 +99,8 @@ def _require_pair_form(model: str) -> None:
 
 def pair_fittable(model: str) -> bool:
     """Whether ``model`` is fitted to two vehicles' traces: a fittable model with a two-vehicle
-    form (``pair_params``; a model registered from outside jaxcrash may have none).
+    form (``pair_params``; a model registered from outside jaxcrash may have none) or a pair
+    element (``jaxcrash.models.PAIR_ELEMENTS``: ``kelvin_series``, each vehicle's Kelvin front).
 
     Args:
         model: a registry name.
@@ -101,7 +108,71 @@ def pair_fittable(model: str) -> bool:
     Returns:
         True for the models :func:`fit_pair` takes.
     """
-    return hasattr(get_model(model), "pair_params")
+    return hasattr(get_model(model), "pair_params") or model in PAIR_ELEMENTS
+
+
+#: The p-value below which the nested-model F-test says the records tell apart what the pair
+#: element adds (:class:`NestedTest`).
+SIGNIFICANCE = 0.01
+
+
+@dataclass(frozen=True)
+class NestedTest:
+    """Whether the records support a pair element over the model it contains (``NESTED_MODEL``:
+    ``kelvin_series`` is the Kelvin element where c_A/k_A = c_B/k_B): the F statistic
+    ((RSS_n − RSS_e)/(p_e − p_n))/(RSS_e/(n − p_e)) of the two fits to the same composite, its
+    p-value, and whether p < :data:`SIGNIFICANCE`. Far from the nested model the element's own
+    errors can look small while a wholly different split of the fronts fits as well, so this
+    test, not the errors, says whether the fronts are determined. Residuals correlated by a
+    filter make p too small: read it on unfiltered or lightly filtered records."""
+
+    model: str
+    f_statistic: float
+    p_value: float
+
+    @property
+    def determined(self) -> bool:
+        """Whether the element's extra parameters are supported (p < :data:`SIGNIFICANCE`)."""
+        return self.p_value < SIGNIFICANCE
+
+    def describe(self, element: str) -> str:
+        """One line on the test's outcome."""
+        p = f"p = {self.p_value:.2g}" if self.p_value >= 1e-15 else "p < 1e-15"
+        figures = f"F = {self.f_statistic:.3g}, {p} against one {self.model} element"
+        if self.determined:
+            return f"{element}: the records tell the two fronts apart ({figures})"
+        return (
+            f"{element}: the records do not tell the two fronts apart ({figures}): each front's k and c "
+            "are not determined, only the element's k_series and c_series"
+        )
+
+
+#: The :func:`jaxcrash.fit` settings that name a model's parameters (not passed to its nested model).
+_PER_PARAMETER = ("params", "fixed", "bounds", "initial")
+
+
+def nested_test(element: FitResult, nested: FitResult) -> NestedTest:
+    """The F-test of ``element`` against ``nested``, fitted to the same trace (:class:`NestedTest`).
+
+    Args:
+        element: the pair element's fit.
+        nested: the nested model's fit.
+
+    Returns:
+        The :class:`NestedTest`.
+    """
+    from scipy.stats import f as f_distribution
+
+    def free(result: FitResult) -> int:  # a parameter the fit drove onto a bound was free too
+        return len(result.free)
+
+    def squares(result: FitResult) -> float:
+        return result.n_samples * (result.rmse_g * STANDARD_GRAVITY) ** 2
+
+    extra = max(free(element) - free(nested), 1)
+    residual_dof = max(element.n_samples - free(element), 1)
+    statistic = max((squares(nested) - squares(element)) / extra, 0.0) / (squares(element) / residual_dof)
+    return NestedTest(nested.model, statistic, float(f_distribution.sf(statistic, extra, residual_dof)))
 
 
 @dataclass(frozen=True)
@@ -128,11 +199,20 @@ class PairFit:
     fitted_2_mps2: np.ndarray
     rmse_g: tuple[float, float]
     momentum_rms_g: float
+    nested: NestedTest | None = None
 
     @property
     def converged(self) -> bool:
         """Whether the element's fit converged to a physical result."""
         return self.element.converged
+
+    @property
+    def notes(self) -> list[str]:
+        """The measured pair's notes, then what the element's model says of a joint fit and the
+        outcome of its nested-model test."""
+        model_note = getattr(get_model(self.element.model), "PAIR_FIT_NOTE", None)
+        tested = [self.nested.describe(self.element.model)] if self.nested is not None else []
+        return [*self.measured.notes, *([model_note] if model_note else []), *tested]
 
     def as_dict(self) -> dict[str, Any]:
         """The element's JSON document (the single-fit keys) with ``pair``: the masses, the
@@ -157,7 +237,15 @@ class PairFit:
             "momentum_rms_g": number(self.momentum_rms_g),
             "heading_deg": self.measured.heading_deg,
             "heading_source": self.measured.heading_source,
-            "notes": list(self.measured.notes),
+            "nested_test": None
+            if self.nested is None
+            else {
+                "model": self.nested.model,
+                "f_statistic": number(self.nested.f_statistic),
+                "p_value": number(self.nested.p_value),
+                "determined": self.nested.determined,
+            },
+            "notes": self.notes,
         }
         return document
 
@@ -187,7 +275,7 @@ class PairFit:
             f"  RMSE 1 / 2          {self.rmse_g[0]:.3g} / {self.rmse_g[1]:.3g} g;"
             f" momentum RMS {self.momentum_rms_g:.3g} g",
         ]
-        lines += [f"  note: {note}" for note in self.measured.notes]
+        lines += [f"  note: {note}" for note in self.notes]
         return "\n".join(lines)
 
     def __str__(self) -> str:
@@ -312,6 +400,12 @@ def fit_composite(
     """
     _require_pair_form(model)
     element = fit(relative, model, **options)
+    nested_model = getattr(get_model(model), "NESTED_MODEL", None)
+    nested = None
+    if nested_model is not None and element.converged:
+        shared = {key: value for key, value in options.items() if key not in _PER_PARAMETER}
+        nested_fit = fit(relative, nested_model, **{**shared, "window": element.window_s, "rating": False})
+        nested = nested_test(element, nested_fit) if nested_fit.converged else None
     mass_a, mass_b = _masses(first, second)
     _, g_a, g_b = reduction_factors(mass_a, mass_b)
     sense = measured.sense  # the element's frame is the approach's: back to vehicle 1's
@@ -346,6 +440,7 @@ def fit_composite(
         rmse_g=(rms_g(fitted_1 - a_1), rms_g(fitted_2 - a_2)),
         momentum_rms_g=float(np.sqrt(np.mean(((g_b * a_1 + g_a * a_2) / math.hypot(g_a, g_b)) ** 2)))
         / STANDARD_GRAVITY,
+        nested=nested,
     )
 
 
