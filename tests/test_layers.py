@@ -21,6 +21,7 @@ RANKS = {
     "fit": 3,
     "contour": 4,
     "pair": 4,
+    "reconstruct": 4,
     "__init__": 5,
     "app": 6,
     "__main__": 7,
