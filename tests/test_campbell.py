@@ -32,13 +32,41 @@ def test_speed_line_and_coefficients_are_consistent():
     np.testing.assert_allclose(energy, 0.5 * mass * v**2, rtol=1e-12)
 
 
-def test_absorbed_energy_integrates_a_profile():
-    profile = lambda s: 0.2 + 0.3 * s / 1.5  # noqa: E731
+def _energy_of(profile, width=1.5):
     reference, _ = quad(
-        lambda s: campbell.no_damage_energy(A, B) + A * profile(s) + B * profile(s) ** 2 / 2, 0, 1.5
+        lambda s: campbell.no_damage_energy(A, B) + A * profile(s) + B * profile(s) ** 2 / 2,
+        0,
+        width,
+        epsabs=0,
+        epsrel=1e-13,
     )
-    samples = profile(np.linspace(0, 1.5, 2001))
-    np.testing.assert_allclose(campbell.absorbed_energy(A, B, samples, 1.5), reference, rtol=1e-7)
+    return reference
+
+
+def test_absorbed_energy_of_a_linear_profile_is_exact_from_2_to_6_points():
+    profile = lambda s: 0.2 + 0.3 * s / 1.5  # noqa: E731
+    for n in range(2, 7):
+        samples = profile(np.linspace(0, 1.5, n))
+        np.testing.assert_allclose(
+            campbell.absorbed_energy(A, B, samples, 1.5), _energy_of(profile), rtol=1e-12
+        )
+
+
+def test_absorbed_energy_of_a_piecewise_linear_and_a_quadratic_profile():
+    """Exact for a profile linear between its points; a quadratic profile's 6 points leave the
+    chord's error, (1/n²)-small, and the integral converges to the closed form."""
+    points = np.array([0.38, 0.466, 0.511, 0.518, 0.489, 0.37])
+    piecewise = lambda s: np.interp(s, np.linspace(0, 1.26, 6), points)  # noqa: E731
+    np.testing.assert_allclose(
+        campbell.absorbed_energy(A, B, points, 1.26), _energy_of(piecewise, 1.26), rtol=1e-9
+    )
+    quadratic = lambda s: 0.5 - 0.8 * (s / 1.5 - 0.5) ** 2  # noqa: E731
+    exact = _energy_of(quadratic)
+    errors = [
+        abs(float(campbell.absorbed_energy(A, B, quadratic(np.linspace(0, 1.5, n)), 1.5)) / exact - 1)
+        for n in (6, 51)
+    ]
+    assert errors[0] < 2e-2 and errors[1] < errors[0] / 50
 
 
 def test_two_vehicle_relations():

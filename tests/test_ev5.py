@@ -259,6 +259,9 @@ def write_ev5(folder: Path, spec, *, crlf=False, trailing=False, blank_lines=Fal
         f = [""] * 81
         f[0], f[1], f[2], f[3], f[10], f[11] = v["number"], "16", "03", 2018, v["mass"], v["mass"] - 150
         f[12], f[13], f[14], f[41], f[56] = v["wheelbase"], 4800, 1800, v["speed_kmh"], 500
+        if "crush_mm" in v:  # DPD1..DPD6 (blank where None), VDI, LENCNT, DAMDST
+            f[47:53] = ["" if d is None else d for d in v["crush_mm"]] + [""] * (6 - len(v["crush_mm"]))
+            f[53], f[54], f[55] = v.get("vdi", ""), v["crush_width_mm"], v.get("damage_offset_mm", 0)
         lines.append("|".join(str(x) for x in f))
     if spec["barrier"]:
         lines += ["----- BARRIER -----", "R|LCB|0|0|RIGID BARRIER"]

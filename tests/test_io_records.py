@@ -73,6 +73,7 @@ def test_the_records_carry_only_common_fields():
         "width_m",
         "wheelbase_m",
         "cg_m",
+        "crush_profile",
         "source",
     }
     test = {f.name for f in dataclasses.fields(IOTest)}

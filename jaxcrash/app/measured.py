@@ -21,7 +21,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from .. import __version__
-from ..io import Channel, Test, read_test
+from ..io import Channel, CrushProfile, Test, read_test
 from ..units import STANDARD_GRAVITY, from_kmh, to_g, to_kmh
 
 if TYPE_CHECKING:  # the signal layer (JAX) and matplotlib load only for `pulse`: `info` starts fast
@@ -117,6 +117,7 @@ def info_document(test: Test) -> dict[str, Any]:
                 "length_m": json_number(v.length_m),
                 "width_m": json_number(v.width_m),
                 "crush_distance_m": json_number(v.source.get("crush_distance_m")),
+                "crush_profile": _crush_profile(v.crush_profile),
             }
             for v in test.vehicles
         ],
@@ -140,6 +141,18 @@ def info_document(test: Test) -> dict[str, Any]:
             }
             for ch in test.channels
         ],
+    }
+
+
+def _crush_profile(profile: CrushProfile | None) -> dict[str, Any] | None:
+    """The JSON of a measured crush profile (SI), or None."""
+    if profile is None:
+        return None
+    return {
+        "depths_m": [json_number(depth) for depth in profile.depths_m],
+        "width_m": json_number(profile.width_m),
+        "offset_m": json_number(profile.offset_m),
+        "vdi": profile.vdi,
     }
 
 
@@ -176,6 +189,17 @@ def info_text(test: Test) -> str:
             f"Vehicle {v.number}: {year or ''} make {make or ''} model {model or ''} {body or ''}, "
             f"test mass {_text(v.test_mass_kg, '{:.0f}')} kg, speed {speed}"
         )
+        profile = v.crush_profile
+        if profile is not None:
+
+            def mm(value: float | None) -> str:
+                return "—" if value is None else f"{value * 1e3:.0f}"
+
+            lines.append(
+                f"  crush profile [mm]: {' '.join(mm(d) for d in profile.depths_m)} over "
+                f"{mm(profile.width_m)} mm, offset {mm(profile.offset_m)} mm"
+                + (f", VDI {profile.vdi}" if profile.vdi else "")
+            )
     with_files = sum(ch.file is not None for ch in test.channels)
     lines.append(f"Channels: {len(test.channels)} listed, {with_files} with data files")
     header = (

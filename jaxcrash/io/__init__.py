@@ -30,7 +30,7 @@ from .mme import LAYOUT as _MME
 from .mme import read_mme
 from .text import LAYOUT as _TEXT
 from .text import read_csv
-from .trace import Channel, ChannelLoader, Source, Test, Trace, Vehicle
+from .trace import Channel, ChannelLoader, CrushProfile, Source, Test, Trace, Vehicle
 
 __all__ = [
     "UNITS",
@@ -38,6 +38,7 @@ __all__ = [
     "Barrier",
     "Channel",
     "ChannelLoader",
+    "CrushProfile",
     "DataError",
     "DataKind",
     "Layout",

@@ -51,7 +51,7 @@ from ._source import (
 )
 from .archive import Archive, Layout, open_archive
 from .errors import DataError, DataKind
-from .trace import Channel, Source, Test, Trace, Vehicle, make_trace
+from .trace import Channel, CrushProfile, Source, Test, Trace, Vehicle, make_trace
 
 __all__ = ["LAYOUT", "UNITS", "Barrier", "Occupant", "Restraint", "read_ev5", "si_unit"]
 
@@ -251,6 +251,12 @@ def _vehicle(v: _Record) -> Vehicle:
     )
     speed, crab, pdof = v.speed(41, "VEHSPD"), v.f(42, "CRBANG"), v.f(43, "PDOF")
     crush = v.f(56, "CRHDST", 1e-3)
+    depths = tuple(v.f(47 + k, f"DPD{k + 1}", 1e-3) for k in range(6))
+    profile = None
+    if any(depth is not None for depth in depths):
+        profile = CrushProfile(
+            depths_m=depths, width_m=v.f(54, "LENCNT", 1e-3), offset_m=v.f(55, "DAMDST", 1e-3), vdi=v.s(53)
+        )
     return Vehicle(
         number=number,
         test_mass_kg=mass,
@@ -259,6 +265,7 @@ def _vehicle(v: _Record) -> Vehicle:
         width_m=width,
         wheelbase_m=wheelbase,
         cg_m=cg,
+        crush_profile=profile,
         source=Source(
             make=v.s(1),
             model=v.s(2),

@@ -125,6 +125,23 @@ class Trace:
 
 
 @dataclass(frozen=True)
+class CrushProfile:
+    """A vehicle's measured residual crush profile, SI (EV5 DPD1–DPD6, LENCNT, DAMDST, VDI).
+
+    ``depths_m`` are the crush depths as measured, evenly spaced across the crushed width from
+    one end to the other (2 to 6 points; ``None`` where a point was not measured; a negative
+    depth, an outward bulge, is kept as written); ``width_m`` is the crushed width L (LENCNT),
+    ``offset_m`` the distance of the damage's centre from the vehicle's centre line (DAMDST),
+    ``vdi`` the vehicle damage index (SAE J224 collision deformation classification), as written.
+    """
+
+    depths_m: tuple[float | None, ...]
+    width_m: float | None
+    offset_m: float | None = None
+    vdi: str = ""
+
+
+@dataclass(frozen=True)
 class Vehicle:
     """One vehicle (a test object) of a test, SI.
 
@@ -132,7 +149,8 @@ class Vehicle:
     ``test_mass_kg`` its mass as tested, ``speed_mps`` its speed at impact (0 for a struck
     vehicle at rest), ``length_m``, ``width_m``, ``wheelbase_m`` and ``cg_m`` (centre of
     gravity behind the front axle) its dimensions; ``None`` where the format does not give it.
-    ``source`` holds the rest, as the reader documents.
+    ``crush_profile`` is its measured residual crush (:class:`CrushProfile`), ``None`` where the
+    header gives no crush depth. ``source`` holds the rest, as the reader documents.
     """
 
     number: int
@@ -142,6 +160,7 @@ class Vehicle:
     width_m: float | None = None
     wheelbase_m: float | None = None
     cg_m: float | None = None
+    crush_profile: CrushProfile | None = None
     source: Mapping[str, Any] = field(default=NO_SOURCE, repr=False)
 
 

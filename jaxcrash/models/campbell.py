@@ -160,20 +160,29 @@ def no_damage_energy(A: ArrayLike, B: ArrayLike) -> jax.Array:
 
 
 def absorbed_energy(A: ArrayLike, B: ArrayLike, crush_profile: ArrayLike, width: ArrayLike) -> jax.Array:
-    """Ea = ∫₀ᴸ (G + A·C + B·C²/2) dl (3.16) for residual crushes sampled evenly across L.
+    """Ea = ∫₀ᴸ (G + A·C + B·C²/2) dl (3.16) for a crush profile linear between evenly spaced
+    points across L, integrated exactly: each of the n − 1 strips of width h = L/(n − 1) adds
+    h·[G + A(C_i + C_i+1)/2 + B(C_i² + C_i·C_i+1 + C_i+1²)/6].
 
     Args:
         A: crush coefficient A (N/m).
         B: crush coefficient B (N/m²).
-        crush_profile: residual crushes C (m), evenly spaced across the width on the last axis.
+        crush_profile: residual crushes C (m), evenly spaced across the width on the last axis
+            (at least 2).
         width: crushed width L (m).
 
     Returns:
         The absorbed energy Ea (J).
     """
     crush = jnp.asarray(crush_profile)
-    per_width = no_damage_energy(A, B) + A * crush + 0.5 * B * crush**2
-    return jnp.trapezoid(per_width, dx=width / (crush.shape[-1] - 1), axis=-1)
+    left, right = crush[..., :-1], crush[..., 1:]
+    strip = jnp.asarray(width) / (crush.shape[-1] - 1)
+    per_width = (
+        no_damage_energy(A, B)
+        + jnp.asarray(A) * 0.5 * (left + right)
+        + jnp.asarray(B) * (left**2 + left * right + right**2) / 6.0
+    )
+    return strip * jnp.sum(per_width, axis=-1)
 
 
 def effective_mass(m1: ArrayLike, m2: ArrayLike) -> jax.Array:

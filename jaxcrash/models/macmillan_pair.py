@@ -130,6 +130,26 @@ def restitution_from_peak_force(peak_force: ArrayLike, constants: Constants) -> 
     return jnp.exp(_log_eps_root(balance, beta0, jnp.log(peak_force / K_r)))
 
 
+def barrier_equivalent_speed(
+    crush: ArrayLike, constants: Constants, *, mass: ArrayLike
+) -> tuple[jax.Array, jax.Array]:
+    """A vehicle's restitution and barrier-equivalent speed from its residual crush C (3.146,
+    3.136): ε from C·K/K_r, then V = √(C K_r ln(1/ε)/(m (1+ε)(2(1+ε)/(β+3) − ε))) (3.135, 3.142).
+
+    Args:
+        crush: residual crush C (m).
+        constants: β0, K (N/m), K_r (N).
+        mass: the vehicle's mass (kg).
+
+    Returns:
+        (ε, V in m/s).
+    """
+    crush, mass = as_inexact(crush, mass)
+    constants = Constants(*as_inexact(*constants))
+    eps = restitution_from_crush(crush, constants)
+    return eps, _vehicle(crush, eps, constants, mass)[2]
+
+
 def _vehicle(crush, eps, constants, mass):
     """(β, F_max, barrier-equivalent speed) of a vehicle at its crush and ε."""
     beta0, _, K_r = constants
