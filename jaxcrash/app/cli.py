@@ -256,6 +256,44 @@ def _build_parser(command: str | None = None) -> argparse.ArgumentParser:
     )
     simulate.add_argument("--json", action="store_true", help="print JSON (SI, units in the keys) instead")
     simulate.set_defaults(run="simulate:run_simulate")
+
+    reconstruct = commands.add_parser(
+        "reconstruct",
+        help="impact or closing speed and each dV from crush, mass and stiffness, with uncertainties",
+        description=(
+            "Reconstructs an impact from its evidence: each vehicle's crush energy (3.16) and EES, "
+            "then the impact speed (one vehicle, ETS 3.34) or the closing speed and each dV (two, "
+            "3.17-3.28), with sigma by the delta method, a 95 %% interval by Monte Carlo and the "
+            "inputs ranked by their share. PATH is a CASE.toml (see examples/reconstruct-*.toml) "
+            "or a test whose header gives masses and crush profiles (then --stiffness-test)."
+        ),
+    )
+    reconstruct.add_argument("path", metavar="CASE.toml|TEST_PATH")
+    reconstruct.add_argument(
+        "--stiffness-test",
+        metavar="OTHER_TEST",
+        help="with TEST_PATH: the full-frontal barrier test whose speed, mass and crush give A and B",
+    )
+    reconstruct.add_argument(
+        "--b0-kmh",
+        type=float,
+        default=8.0,
+        metavar="B0",
+        help="with --stiffness-test: the no-damage speed b0, km/h (default: %(default)s)",
+    )
+    reconstruct.add_argument(
+        "--restitution",
+        type=float,
+        metavar="EPS",
+        help="with TEST_PATH: the restitution, in [0, 1) (default: the correlation 3.154, up to 56 km/h)",
+    )
+    reconstruct.add_argument("--json", action="store_true", help="print JSON (units in the keys) instead")
+    reconstruct.add_argument(
+        "--plot",
+        metavar="FILE.png",
+        help="write the crush profiles and the tornado chart of the speed's sigma",
+    )
+    reconstruct.set_defaults(run="reconstruction:run_reconstruct")
     return parser
 
 
