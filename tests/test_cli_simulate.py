@@ -373,7 +373,9 @@ def test_every_sweepable_key_loads(tmp_path):
 
 
 def test_examples_load():
-    for path in sorted(EXAMPLES.glob("*.toml")):
+    scenarios = [path for path in sorted(EXAMPLES.glob("*.toml")) if not path.name.startswith("reconstruct-")]
+    assert len(scenarios) >= 4  # the reconstruct-*.toml cases run in tests/test_reconstruct_evidence.py
+    for path in scenarios:
         scenario = load_scenario(path)
         assert scenario.title and scenario.steps >= 1, path
     sweep = load_scenario(EXAMPLES / "speed-sweep.toml").sweep
