@@ -1,0 +1,146 @@
+"""Model layer: direct integration of a force–crush curve (jaxcrash.models.forcecrush, §3.3).
+
+Oracles: Campbell's spring (a linear curve) and McHenry's bilinear model (a linear curve with
+McHenry's unloading) in closed form; SciPy's integration of m ẍ = −F(x) for a curve of several
+segments; the trapezoid energy of the knots; finite differences of the knot forces; test
+10146's own load-cell F(x) against its measured pulse.
+"""
+
+from __future__ import annotations
+
+import math
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from data_root import nhtsa_test_dir
+from scipy.integrate import solve_ivp
+
+from jaxcrash.models import campbell, forcecrush, mchenry
+
+MASS, SPEED = 1500.0, 15.0
+KEYS = ("dynamic_crush", "t_dynamic_crush", "t_end", "residual_crush", "restitution", "delta_v")
+#: A curve of five segments: a stiff rise, a softer plateau, a fall, a rise (N at m).
+KNOTS = np.array([0.0, 0.08, 0.25, 0.40, 0.55, 0.9])
+FORCES = np.array([0.0, 3.0e5, 4.0e5, 3.2e5, 5.5e5, 6.0e5])
+
+
+def test_a_linear_curve_is_campbells_spring():
+    stiffness = 1.2e6
+    params = forcecrush.linear_params(stiffness)
+    ours = forcecrush.characteristics(params, v0=SPEED, mass=MASS)
+    theirs = campbell.characteristics(campbell.Params(stiffness), v0=SPEED, mass=MASS)
+    for key in (*KEYS, "peak_accel"):
+        assert float(ours[key]) == pytest.approx(float(theirs[key]), rel=1e-7, abs=1e-12), key
+    t = jnp.linspace(-0.01, 0.12, 131)
+    for a, b, tolerance in zip(
+        forcecrush.response(params, t, v0=SPEED, mass=MASS),
+        campbell.response(campbell.Params(stiffness), t, v0=SPEED, mass=MASS),
+        (1e-7, 1e-4, 1e-4),
+    ):
+        np.testing.assert_allclose(np.asarray(a), np.asarray(b), atol=tolerance * SPEED * 30)
+
+
+def test_a_linear_curve_with_mchenrys_unloading_is_mchenrys_model():
+    params = mchenry.barrier_params(v0=SPEED, mass=MASS, restitution=0.2)
+    k1, gamma, beta, x0 = (float(value) for value in params)
+    curve = forcecrush.Params(
+        crush=np.array([0.0, 3.0]),
+        force=np.array([0.0, 3.0 * k1]),
+        unloading_stiffness=gamma**2 * k1,
+        beta=beta,
+        x0=x0,
+    )
+    ours = forcecrush.characteristics(curve, v0=SPEED, mass=MASS)
+    theirs = mchenry.characteristics(params, v0=SPEED, mass=MASS)
+    for key in KEYS:
+        assert float(ours[key]) == pytest.approx(float(theirs[key]), rel=1e-7), key
+    t = jnp.linspace(0.0, 0.15, 151)
+    (x, v, _), (x1, v1, _) = (
+        forcecrush.response(curve, t, v0=SPEED, mass=MASS),
+        mchenry.response(params, t, v0=SPEED, mass=MASS),
+    )
+    np.testing.assert_allclose(np.asarray(x), np.asarray(x1), atol=1e-7)
+    np.testing.assert_allclose(np.asarray(v), np.asarray(v1), atol=2e-3)
+
+
+@pytest.mark.parametrize("eps", [0.0, 0.25])
+def test_a_curve_of_several_segments_against_scipy_and_its_energy(eps):
+    params = forcecrush.Params(crush=KNOTS, force=FORCES, restitution=eps)
+    found = forcecrush.characteristics(params, v0=SPEED, mass=MASS)
+    crush = float(found["dynamic_crush"])
+    # The knots' trapezoid energy up to X is the vehicle's kinetic energy.
+    inside = np.append(KNOTS[crush > KNOTS], crush)
+    assert np.trapezoid(np.interp(inside, KNOTS, FORCES), inside) == pytest.approx(
+        0.5 * MASS * SPEED**2, rel=1e-12
+    )
+
+    def rates(t, y):
+        return [y[1], -np.interp(y[0], KNOTS, FORCES) / MASS]
+
+    def stopped(t, y):
+        return y[1]
+
+    stopped.terminal = True
+    solution = solve_ivp(
+        rates, (0, 1), [0.0, SPEED], events=stopped, rtol=1e-11, atol=1e-13, dense_output=True
+    )
+    t_x = solution.t_events[0][0]
+    assert float(found["t_dynamic_crush"]) == pytest.approx(t_x, rel=1e-6)
+    assert crush == pytest.approx(solution.sol(t_x)[0], rel=1e-8)
+    t = np.linspace(0.0, t_x, 200)
+    x, v, a = forcecrush.response(params, jnp.asarray(t), v0=SPEED, mass=MASS)
+    np.testing.assert_allclose(np.asarray(x), solution.sol(t)[0], atol=2e-6)
+    np.testing.assert_allclose(np.asarray(v)[:-5], solution.sol(t)[1][:-5], atol=2e-3)
+    # The rebound: restitution ε as asked, recovering ε² of the energy (3.28).
+    assert float(found["restitution"]) == pytest.approx(eps, abs=1e-12)
+    assert float(found["delta_v"]) == pytest.approx(-SPEED * (1 + eps), rel=1e-12)
+
+
+def test_gradients_with_respect_to_the_knot_forces_match_finite_differences():
+    def quantities(forces):
+        found = forcecrush.characteristics(
+            forcecrush.Params(crush=KNOTS, force=forces, restitution=0.2), v0=SPEED, mass=MASS
+        )
+        return jnp.stack([found["dynamic_crush"], found["t_dynamic_crush"], found["t_end"]])
+
+    jacobian = np.asarray(jax.jacfwd(quantities)(jnp.asarray(FORCES)))
+    for k in range(1, FORCES.size):
+        step = 1e-5 * FORCES[k]
+        up, down = FORCES.copy(), FORCES.copy()
+        up[k] += step
+        down[k] -= step
+        numeric = (np.asarray(quantities(jnp.asarray(up))) - np.asarray(quantities(jnp.asarray(down)))) / (
+            2 * step
+        )
+        np.testing.assert_allclose(jacobian[:, k], numeric, rtol=1e-4, atol=1e-12)
+
+
+def test_it_jits_and_vmaps_over_speeds():
+    params = forcecrush.Params(crush=KNOTS, force=FORCES, restitution=0.1)
+    speeds = jnp.linspace(5.0, 20.0, 4)
+    batched = jax.jit(jax.vmap(lambda v: forcecrush.characteristics(params, v0=v, mass=MASS)))(speeds)
+    for i, v in enumerate(np.asarray(speeds)):
+        one = forcecrush.characteristics(params, v0=float(v), mass=MASS)
+        assert float(batched["t_dynamic_crush"][i]) == pytest.approx(float(one["t_dynamic_crush"]), rel=1e-12)
+
+
+def test_test_10146s_own_load_cell_curve_against_its_measured_pulse():
+    """The barrier's F(x) (load cells against the crossmembers' displacement), integrated with
+    the test's mass and speed and its measured ε: t_X within 3 %, X within 12 % (the curve
+    absorbs 15 % more than ½mV² by the measured X), ΔV as measured (ε is the test's)."""
+    from jaxcrash.io import read_test
+    from jaxcrash.signal import condition
+    from jaxcrash.signal.pulses import barrier_force, force_crush
+
+    test = read_test(nhtsa_test_dir(10146))
+    pulse = condition([test.trace(93), test.trace(94)], cfc=60)
+    crush, force = force_crush(pulse, barrier_force(test, cfc=60))
+    params = forcecrush.from_force_crush(crush, force, restitution=pulse.metrics["restitution"])
+    found = forcecrush.characteristics(params, v0=pulse.impact_speed_mps, mass=pulse.mass_kg)
+    measured = pulse.metrics
+    assert float(found["t_dynamic_crush"]) == pytest.approx(measured["t_dynamic_crush"], rel=0.03)
+    assert float(found["dynamic_crush"]) == pytest.approx(measured["dynamic_crush"], rel=0.12)
+    assert float(found["delta_v"]) == pytest.approx(measured["delta_v"], rel=1e-9)
+    assert math.isfinite(float(found["peak_accel"])) and float(found["peak_accel"]) < 0
