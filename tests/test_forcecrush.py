@@ -17,7 +17,8 @@ import pytest
 from data_root import nhtsa_test_dir
 from scipy.integrate import solve_ivp
 
-from jaxcrash.models import campbell, forcecrush, mchenry
+from jaxcrash import pair
+from jaxcrash.models import ModelError, ModelKind, campbell, forcecrush, mchenry
 
 MASS, SPEED = 1500.0, 15.0
 KEYS = ("dynamic_crush", "t_dynamic_crush", "t_end", "residual_crush", "restitution", "delta_v")
@@ -126,21 +127,72 @@ def test_it_jits_and_vmaps_over_speeds():
         assert float(batched["t_dynamic_crush"][i]) == pytest.approx(float(one["t_dynamic_crush"]), rel=1e-12)
 
 
+def test_two_curves_in_series_are_campbells_pair_and_their_restitution_is_3_32():
+    mass_a, mass_b, closing, k_a, k_b = 1700.0, 1200.0, 20.0, 9e5, 1.4e6
+    curves = (
+        forcecrush.linear_params(k_a, extent=3.0, restitution=0.3),
+        forcecrush.linear_params(k_b, extent=3.0, restitution=0.1),
+    )
+    ours = pair.characteristics(forcecrush, *curves, mass_a=mass_a, mass_b=mass_b, closing_speed=closing)
+    plastic = pair.characteristics(
+        forcecrush,
+        *(curve._replace(restitution=0.0) for curve in curves),
+        mass_a=mass_a,
+        mass_b=mass_b,
+        closing_speed=closing,
+    )
+    springs = pair.characteristics(
+        "campbell",
+        campbell.Params(k_a),
+        campbell.Params(k_b),
+        mass_a=mass_a,
+        mass_b=mass_b,
+        closing_speed=closing,
+    )
+    for key in ("mutual_crush", "t_common_velocity", "delta_v_a", "delta_v_b", "peak_accel_a"):
+        assert float(plastic[key]) == pytest.approx(float(springs[key]), rel=1e-7), key
+    # Linear springs at equal force: ε² = (k_B ε_A² + k_A ε_B²)/(k_A + k_B) (3.32).
+    expected = math.sqrt((k_b * 0.3**2 + k_a * 0.1**2) / (k_a + k_b))
+    assert float(ours["restitution"]) == pytest.approx(expected, rel=1e-9)
+    assert mass_a * float(ours["delta_v_a"]) + mass_b * float(ours["delta_v_b"]) == pytest.approx(
+        0.0, abs=1e-9
+    )
+
+
+def test_a_pair_of_curves_needs_one_crush_per_force():
+    falling = forcecrush.Params(crush=KNOTS, force=FORCES)  # its force falls on one segment
+    rising = forcecrush.linear_params(1e6)
+    with pytest.raises(ModelError, match="non-decreasing") as raised:
+        pair.characteristics(forcecrush, falling, rising, mass_a=MASS, mass_b=MASS, closing_speed=SPEED)
+    assert raised.value.kind is ModelKind.INCONSISTENT_PAIR
+
+
 def test_test_10146s_own_load_cell_curve_against_its_measured_pulse():
     """The barrier's F(x) (load cells against the crossmembers' displacement), integrated with
     the test's mass and speed and its measured ε: t_X within 3 %, X within 12 % (the curve
     absorbs 15 % more than ½mV² by the measured X), ΔV as measured (ε is the test's)."""
     from jaxcrash.io import read_test
-    from jaxcrash.signal import condition
-    from jaxcrash.signal.pulses import barrier_force, force_crush
+    from jaxcrash.reconstruct.curves import from_barrier_test
 
     test = read_test(nhtsa_test_dir(10146))
-    pulse = condition([test.trace(93), test.trace(94)], cfc=60)
-    crush, force = force_crush(pulse, barrier_force(test, cfc=60))
-    params = forcecrush.from_force_crush(crush, force, restitution=pulse.metrics["restitution"])
-    found = forcecrush.characteristics(params, v0=pulse.impact_speed_mps, mass=pulse.mass_kg)
-    measured = pulse.metrics
+    params, measured = from_barrier_test(test, (93, 94))
+    vehicle = test.vehicles[0]
+    found = forcecrush.characteristics(params, v0=vehicle.speed_mps, mass=vehicle.test_mass_kg)
     assert float(found["t_dynamic_crush"]) == pytest.approx(measured["t_dynamic_crush"], rel=0.03)
     assert float(found["dynamic_crush"]) == pytest.approx(measured["dynamic_crush"], rel=0.12)
     assert float(found["delta_v"]) == pytest.approx(measured["delta_v"], rel=1e-9)
     assert math.isfinite(float(found["peak_accel"])) and float(found["peak_accel"]) < 0
+
+
+def test_a_test_without_load_cells_has_no_measured_curve(tmp_path):
+    from test_ev5 import make_spec, write_ev5
+
+    from jaxcrash.io import read_ev5
+    from jaxcrash.reconstruct import ReconstructionError, ReconstructionKind
+    from jaxcrash.reconstruct.curves import from_barrier_test
+
+    write_ev5(tmp_path / "plain", make_spec(n_vehicles=1, n=400, nfp=-40, barrier=False))
+    test = read_ev5(tmp_path / "plain")
+    with pytest.raises(ReconstructionError, match="no barrier load cells") as raised:
+        from_barrier_test(test, (1,), cfc=None)
+    assert raised.value.kind is ReconstructionKind.STIFFNESS

@@ -20,8 +20,9 @@ forces too.
 
 On the protocol (``Params``, ``response``, ``characteristics``, ``barrier_params``) but not in
 the registry: its ``Params`` hold arrays (the knots), which the fitter's per-parameter
-machinery does not take yet. :func:`from_force_crush` builds the curve from a measured F(x)
-(a load-cell barrier test's, ``jaxcrash.signal.force_crush``).
+machinery does not take yet; ``jaxcrash.pair`` takes the module itself (:func:`pair_params`: two
+curves in series at equal force). :func:`from_force_crush` builds the curve from a measured
+F(x) (a load-cell barrier test's, ``jaxcrash.signal.force_crush``).
 """
 
 from __future__ import annotations
@@ -33,6 +34,7 @@ import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
 
+from ._errors import ModelError, ModelKind
 from ._numerics import as_inexact
 from ._protocol import Kinematics, assemble_characteristics, extend_beyond_contact, require_mass
 
@@ -204,6 +206,63 @@ def characteristics(params: Params, *, v0: ArrayLike, mass: ArrayLike | None = N
         peak_accel=-peak_force / mass,
         t_peak=t_peak,
     )
+
+
+def _absorbed_at_force(curve, force: jax.Array) -> jax.Array:
+    """The energy a non-decreasing curve has absorbed when its force reaches ``force``."""
+    x, f, _, _ = curve
+    return _energy_at(curve, jnp.interp(force, f, x))
+
+
+def pair_params(
+    params_a: Params, params_b: Params, *, mass_a: ArrayLike, mass_b: ArrayLike, closing_speed: ArrayLike
+) -> Params:
+    """Two vehicles' curves in series at equal force (§3.3; ``jaxcrash.pair``): at each force the
+    crushes add, x(F) = x_A(F) + x_B(F), on the union of the two curves' knot forces; the pair
+    unloads straight with ε² = (E_A ε_A² + E_B ε_B²)/(E_A + E_B) (3.30), E_i what each curve has
+    absorbed at the pair's peak force, which the closing speed and m_c (3.17) set.
+
+    Args:
+        params_a: vehicle A's curve (straight unloading; forces non-decreasing in crush).
+        params_b: vehicle B's.
+        mass_a: A's mass (kg).
+        mass_b: B's mass (kg).
+        closing_speed: V_R (m/s).
+
+    Returns:
+        The series curve's Params, which the relative motion α = x_A − x_B follows.
+
+    Raises:
+        ModelError: concrete curves whose force falls somewhere (no one crush per force) or with
+            McHenry's unloading (``ModelKind.INCONSISTENT_PAIR``).
+    """
+    for label, params in (("A", params_a), ("B", params_b)):
+        forces, stiffness = jnp.asarray(params.force), jnp.asarray(params.unloading_stiffness)
+        if isinstance(forces, jax.core.Tracer) or isinstance(stiffness, jax.core.Tracer):
+            continue
+        if bool(jnp.any(jnp.diff(forces) < 0)) or bool(stiffness > 0):
+            raise ModelError(
+                f"forcecrush pair: vehicle {label}'s curve must have forces non-decreasing in crush and the "
+                "straight unloading: two curves in series share one force, so each needs one crush per force",
+                ModelKind.INCONSISTENT_PAIR,
+            )
+    curve_a, curve_b = _curve(params_a), _curve(params_b)
+    # The union of the two curves' knot forces, each knot's crush on both curves, added.
+    levels = jnp.sort(jnp.concatenate([jnp.asarray(params_a.force), jnp.asarray(params_b.force)]))
+    top = jnp.minimum(levels[-1], jnp.minimum(curve_a[1][-1], curve_b[1][-1]))
+    levels = jnp.minimum(levels, top)
+    crush = jnp.interp(levels, curve_a[1][:-1], curve_a[0][:-1]) + jnp.interp(
+        levels, curve_b[1][:-1], curve_b[0][:-1]
+    )
+    series = Params(crush=crush, force=levels)
+    mass_a, mass_b, speed = as_inexact(mass_a, mass_b, closing_speed)
+    effective = mass_a * mass_b / (mass_a + mass_b)
+    combined = _curve(series)
+    peak = _force_at(combined, _dynamic_crush(combined, 0.5 * effective * speed**2))
+    energy_a, energy_b = _absorbed_at_force(curve_a, peak), _absorbed_at_force(curve_b, peak)
+    eps_a, eps_b = jnp.asarray(params_a.restitution), jnp.asarray(params_b.restitution)
+    eps = jnp.sqrt((energy_a * eps_a**2 + energy_b * eps_b**2) / (energy_a + energy_b))
+    return series._replace(restitution=eps)
 
 
 def linear_params(stiffness: float, *, extent: float = 2.0, restitution: float = 0.0) -> Params:
