@@ -6,14 +6,22 @@ import jax
 jax.config.update("jax_enable_x64", True)
 
 import math  # noqa: E402
+import os  # noqa: E402
 
 import pytest  # noqa: E402
+from hypothesis import settings  # noqa: E402
 
 from jaxcrash import program_cache  # noqa: E402
 from jaxcrash.models import campbell, halfsine, haversine, kelvin, macmillan, mchenry, triangular  # noqa: E402
 
 MASS = 1500.0
 SPEED = 56.0 / 3.6
+
+# Property tests draw the same examples on every run (a CI run is reproducible and a failure
+# found once is found again); HYPOTHESIS_PROFILE=explore draws new ones, to look for more.
+settings.register_profile("repeatable", derandomize=True, print_blob=True)
+settings.register_profile("explore", derandomize=False, print_blob=True)
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "repeatable"))
 
 
 @pytest.fixture(autouse=True, scope="module")

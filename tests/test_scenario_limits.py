@@ -158,7 +158,10 @@ def test_the_rounded_rectangle_minimum_puts_two_nodes_on_every_side(length, widt
         vehicle_from_dimensions(
             length, width, mass=MASS, corner_radius=radius, cg_from_front=front_x, n_nodes=needed - 1
         )
-    if width < length:  # the front, centred on a node, is the shortest side: one fewer leaves it one
+    # The minimum holds for any placement of the nodes; for a vehicle's plan (longer than wide,
+    # up to 5 times) it is also tight: the front, centred on a node, is then left with one. (A
+    # sliver 40 times as long as wide still has two on every side with one node fewer.)
+    if width < length <= 5.0 * width:
         nodes, _ = _rounded_rectangle(length, width, radius=radius, front_x=front_x, n_nodes=needed - 1)
         assert _sides(nodes, length, width, radius, front_x)[0] == 1
 
