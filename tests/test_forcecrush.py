@@ -21,6 +21,9 @@ from jaxcrash import pair
 from jaxcrash.models import ModelError, ModelKind, campbell, forcecrush, mchenry
 
 MASS, SPEED = 1500.0, 15.0
+# Compiled once per curve shape (eager, each of the model's many small operations dispatches apart).
+characteristics = jax.jit(forcecrush.characteristics)
+response = jax.jit(forcecrush.response)
 KEYS = ("dynamic_crush", "t_dynamic_crush", "t_end", "residual_crush", "restitution", "delta_v")
 #: A curve of five segments: a stiff rise, a softer plateau, a fall, a rise (N at m).
 KNOTS = np.array([0.0, 0.08, 0.25, 0.40, 0.55, 0.9])
@@ -30,13 +33,13 @@ FORCES = np.array([0.0, 3.0e5, 4.0e5, 3.2e5, 5.5e5, 6.0e5])
 def test_a_linear_curve_is_campbells_spring():
     stiffness = 1.2e6
     params = forcecrush.linear_params(stiffness)
-    ours = forcecrush.characteristics(params, v0=SPEED, mass=MASS)
+    ours = characteristics(params, v0=SPEED, mass=MASS)
     theirs = campbell.characteristics(campbell.Params(stiffness), v0=SPEED, mass=MASS)
     for key in (*KEYS, "peak_accel"):
         assert float(ours[key]) == pytest.approx(float(theirs[key]), rel=1e-7, abs=1e-12), key
     t = jnp.linspace(-0.01, 0.12, 131)
     for a, b, tolerance in zip(
-        forcecrush.response(params, t, v0=SPEED, mass=MASS),
+        response(params, t, v0=SPEED, mass=MASS),
         campbell.response(campbell.Params(stiffness), t, v0=SPEED, mass=MASS),
         (1e-7, 1e-4, 1e-4),
     ):
@@ -53,13 +56,13 @@ def test_a_linear_curve_with_mchenrys_unloading_is_mchenrys_model():
         beta=beta,
         x0=x0,
     )
-    ours = forcecrush.characteristics(curve, v0=SPEED, mass=MASS)
+    ours = characteristics(curve, v0=SPEED, mass=MASS)
     theirs = mchenry.characteristics(params, v0=SPEED, mass=MASS)
     for key in KEYS:
         assert float(ours[key]) == pytest.approx(float(theirs[key]), rel=1e-7), key
     t = jnp.linspace(0.0, 0.15, 151)
     (x, v, _), (x1, v1, _) = (
-        forcecrush.response(curve, t, v0=SPEED, mass=MASS),
+        response(curve, t, v0=SPEED, mass=MASS),
         mchenry.response(params, t, v0=SPEED, mass=MASS),
     )
     np.testing.assert_allclose(np.asarray(x), np.asarray(x1), atol=1e-7)
@@ -69,7 +72,7 @@ def test_a_linear_curve_with_mchenrys_unloading_is_mchenrys_model():
 @pytest.mark.parametrize("eps", [0.0, 0.25])
 def test_a_curve_of_several_segments_against_scipy_and_its_energy(eps):
     params = forcecrush.Params(crush=KNOTS, force=FORCES, restitution=eps)
-    found = forcecrush.characteristics(params, v0=SPEED, mass=MASS)
+    found = characteristics(params, v0=SPEED, mass=MASS)
     crush = float(found["dynamic_crush"])
     # The knots' trapezoid energy up to X is the vehicle's kinetic energy.
     inside = np.append(KNOTS[crush > KNOTS], crush)
@@ -91,7 +94,7 @@ def test_a_curve_of_several_segments_against_scipy_and_its_energy(eps):
     assert float(found["t_dynamic_crush"]) == pytest.approx(t_x, rel=1e-6)
     assert crush == pytest.approx(solution.sol(t_x)[0], rel=1e-8)
     t = np.linspace(0.0, t_x, 200)
-    x, v, a = forcecrush.response(params, jnp.asarray(t), v0=SPEED, mass=MASS)
+    x, v, a = response(params, jnp.asarray(t), v0=SPEED, mass=MASS)
     np.testing.assert_allclose(np.asarray(x), solution.sol(t)[0], atol=2e-6)
     np.testing.assert_allclose(np.asarray(v)[:-5], solution.sol(t)[1][:-5], atol=2e-3)
     # The rebound: restitution ε as asked, recovering ε² of the energy (3.28).
@@ -101,7 +104,7 @@ def test_a_curve_of_several_segments_against_scipy_and_its_energy(eps):
 
 def test_gradients_with_respect_to_the_knot_forces_match_finite_differences():
     def quantities(forces):
-        found = forcecrush.characteristics(
+        found = characteristics(
             forcecrush.Params(crush=KNOTS, force=forces, restitution=0.2), v0=SPEED, mass=MASS
         )
         return jnp.stack([found["dynamic_crush"], found["t_dynamic_crush"], found["t_end"]])
@@ -121,9 +124,9 @@ def test_gradients_with_respect_to_the_knot_forces_match_finite_differences():
 def test_it_jits_and_vmaps_over_speeds():
     params = forcecrush.Params(crush=KNOTS, force=FORCES, restitution=0.1)
     speeds = jnp.linspace(5.0, 20.0, 4)
-    batched = jax.jit(jax.vmap(lambda v: forcecrush.characteristics(params, v0=v, mass=MASS)))(speeds)
+    batched = jax.jit(jax.vmap(lambda v: characteristics(params, v0=v, mass=MASS)))(speeds)
     for i, v in enumerate(np.asarray(speeds)):
-        one = forcecrush.characteristics(params, v0=float(v), mass=MASS)
+        one = characteristics(params, v0=float(v), mass=MASS)
         assert float(batched["t_dynamic_crush"][i]) == pytest.approx(float(one["t_dynamic_crush"]), rel=1e-12)
 
 
@@ -177,7 +180,7 @@ def test_test_10146s_own_load_cell_curve_against_its_measured_pulse():
     test = read_test(nhtsa_test_dir(10146))
     params, measured = from_barrier_test(test, (93, 94))
     vehicle = test.vehicles[0]
-    found = forcecrush.characteristics(params, v0=vehicle.speed_mps, mass=vehicle.test_mass_kg)
+    found = characteristics(params, v0=vehicle.speed_mps, mass=vehicle.test_mass_kg)
     assert float(found["t_dynamic_crush"]) == pytest.approx(measured["t_dynamic_crush"], rel=0.03)
     assert float(found["dynamic_crush"]) == pytest.approx(measured["dynamic_crush"], rel=0.12)
     assert float(found["delta_v"]) == pytest.approx(measured["delta_v"], rel=1e-9)

@@ -128,6 +128,7 @@ def test_a_joint_macmillan_fit_recovers_the_pair_of_two_vehicles_constants(tmp_p
         assert abs(value - truth[key]) < 3.5 * error + 1e-9, key
 
 
+@pytest.mark.xdist_group("kelvin_series")  # one worker compiles its fit once for both
 def test_each_vehicles_kelvin_front_is_recovered_where_their_c_over_k_differ(capsys, tmp_path):
     """Two Kelvin fronts of c/k 25 ms and 5 ms: the pair element ``kelvin_series`` finds each
     front's k and c (which front is which vehicle's the records cannot say: matched as a set)."""
@@ -184,6 +185,7 @@ def test_each_vehicles_kelvin_front_is_recovered_where_their_c_over_k_differ(cap
     assert any("which front is which vehicle's" in note for note in document["pair"]["notes"])
 
 
+@pytest.mark.xdist_group("kelvin_series")  # one worker compiles its fit once for both
 def test_fronts_of_one_c_over_k_give_the_series_element_and_say_the_fronts_are_undetermined(kelvin_test):
     """At equal c/k only the series k_c, c_c are in the records: the pair element's fit finds
     them, and its report says that the fronts themselves are not determined."""

@@ -50,7 +50,7 @@ def _zeros(evidence):
 
 def test_one_vehicle_outputs_are_the_closed_forms():
     evidence = _evidence(pdof=jnp.array([0.2]))
-    out = ev.reconstruct(evidence)
+    out = ev.evaluated(evidence)
     energy = float(campbell.absorbed_energy(A, B, np.array(PROFILE), 1.26)) * (1 + math.tan(0.2) ** 2)
     assert float(out["crush_energy"][0]) == pytest.approx(energy, rel=1e-12)
     ees = math.sqrt(2 * energy / 1719.0)
@@ -64,7 +64,7 @@ def test_one_vehicle_outputs_are_the_closed_forms():
     slow = _evidence(
         depths=jnp.array([[0.05, 0.08, 0.1, 0.08]]).repeat(1, 0), restitution=jnp.asarray(math.nan)
     )
-    found = ev.reconstruct(slow)
+    found = ev.evaluated(slow)
     assert float(found["impact_speed"]) == pytest.approx(
         float(en.equivalent_test_speed(found["ees"][0])), rel=1e-12
     )
@@ -76,12 +76,12 @@ def test_the_speed_line_form_is_campbells_coefficients_at_the_vehicles_mass_and_
     a_, b_ = campbell.coefficients_from_speed_line(b0, b1, 1719.0, 1.26)
     coefficients = _evidence(A=jnp.array([float(a_)]), B=jnp.array([float(b_)]))
     for key in ("crush_energy", "impact_speed"):
-        np.testing.assert_allclose(ev.reconstruct(line)[key], ev.reconstruct(coefficients)[key], rtol=1e-12)
+        np.testing.assert_allclose(ev.evaluated(line)[key], ev.evaluated(coefficients)[key], rtol=1e-12)
 
 
 def test_two_vehicles_are_the_pair_closed_forms_and_keep_momentum():
     evidence = _evidence(n=2)
-    out = ev.reconstruct(evidence)
+    out = ev.evaluated(evidence)
     pair = en.closing_speed_from_energy(
         jnp.sum(out["crush_energy"]), mass_a=1719.0, mass_b=1300.0, restitution=0.1, pdof_a=0.0, pdof_b=0.1
     )
@@ -93,7 +93,7 @@ def test_two_vehicles_are_the_pair_closed_forms_and_keep_momentum():
         0.0, abs=1e-9
     )
     # Each vehicle's own ε(EES) from (3.154), combined by (3.30), when no restitution is given.
-    free = ev.reconstruct(evidence._replace(depths=0.6 * evidence.depths, restitution=jnp.asarray(math.nan)))
+    free = ev.evaluated(evidence._replace(depths=0.6 * evidence.depths, restitution=jnp.asarray(math.nan)))
     each = [float(en.restitution_at_speed(float(v))) for v in free["ees"]]
     expected = campbell.pair_restitution(free["crush_energy"][0], each[0], free["crush_energy"][1], each[1])
     assert float(free["restitution"]) == pytest.approx(float(expected), rel=1e-12)
@@ -104,7 +104,7 @@ def test_a_mass_tolerance_alone_gives_the_analytic_sigma():
     evidence = _evidence()
     sigma = _zeros(evidence)._replace(mass=jnp.array([0.02 * 1719.0]))
     found = ev.delta_method(evidence, ev.Tolerances(sigma))
-    speed = float(ev.reconstruct(evidence)["impact_speed"])
+    speed = float(ev.evaluated(evidence)["impact_speed"])
     assert float(found.sigma["impact_speed"]) == pytest.approx(speed * 0.02 / 2, rel=1e-10)
     assert float(found.contributions["impact_speed"]["mass"][0]) == pytest.approx(speed * 0.01, rel=1e-10)
     assert float(found.contributions["impact_speed"]["depths"][0]) == 0.0

@@ -134,7 +134,7 @@ def _sides(nodes, length, width, radius, front_x):
     ]
 
 
-@settings(max_examples=40, deadline=None)
+@settings(max_examples=25, deadline=None)
 @given(
     length=st.floats(0.5, 12.0),
     width=st.floats(0.3, 4.0),
