@@ -190,7 +190,10 @@ def test_fronts_of_one_c_over_k_give_the_series_element_and_say_the_fronts_are_u
     """At equal c/k only the series k_c, c_c are in the records: the pair element's fit finds
     them, and its report says that the fronts themselves are not determined."""
     _, test, pulses, _ = kelvin_test
-    result = fit_pair(*pulses, "kelvin_series", impact_angle_deg=test.impact_angle_deg)
+    # One start (the extra starts wander the flat valley to the same cost) and no rating: fast.
+    result = fit_pair(
+        *pulses, "kelvin_series", impact_angle_deg=test.impact_angle_deg, multistart=False, rating=False
+    )
     assert result.converged, result.element.reason
     k_c = KELVIN_A.k * KELVIN_B.k / (KELVIN_A.k + KELVIN_B.k)
     c_c = KELVIN_A.c * KELVIN_B.c / (KELVIN_A.c + KELVIN_B.c)

@@ -70,8 +70,8 @@ def _system(params: Params, mass: jax.Array) -> tuple[jax.Array, jax.Array]:
 TAYLOR_TERMS = 12
 SCALED_NORM = 0.05
 #: The most squarings: a fixed count, masked beyond j, so that reverse mode differentiates the
-#: loop (enough for ‖M t‖ up to 0.05·2^48 ≈ 1e13, far beyond any front's k/c times a pulse).
-MAX_SQUARINGS = 48
+#: loop (enough for ‖M t‖ up to 0.05·2^30 ≈ 5e7, as :data:`MAX_POWER_STEPS` below).
+MAX_SQUARINGS = 30
 
 
 def _exponential(generator: jax.Array) -> jax.Array:
@@ -154,36 +154,48 @@ def _first_fall(values: jax.Array, grid: jax.Array) -> tuple[jax.Array, jax.Arra
     return grid[index], grid[index + 1], jnp.any(falls)
 
 
-def _events(params: Params, v0: jax.Array, mass: jax.Array) -> tuple[jax.Array, ...]:
-    """(t_X, t_f, t_peak, M, f): common velocity ẋ = 0, end of contact F = 0 and the largest
-    force, each bracketed on a grid to four times the series Kelvin end and refined (NaN where
-    the event is not on the grid)."""
+#: Bisection steps of each event's refinement: its bracket is one step of the search grid, and
+#: 2⁻⁴⁰ of that is far below a femtosecond.
+ROOT_ITERATIONS = 40
+
+
+def _end_of_contact(params: Params, v0: jax.Array, mass: jax.Array) -> tuple[jax.Array, ...]:
+    """(t_f, M, f, grid, states): the end of contact F = 0, bracketed on a grid to four times the
+    series Kelvin end and refined (NaN where it is not on the grid), and the grid's states."""
     matrix, force = _system(params, mass)
     grid = jnp.linspace(0.0, 4.0 * _approximate_end(params, mass), SEARCH_SAMPLES)
     states = _states(matrix, v0, grid)
 
-    def velocity(t: jax.Array) -> jax.Array:
-        return _state(matrix, v0, t)[1]
-
     def contact_force(t: jax.Array) -> jax.Array:
         return force @ _state(matrix, v0, t)
+
+    lo, hi, ends = _first_fall(states @ force, grid)
+    t_f = jnp.where(ends, bracketed_root(contact_force, lo, hi, iterations=ROOT_ITERATIONS), jnp.nan)
+    return t_f, matrix, force, grid, states
+
+
+def _events(params: Params, v0: jax.Array, mass: jax.Array) -> tuple[jax.Array, ...]:
+    """(t_X, t_f, t_peak, M, f): common velocity ẋ = 0, end of contact F = 0
+    (:func:`_end_of_contact`) and the largest force, each refined from the grid."""
+    t_f, matrix, force, grid, states = _end_of_contact(params, v0, mass)
+
+    def velocity(t: jax.Array) -> jax.Array:
+        return _state(matrix, v0, t)[1]
 
     def force_rate(t: jax.Array) -> jax.Array:
         return force @ (matrix @ _state(matrix, v0, t))
 
     lo, hi, stops = _first_fall(states[:, 1], grid)
-    t_x = jnp.where(stops, bracketed_root(velocity, lo, hi), jnp.nan)
-    forces = states @ force
-    lo, hi, ends = _first_fall(forces, grid)
-    t_f = jnp.where(ends, bracketed_root(contact_force, lo, hi), jnp.nan)
+    t_x = jnp.where(stops, bracketed_root(velocity, lo, hi, iterations=ROOT_ITERATIONS), jnp.nan)
     # The largest force: at first contact (the dampers' jump) unless the force first rises,
     # then where dF/dt falls through 0 next to the grid's largest (within its first step
     # where the force rises only briefly).
+    forces = states @ force
     best = jnp.argmax(jnp.where(grid <= t_f, forces, -jnp.inf))
     rises = force_rate(grid[0]) > 0.0
     lo = grid[jnp.maximum(best - 1, 0)]
     hi = grid[jnp.minimum(best + 1, SEARCH_SAMPLES - 1)]
-    t_peak = jnp.where(rises, bracketed_root(force_rate, lo, hi), 0.0)
+    t_peak = jnp.where(rises, bracketed_root(force_rate, lo, hi, iterations=ROOT_ITERATIONS), 0.0)
     return t_x, t_f, t_peak, matrix, force
 
 
@@ -200,7 +212,7 @@ def response(params: Params, t: ArrayLike, *, v0: ArrayLike, mass: ArrayLike | N
         (x, v, a) at ``t``.
     """
     mass, v0 = require_mass(NAME, mass), jnp.asarray(v0)
-    _, t_f, _, matrix, force = _events(params, v0, mass)
+    t_f, matrix, force, _, _ = _end_of_contact(params, v0, mass)
 
     def contact(tc: jax.Array) -> Kinematics:
         z = _states(matrix, v0, tc)
