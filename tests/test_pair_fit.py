@@ -129,7 +129,7 @@ def test_a_joint_macmillan_fit_recovers_the_pair_of_two_vehicles_constants(tmp_p
 
 
 @pytest.mark.xdist_group("kelvin_series")  # one worker compiles its fit once for both
-def test_each_vehicles_kelvin_front_is_recovered_where_their_c_over_k_differ(capsys, tmp_path):
+def test_each_vehicles_kelvin_front_is_recovered_where_their_c_over_k_differ():
     """Two Kelvin fronts of c/k 25 ms and 5 ms: the pair element ``kelvin_series`` finds each
     front's k and c (which front is which vehicle's the records cannot say: matched as a set)."""
     kelvin = get_model("kelvin")
@@ -137,24 +137,9 @@ def test_each_vehicles_kelvin_front_is_recovered_where_their_c_over_k_differ(cap
     t, a_a, a_b, truth = _pair_records(
         "kelvin", *fronts, mass_a=MASS_A, mass_b=MASS_B, speed=SPEED, noise_g=NOISE_G
     )
-    folder = tmp_path / "unequal"
-    _write_head_on(folder, a_a, a_b, mass_a=MASS_A, mass_b=MASS_B, speed=SPEED)
-    status, out, err = run(
-        capsys,
-        "fit",
-        str(folder),
-        "--channel",
-        "1",
-        "--channel",
-        "2",
-        "--model",
-        "kelvin_series",
-        "--cfc",
-        "none",
-        "--json",
-    )
-    assert status == 0, err
-    document = json.loads(out)
+    first, second = _pulse_of(t, a_a, SPEED, MASS_A), _pulse_of(t, -a_b, 0.0, MASS_B, vehicle=2)
+    # The JSON document of the command (no rating: its DTW compiles for seconds per length).
+    document = fit_pair(first, second, "kelvin_series", heading_deg=180.0, rating=False).as_dict()
     assert document["converged"], document["reason"]
     params, errors = document["params"], document["stderr"]
     fitted = sorted(
@@ -355,6 +340,15 @@ def test_fit_with_both_vehicles_channels_json_text_and_plot(capsys, kelvin_test,
     assert status == 0, err
     assert "Pair (vehicle 1's frame" in out and "mutual crush" in out
     assert picture.read_bytes()[:4] == b"\x89PNG"
+
+
+def test_the_command_offers_the_pair_element_by_name(capsys, kelvin_test):
+    status, out, err = run(
+        capsys, "fit", str(kelvin_test[0]), "--channel", "1", "--channel", "2", "--model", "nope"
+    )
+    assert status == 2 and "with two vehicles' channels also kelvin_series" in err
+    status, out, _ = run(capsys, "fit", "--help")
+    assert status == 0 and "kelvin_series" in out
 
 
 @pytest.fixture

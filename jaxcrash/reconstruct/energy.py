@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import jax
 import jax.numpy as jnp
@@ -48,8 +48,10 @@ __all__ = [
     "SpeedLine",
     "SpeedLineFit",
     "closing_speed_from_energy",
+    "correlated_restitution",
     "energy_equivalent_speed",
     "equivalent_test_speed",
+    "iterated_test_speed",
     "measured_profile",
     "restitution_at_speed",
     "speed_line_from_barrier",
@@ -256,6 +258,67 @@ def energy_equivalent_speed(energy: ArrayLike, mass: ArrayLike) -> jax.Array:
     return jnp.sqrt(2.0 * energy / mass)
 
 
+def _antonetti(speed: jax.Array) -> jax.Array:
+    """The formula of (3.154), at any speed."""
+    return 0.5992 * jnp.exp(-0.2508 * speed + 0.01934 * speed**2 - 0.001279 * speed**3)
+
+
+def _in_range(speed: Any) -> Any:
+    low, high = RESTITUTION_SPEED_RANGE
+    return (speed >= low) & (speed <= high)
+
+
+def correlated_restitution(speed: ArrayLike) -> jax.Array:
+    """ε(V) of (3.154) (:func:`restitution_at_speed`) for traced speeds: NaN outside
+    :data:`RESTITUTION_SPEED_RANGE`, no error.
+
+    Args:
+        speed: the barrier impact speed V (m/s).
+
+    Returns:
+        ε, or NaN.
+    """
+    (speed,) = as_inexact(speed)
+    return jnp.where(_in_range(speed), _antonetti(speed), jnp.nan)
+
+
+def iterated_test_speed(ees: ArrayLike) -> jax.Array:
+    """ETS = EES/√(1 − ε(ETS)²) with ε from (3.154), by :data:`ETS_ITERATIONS` fixed-point steps,
+    for traced numbers: NaN where the ETS lies outside :data:`RESTITUTION_SPEED_RANGE`.
+
+    Args:
+        ees: the energy-equivalent speed (m/s).
+
+    Returns:
+        ETS (m/s), or NaN.
+    """
+    speed = _fixed_point(*as_inexact(ees))
+    return jnp.where(_in_range(speed), speed, jnp.nan)
+
+
+def _fixed_point(ees: jax.Array) -> jax.Array:
+    """The fixed point of V = EES/√(1 − ε(V)²) on the formula of (3.154), any speed."""
+
+    def step(_: int, speed: jax.Array) -> jax.Array:
+        return ees / jnp.sqrt(1.0 - _antonetti(speed) ** 2)
+
+    return lax.fori_loop(0, ETS_ITERATIONS, step, ees)
+
+
+def _require_in_range(speed: jax.Array) -> None:
+    """A concrete speed outside the correlation's range is an error."""
+    if isinstance(speed, jax.core.Tracer):
+        return
+    values = np.asarray(speed)
+    if np.any(~np.asarray(_in_range(values))):
+        raise ReconstructionError(
+            "the restitution correlation (3.154) holds for barrier speeds up to "
+            f"{RESTITUTION_SPEED_RANGE[1] * 3.6:.0f} km/h; got {np.nanmax(values) * 3.6:.1f} km/h: "
+            "give the restitution",
+            ReconstructionKind.OUT_OF_RANGE,
+        )
+
+
 def restitution_at_speed(speed: ArrayLike) -> jax.Array:
     """ε(V) = 0.5992·exp(−0.2508V + 0.01934V² − 0.001279V³), V in m/s (3.154; Antonetti 1998),
     a barrier-test correlation for low speeds (:data:`RESTITUTION_SPEED_RANGE`).
@@ -264,29 +327,19 @@ def restitution_at_speed(speed: ArrayLike) -> jax.Array:
         speed: the barrier impact speed V (m/s).
 
     Returns:
-        ε; NaN outside :data:`RESTITUTION_SPEED_RANGE` (concrete speeds there raise).
+        ε; NaN outside :data:`RESTITUTION_SPEED_RANGE` under tracing.
 
     Raises:
         ReconstructionError: a concrete speed outside the range (``ReconstructionKind.OUT_OF_RANGE``).
     """
     (speed,) = as_inexact(speed)
-    low, high = RESTITUTION_SPEED_RANGE
-    if not isinstance(speed, jax.core.Tracer):
-        values = np.asarray(speed)
-        if np.any(~((values >= low) & (values <= high))):
-            raise ReconstructionError(
-                f"the restitution correlation (3.154) holds for barrier speeds up to {high * 3.6:.0f} km/h; "
-                f"got {np.max(values) * 3.6:.1f} km/h: give the restitution",
-                ReconstructionKind.OUT_OF_RANGE,
-            )
-    inside = (speed >= low) & (speed <= high)
-    eps = 0.5992 * jnp.exp(-0.2508 * speed + 0.01934 * speed**2 - 0.001279 * speed**3)
-    return jnp.where(inside, eps, jnp.nan)
+    _require_in_range(speed)
+    return correlated_restitution(speed)
 
 
 def equivalent_test_speed(ees: ArrayLike, restitution: ArrayLike | None = None) -> jax.Array:
-    """ETS = EES/√(1 − ε²) (3.34), with ε given or, when None, ε(ETS) from (3.154) by fixed-point
-    iteration (:data:`ETS_ITERATIONS` steps; the result must lie in its range).
+    """ETS = EES/√(1 − ε²) (3.34), with ε given or, when None, ε(ETS) from (3.154)
+    (:func:`iterated_test_speed`; the result must lie in its range).
 
     Args:
         ees: the energy-equivalent speed (m/s).
@@ -307,15 +360,9 @@ def equivalent_test_speed(ees: ArrayLike, restitution: ArrayLike | None = None) 
                 f"a restitution must lie in [0, 1), got {np.asarray(eps)!r}", ReconstructionKind.OUT_OF_RANGE
             )
         return campbell.equivalent_test_speed(ees, eps)
-    low, high = RESTITUTION_SPEED_RANGE
-
-    def step(_: int, speed: jax.Array) -> jax.Array:
-        eps = 0.5992 * jnp.exp(-0.2508 * speed + 0.01934 * speed**2 - 0.001279 * speed**3)
-        return ees / jnp.sqrt(1.0 - eps**2)
-
-    speed = lax.fori_loop(0, ETS_ITERATIONS, step, ees)
-    restitution_at_speed(speed)  # the range check, on concrete numbers
-    return jnp.where((speed >= low) & (speed <= high), speed, jnp.nan)
+    speed = _fixed_point(ees)
+    _require_in_range(speed)
+    return jnp.where(_in_range(speed), speed, jnp.nan)
 
 
 class PairSpeeds(NamedTuple):

@@ -33,11 +33,10 @@ from typing import Any, NamedTuple
 import jax
 import jax.numpy as jnp
 import numpy as np
-from jax import lax
 
 from ..compilation import quick_jit
 from ..pair import reduction_factors
-from .energy import ETS_ITERATIONS, RESTITUTION_SPEED_RANGE
+from .energy import RESTITUTION_SPEED_RANGE, correlated_restitution, iterated_test_speed
 from .errors import ReconstructionError, ReconstructionKind
 
 __all__ = [
@@ -94,13 +93,6 @@ class Tolerances(NamedTuple):
     restitution_range: tuple[float, float] | None = None
 
 
-def _correlation(speed: jax.Array) -> jax.Array:
-    """ε(V) of (3.154), NaN outside :data:`RESTITUTION_SPEED_RANGE`."""
-    low, high = RESTITUTION_SPEED_RANGE
-    eps = 0.5992 * jnp.exp(-0.2508 * speed + 0.01934 * speed**2 - 0.001279 * speed**3)
-    return jnp.where((speed >= low) & (speed <= high), eps, jnp.nan)
-
-
 def _energies(evidence: Evidence) -> jax.Array:
     """Each vehicle's absorbed energy (3.16), exact for a profile linear between its points:
     h·Σ[G + A(C_i + C_i+1)/2 + B(C_i² + C_i C_i+1 + C_i+1²)/6] over its strips, or with the line
@@ -149,12 +141,7 @@ def reconstruct(evidence: Evidence) -> dict[str, jax.Array]:
     given = jnp.isfinite(evidence.restitution)
     nan = jnp.full_like(evidence.restitution, jnp.nan)
     if evidence.mass.shape[0] == 1:
-
-        def step(_: int, speed: jax.Array) -> jax.Array:
-            return ees[0] / jnp.sqrt(1.0 - _correlation(speed) ** 2)
-
-        iterated = lax.fori_loop(0, ETS_ITERATIONS, step, ees[0])
-        eps = jnp.where(given, evidence.restitution, _correlation(iterated))
+        eps = jnp.where(given, evidence.restitution, correlated_restitution(iterated_test_speed(ees[0])))
         impact = ees[0] / jnp.sqrt(1.0 - eps**2)
         delta_v = -(1.0 + eps)[None] * impact
         return {
@@ -166,7 +153,7 @@ def reconstruct(evidence: Evidence) -> dict[str, jax.Array]:
             "impact_speed": impact,
             "closing_speed": nan,
         }
-    each = _correlation(ees)
+    each = correlated_restitution(ees)
     combined = jnp.sqrt(jnp.sum(energy * each**2) / jnp.sum(energy))  # (3.30)
     eps = jnp.where(given, evidence.restitution, combined)
     effective, g_a, g_b = reduction_factors(evidence.mass[0], evidence.mass[1])
