@@ -82,11 +82,14 @@ def _exponential(generator: jax.Array) -> jax.Array:
     norm = jnp.max(jnp.sum(jnp.abs(generator), axis=-1))
     squarings = jnp.clip(jnp.ceil(jnp.log2(jnp.maximum(norm, 1e-300) / SCALED_NORM)), 0.0, MAX_SQUARINGS)
     scaled = generator / 2.0**squarings
-    term = jnp.eye(3, dtype=generator.dtype)
-    total = term
-    for order in range(1, TAYLOR_TERMS + 1):
-        term = term @ scaled / order
-        total = total + term
+
+    def taylor(order: jax.Array, carry: tuple[jax.Array, jax.Array]) -> tuple[jax.Array, jax.Array]:
+        term, total = carry
+        term = term @ scaled / order.astype(scaled.dtype)
+        return term, total + term
+
+    identity = jnp.eye(3, dtype=generator.dtype)
+    _, total = lax.fori_loop(1, TAYLOR_TERMS + 1, taylor, (identity, identity))  # a loop: a small program
     return lax.fori_loop(
         0, MAX_SQUARINGS, lambda j, square: jnp.where(j < squarings, square @ square, square), total
     )
