@@ -43,6 +43,19 @@ def test_every_model_has_a_pair_form():
 
 # --- identical vehicles at 2V are each a vehicle into a rigid wall at V -----------------------
 
+#: Each pair quantity of identical vehicles at 2V, the barrier quantity at V it equals, and the factor.
+AS_INTO_A_WALL = [
+    ("delta_v_a", "delta_v", 1.0),
+    ("delta_v_b", "delta_v", -1.0),
+    ("mutual_crush", "dynamic_crush", 2.0),
+    ("residual_mutual_crush", "residual_crush", 2.0),
+    ("t_common_velocity", "t_dynamic_crush", 1.0),
+    ("t_end", "t_end", 1.0),
+    ("restitution", "restitution", 1.0),
+    ("peak_accel_a", "peak_accel", 1.0),
+    ("peak_accel_b", "peak_accel", -1.0),
+]
+
 
 @pytest.mark.parametrize("name", PAIRED)
 @pytest.mark.parametrize("restitution", [0.1, 0.3])
@@ -51,17 +64,7 @@ def test_identical_vehicles_head_on_at_2v_each_behave_as_into_a_wall_at_v(name, 
     params = model.barrier_params(v0=v, mass=mass, restitution=restitution)
     found = pair.characteristics(name, params, params, mass_a=mass, mass_b=mass, closing_speed=2 * v)
     wall = model.characteristics(params, v0=v, mass=mass)
-    for pair_key, wall_key, factor in [
-        ("delta_v_a", "delta_v", 1.0),
-        ("delta_v_b", "delta_v", -1.0),
-        ("mutual_crush", "dynamic_crush", 2.0),
-        ("residual_mutual_crush", "residual_crush", 2.0),
-        ("t_common_velocity", "t_dynamic_crush", 1.0),
-        ("t_end", "t_end", 1.0),
-        ("restitution", "restitution", 1.0),
-        ("peak_accel_a", "peak_accel", 1.0),
-        ("peak_accel_b", "peak_accel", -1.0),
-    ]:
+    for pair_key, wall_key, factor in AS_INTO_A_WALL:
         assert float(found[pair_key]) == pytest.approx(
             factor * float(wall[wall_key]), rel=1e-10, abs=1e-12
         ), pair_key
@@ -328,15 +331,7 @@ def test_macmillan_identical_constants_at_2v_are_each_the_barrier_pulse_at_v():
     )
     barrier = macmillan.from_constants(MACMILLAN_A, v0=v, mass=mass)
     wall = macmillan.characteristics(barrier, v0=v)
-    for pair_key, wall_key, factor in [
-        ("delta_v_a", "delta_v", 1.0),
-        ("mutual_crush", "dynamic_crush", 2.0),
-        ("residual_mutual_crush", "residual_crush", 2.0),
-        ("t_common_velocity", "t_dynamic_crush", 1.0),
-        ("t_end", "t_end", 1.0),
-        ("restitution", "restitution", 1.0),
-        ("peak_accel_a", "peak_accel", 1.0),
-    ]:
+    for pair_key, wall_key, factor in AS_INTO_A_WALL:
         assert float(found[pair_key]) == pytest.approx(factor * float(wall[wall_key]), rel=1e-8), pair_key
 
 

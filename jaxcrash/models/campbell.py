@@ -168,21 +168,23 @@ def absorbed_energy(A: ArrayLike, B: ArrayLike, crush_profile: ArrayLike, width:
         A: crush coefficient A (N/m).
         B: crush coefficient B (N/m²).
         crush_profile: residual crushes C (m), evenly spaced across the width on the last axis
-            (at least 2).
+            (at least 2; NaN beyond a profile's last point, so profiles of 2 to 6 points stack).
         width: crushed width L (m).
 
     Returns:
         The absorbed energy Ea (J).
     """
     crush = jnp.asarray(crush_profile)
-    left, right = crush[..., :-1], crush[..., 1:]
-    strip = jnp.asarray(width) / (crush.shape[-1] - 1)
+    valid = jnp.isfinite(crush)  # a profile padded with NaN beyond its last point
+    measured = jnp.where(valid, crush, 0.0)
+    left, right = measured[..., :-1], measured[..., 1:]
+    strip = jnp.asarray(width) / (jnp.sum(valid, axis=-1) - 1)
     per_width = (
-        no_damage_energy(A, B)
-        + jnp.asarray(A) * 0.5 * (left + right)
-        + jnp.asarray(B) * (left**2 + left * right + right**2) / 6.0
+        jnp.asarray(no_damage_energy(A, B))[..., None]
+        + jnp.asarray(A)[..., None] * 0.5 * (left + right)
+        + jnp.asarray(B)[..., None] * (left**2 + left * right + right**2) / 6.0
     )
-    return strip * jnp.sum(per_width, axis=-1)
+    return strip * jnp.sum(jnp.where(valid[..., :-1] & valid[..., 1:], per_width, 0.0), axis=-1)
 
 
 def effective_mass(m1: ArrayLike, m2: ArrayLike) -> jax.Array:

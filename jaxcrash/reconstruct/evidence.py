@@ -35,8 +35,13 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..compilation import quick_jit
-from ..pair import reduction_factors
-from .energy import RESTITUTION_SPEED_RANGE, correlated_restitution, iterated_test_speed
+from ..models import campbell
+from .energy import (
+    RESTITUTION_SPEED_RANGE,
+    closing_speed_from_energy,
+    correlated_restitution,
+    iterated_test_speed,
+)
 from .errors import ReconstructionError, ReconstructionKind
 
 __all__ = [
@@ -94,32 +99,18 @@ class Tolerances(NamedTuple):
 
 
 def _energies(evidence: Evidence) -> jax.Array:
-    """Each vehicle's absorbed energy (3.16), exact for a profile linear between its points:
-    h·Σ[G + A(C_i + C_i+1)/2 + B(C_i² + C_i C_i+1 + C_i+1²)/6] over its strips, or with the line
-    (m/2L)·h·Σ(u_i² + u_i u_i+1 + u_i+1²)/3, u = b0 + b1·C."""
-    depths = jnp.maximum(evidence.depths, 0.0)
-    valid = jnp.isfinite(depths)
-    points = jnp.sum(valid, axis=-1)
-    strip = evidence.width / (points - 1)
-    both = valid[..., :-1] & valid[..., 1:]
-    left, right = jnp.where(valid, depths, 0.0)[..., :-1], jnp.where(valid, depths, 0.0)[..., 1:]
+    """Each vehicle's absorbed energy (3.16, ``campbell.absorbed_energy``), the line form's
+    A = (m/L) b0 b1, B = (m/L) b1² (3.15) at the vehicle's own mass and width, times the
+    oblique correction (1 + tan² PDOF)."""
     line = jnp.isfinite(evidence.b1)
-    A = jnp.where(line, 0.0, jnp.nan_to_num(evidence.A))
-    B = jnp.where(line, 1.0, jnp.nan_to_num(evidence.B, nan=1.0))
-    G = A**2 / (2.0 * B)
-    campbell = (
-        G[:, None]
-        + A[:, None] * 0.5 * (left + right)
-        + B[:, None] * (left**2 + left * right + right**2) / 6.0
+    from_line = campbell.coefficients_from_speed_line(
+        jnp.nan_to_num(evidence.b0), jnp.where(line, evidence.b1, 1.0), evidence.mass, evidence.width
     )
-    b0, b1 = jnp.nan_to_num(evidence.b0)[:, None], jnp.nan_to_num(evidence.b1)[:, None]
-    u_left, u_right = b0 + b1 * left, b0 + b1 * right
-    speed_line = (
-        (evidence.mass / (2.0 * evidence.width))[:, None] * (u_left**2 + u_left * u_right + u_right**2) / 3.0
-    )
-    per_strip = jnp.where(line[:, None], speed_line, campbell)
+    A = jnp.where(line, from_line[0], jnp.nan_to_num(evidence.A))
+    B = jnp.where(line, from_line[1], jnp.nan_to_num(evidence.B, nan=1.0))
+    depths = jnp.where(jnp.isfinite(evidence.depths), jnp.maximum(evidence.depths, 0.0), jnp.nan)
     oblique = 1.0 + jnp.tan(evidence.pdof) ** 2
-    return oblique * strip * jnp.sum(jnp.where(both, per_strip, 0.0), axis=-1)
+    return oblique * campbell.absorbed_energy(A, B, depths, evidence.width)
 
 
 def reconstruct(evidence: Evidence) -> dict[str, jax.Array]:
@@ -142,30 +133,24 @@ def reconstruct(evidence: Evidence) -> dict[str, jax.Array]:
     nan = jnp.full_like(evidence.restitution, jnp.nan)
     if evidence.mass.shape[0] == 1:
         eps = jnp.where(given, evidence.restitution, correlated_restitution(iterated_test_speed(ees[0])))
-        impact = ees[0] / jnp.sqrt(1.0 - eps**2)
+        impact, closing = campbell.equivalent_test_speed(ees[0], eps), nan  # (3.34)
         delta_v = -(1.0 + eps)[None] * impact
-        return {
-            "crush_energy": energy,
-            "ees": ees,
-            "restitution": eps,
-            "delta_v": delta_v,
-            "delta_v_axial": delta_v * jnp.cos(evidence.pdof),
-            "impact_speed": impact,
-            "closing_speed": nan,
-        }
-    each = correlated_restitution(ees)
-    combined = jnp.sqrt(jnp.sum(energy * each**2) / jnp.sum(energy))  # (3.30)
-    eps = jnp.where(given, evidence.restitution, combined)
-    effective, g_a, g_b = reduction_factors(evidence.mass[0], evidence.mass[1])
-    closing = jnp.sqrt(2.0 * jnp.sum(energy) / (effective * (1.0 - eps**2)))
-    delta_v = jnp.stack([-g_a, g_b]) * (1.0 + eps) * closing
+    else:
+        each = correlated_restitution(ees)
+        combined = campbell.pair_restitution(energy[0], each[0], energy[1], each[1])  # (3.30)
+        eps = jnp.where(given, evidence.restitution, combined)
+        pair = closing_speed_from_energy(
+            jnp.sum(energy), mass_a=evidence.mass[0], mass_b=evidence.mass[1], restitution=eps
+        )
+        impact, closing = nan, pair.closing_speed
+        delta_v = jnp.stack([pair.delta_v_a, pair.delta_v_b])
     return {
         "crush_energy": energy,
         "ees": ees,
         "restitution": eps,
         "delta_v": delta_v,
         "delta_v_axial": delta_v * jnp.cos(evidence.pdof),
-        "impact_speed": nan,
+        "impact_speed": impact,
         "closing_speed": closing,
     }
 
