@@ -121,11 +121,12 @@ def one_line(error) -> str:
 
 def test_fittable_models_are_those_the_registry_declares():
     assert set(fittable_models()) == set(TRUTH)
-    # Pair elements are fitted too, not listed among the models (tests/test_pair_fit.py).
+    # Pair elements and free-form models are fitted too, when named, not listed among the models
+    # (tests/test_pair_fit.py, tests/test_forcecrush.py).
     assert (
         jaxcrash.models.FITTABLE
-        == set(TRUTH) | set(jaxcrash.models.PAIR_ELEMENTS)
-        == set(TRUTH) | {"kelvin_series"}
+        == set(TRUTH) | set(jaxcrash.models.PAIR_ELEMENTS) | set(jaxcrash.models.FREE_FORM)
+        == set(TRUTH) | {"kelvin_series", "forcecrush"}
     )
     for name in fittable_models():
         module = jaxcrash.MODELS[name]

@@ -49,7 +49,7 @@ def test_a_linear_curve_is_campbells_spring():
 def test_a_linear_curve_with_mchenrys_unloading_is_mchenrys_model():
     params = mchenry.barrier_params(v0=SPEED, mass=MASS, restitution=0.2)
     k1, gamma, beta, x0 = (float(value) for value in params)
-    curve = forcecrush.Params(
+    curve = forcecrush.Curve(
         crush=np.array([0.0, 3.0]),
         force=np.array([0.0, 3.0 * k1]),
         unloading_stiffness=gamma**2 * k1,
@@ -71,7 +71,7 @@ def test_a_linear_curve_with_mchenrys_unloading_is_mchenrys_model():
 
 @pytest.mark.parametrize("eps", [0.0, 0.25])
 def test_a_curve_of_several_segments_against_scipy_and_its_energy(eps):
-    params = forcecrush.Params(crush=KNOTS, force=FORCES, restitution=eps)
+    params = forcecrush.Curve(crush=KNOTS, force=FORCES, restitution=eps)
     found = characteristics(params, v0=SPEED, mass=MASS)
     crush = float(found["dynamic_crush"])
     # The knots' trapezoid energy up to X is the vehicle's kinetic energy.
@@ -105,7 +105,7 @@ def test_a_curve_of_several_segments_against_scipy_and_its_energy(eps):
 def test_gradients_with_respect_to_the_knot_forces_match_finite_differences():
     def quantities(forces):
         found = characteristics(
-            forcecrush.Params(crush=KNOTS, force=forces, restitution=0.2), v0=SPEED, mass=MASS
+            forcecrush.Curve(crush=KNOTS, force=forces, restitution=0.2), v0=SPEED, mass=MASS
         )
         return jnp.stack([found["dynamic_crush"], found["t_dynamic_crush"], found["t_end"]])
 
@@ -122,7 +122,7 @@ def test_gradients_with_respect_to_the_knot_forces_match_finite_differences():
 
 
 def test_it_jits_and_vmaps_over_speeds():
-    params = forcecrush.Params(crush=KNOTS, force=FORCES, restitution=0.1)
+    params = forcecrush.Curve(crush=KNOTS, force=FORCES, restitution=0.1)
     speeds = jnp.linspace(5.0, 20.0, 4)
     batched = jax.jit(jax.vmap(lambda v: characteristics(params, v0=v, mass=MASS)))(speeds)
     for i, v in enumerate(np.asarray(speeds)):
@@ -163,7 +163,7 @@ def test_two_curves_in_series_are_campbells_pair_and_their_restitution_is_3_32()
 
 
 def test_a_pair_of_curves_needs_one_crush_per_force():
-    falling = forcecrush.Params(crush=KNOTS, force=FORCES)  # its force falls on one segment
+    falling = forcecrush.Curve(crush=KNOTS, force=FORCES)  # its force falls on one segment
     rising = forcecrush.linear_params(1e6)
     with pytest.raises(ModelError, match="non-decreasing") as raised:
         pair.characteristics(forcecrush, falling, rising, mass_a=MASS, mass_b=MASS, closing_speed=SPEED)
@@ -199,3 +199,98 @@ def test_a_test_without_load_cells_has_no_measured_curve(tmp_path):
     with pytest.raises(ReconstructionError, match="no barrier load cells") as raised:
         from_barrier_test(test, (1,), cfc=None)
     assert raised.value.kind is ReconstructionKind.STIFFNESS
+
+
+def test_two_identical_curves_with_mchenrys_unloading_are_each_a_barrier_test_at_half_the_speed():
+    """Identical vehicles meeting at 2V each absorb ½mV², as in a barrier test at V: in series at
+    equal force each crushes and unloads along its own McHenry line (closed form, jaxcrash.models.
+    mchenry), so the mutual crush and residual crush are twice the barrier's, at its t_X and ε."""
+    params = mchenry.barrier_params(v0=SPEED, mass=MASS, restitution=0.2)
+    k1, gamma, beta, x0 = (float(value) for value in params)
+    curve = forcecrush.Curve(
+        crush=np.array([0.0, 3.0]),
+        force=np.array([0.0, 3.0 * k1]),
+        unloading_stiffness=gamma**2 * k1,
+        beta=beta,
+        x0=x0,
+    )
+    barrier = mchenry.characteristics(params, v0=SPEED, mass=MASS)
+    found = pair.characteristics(forcecrush, curve, curve, mass_a=MASS, mass_b=MASS, closing_speed=2 * SPEED)
+    assert float(found["mutual_crush"]) == pytest.approx(2 * float(barrier["dynamic_crush"]), rel=1e-9)
+    assert float(found["residual_mutual_crush"]) == pytest.approx(
+        2 * float(barrier["residual_crush"]), rel=1e-9
+    )
+    assert float(found["t_common_velocity"]) == pytest.approx(float(barrier["t_dynamic_crush"]), rel=1e-6)
+    assert float(found["restitution"]) == pytest.approx(float(barrier["restitution"]), rel=1e-7)
+    assert float(found["delta_v_a"]) == pytest.approx(float(barrier["delta_v"]), rel=1e-7)
+
+
+def test_a_straight_and_a_mchenry_unloading_in_series_share_one_force():
+    """Mixed unloading laws: the pair rebounds with the elastic energy both lines store at the
+    force where unloading starts, ½F²(1/k_A + 1/k_B) (springs in series), momentum exact."""
+    straight = forcecrush.linear_params(1.2e6, extent=3.0, restitution=0.3)
+    params = mchenry.barrier_params(v0=SPEED, mass=MASS, restitution=0.2)
+    k1, gamma, beta, x0 = (float(value) for value in params)
+    mchenry_curve = forcecrush.Curve(
+        crush=np.array([0.0, 3.0]),
+        force=np.array([0.0, 3.0 * k1]),
+        unloading_stiffness=gamma**2 * k1,
+        beta=beta,
+        x0=x0,
+    )
+    mass_a, mass_b, closing = 1600.0, 1300.0, 22.0
+    found = pair.characteristics(
+        forcecrush, straight, mchenry_curve, mass_a=mass_a, mass_b=mass_b, closing_speed=closing
+    )
+    effective = mass_a * mass_b / (mass_a + mass_b)
+    absorbed = 0.5 * effective * closing**2
+    # Equal force F on two linear loading curves: ½F²/k_A + ½F²/k1 = the absorbed energy.
+    peak = math.sqrt(2 * absorbed / (1 / 1.2e6 + 1 / k1))
+    crush_b = peak / k1
+    residual_b = min(max(beta * (crush_b - x0), 0.0), crush_b)
+    # A's straight line stores ε_A² of what A absorbed; B's McHenry line k2(X_B − C_B) at its start.
+    stored_a = 0.3**2 * 0.5 * peak**2 / 1.2e6
+    k2 = gamma**2 * k1
+    start_force = (crush_b - residual_b + 2 * stored_a / peak) / (1 / k2 + 2 * stored_a / peak**2)
+    rebound = 0.5 * start_force**2 * (2 * stored_a / peak**2 + 1 / k2)
+    assert float(found["restitution"]) == pytest.approx(math.sqrt(rebound / absorbed), rel=1e-6)
+    assert mass_a * float(found["delta_v_a"]) + mass_b * float(found["delta_v_b"]) == pytest.approx(
+        0.0, abs=1e-8
+    )
+
+
+#: A vehicle-like curve in the fitted form: a rise that softens, then stiffens (N at m).
+FITTED_TRUTH = forcecrush.Params(0.7, 5e4, 1.5e5, 2.4e5, 3.0e5, 3.3e5, 3.5e5, 3.8e5, 4.2e5, 4.7e5, 0.15)
+#: The physical start alone, unrated (the start and the rating are tested elsewhere).
+ONE_START = {"multistart": False, "rating": False}
+
+
+def test_a_fit_recovers_a_free_form_curve_from_its_noisy_pulse():
+    """``jaxcrash.fit`` of the registered form to its own pulse plus 1 g white noise: without the
+    penalty every knot, the extent and ε lie within 3.5 standard errors of the truth; with the
+    default smoothness penalty F(x) on [0, X] is still the truth's within 3 % (the knots then
+    span just the crush: the penalty moves them, not the curve) and ΔV, X, t_X within 3.5σ."""
+    from jaxcrash.fit import fit_arrays
+
+    mass, speed = 1500.0, 15.6
+    t = np.arange(0.0, 0.16, 1e-4)
+    truth = {key: float(value) for key, value in characteristics(FITTED_TRUTH, v0=speed, mass=mass).items()}
+    accel = np.asarray(response(FITTED_TRUTH, t, v0=speed, mass=mass)[2])
+    accel = accel + 9.80665 * np.random.default_rng(0).normal(size=t.size)
+    unpenalised = fit_arrays(t, accel, "forcecrush", v0=speed, mass=mass, penalty_weight=0.0, **ONE_START)
+    assert unpenalised.converged
+    for name, value in FITTED_TRUTH._asdict().items():
+        found = float(getattr(unpenalised.params, name))
+        assert abs(found - value) < 3.5 * unpenalised.stderr[name], name
+    smooth = fit_arrays(t, accel, "forcecrush", v0=speed, mass=mass, **ONE_START)
+    assert smooth.converged
+    crush = np.linspace(0.05, 1.0, 40) * truth["dynamic_crush"]
+    fitted_curve, true_curve = forcecrush.as_curve(smooth.params), forcecrush.as_curve(FITTED_TRUTH)
+    np.testing.assert_allclose(
+        np.interp(crush, fitted_curve.crush, fitted_curve.force),
+        np.interp(crush, true_curve.crush, true_curve.force),
+        rtol=0.03,
+    )
+    for key in ("delta_v", "dynamic_crush", "t_dynamic_crush"):
+        value, error = smooth.derived[key]
+        assert abs(value - truth[key]) < 3.5 * error, key

@@ -20,7 +20,15 @@ import numpy as np
 import pytest
 
 from jaxcrash import models
-from jaxcrash.models import CHARACTERISTIC_UNITS, FITTABLE, MODELS, PAIR_ELEMENTS, ModelError, ModelKind
+from jaxcrash.models import (
+    CHARACTERISTIC_UNITS,
+    FITTABLE,
+    FREE_FORM,
+    MODELS,
+    PAIR_ELEMENTS,
+    ModelError,
+    ModelKind,
+)
 
 V0 = 56.0 / 3.6
 MASS = 1500.0
@@ -28,7 +36,7 @@ MASS = 1500.0
 #: spring has no rebound (§3.1.1, ε = 0).
 PLASTIC = {"campbell"}
 #: The registered models at collection time (a test may register a throwaway one for itself).
-NAMES = [*MODELS, *PAIR_ELEMENTS]  # pair elements follow the protocol as well
+NAMES = [*MODELS, *PAIR_ELEMENTS, *FREE_FORM]  # pair elements and free-form models follow it as well
 
 
 def _mass(model):
@@ -142,6 +150,11 @@ def _times(t_end):
     return jnp.asarray(np.sort(np.random.default_rng(7).uniform(-0.01, 1.3 * t_end, 29)))
 
 
+#: The relative step of the finite differences, per model where 1e-6 is too small: forcecrush's
+#: t(x) is a sum of 4097 terms whose rounding (≈ 1e-13 of the value) a 1e-6 step would amplify.
+FD_STEP = {"forcecrush": 1e-5}
+
+
 def _finite_differences(function, params, step=1e-6):
     """Central differences of ``function`` in each field of ``params`` (relative step), and the
     derivative's natural scale |f|/|p| per field: the finite differences' rounding noise is
@@ -176,10 +189,11 @@ def test_response_jits_and_its_gradients_match_finite_differences(name):
 
         jitted = jax.jit(response)
         for eager, compiled in zip(response(params), jitted(params)):
-            np.testing.assert_allclose(np.asarray(compiled), np.asarray(eager), rtol=1e-12, atol=1e-12)
+            # rtol 1e-10: XLA may sum long reductions (forcecrush's t(x)) in another order.
+            np.testing.assert_allclose(np.asarray(compiled), np.asarray(eager), rtol=1e-10, atol=1e-12)
         jacobian = jax.jit(jax.jacrev(response))(params)  # (x, v, a), each a Params of columns
         for k, quantity in enumerate("xva"):
-            finite, scales = _finite_differences(lambda p, k=k: jitted(p)[k], params)
+            finite, scales = _finite_differences(lambda p, k=k: jitted(p)[k], params, FD_STEP.get(name, 1e-6))
             for i, field in enumerate(model.Params._fields):
                 _assert_close(jacobian[k][i], finite[i], scales[i], f"d{quantity}/d{field}")
 
@@ -196,7 +210,9 @@ def test_characteristics_gradients_match_finite_differences(name):
         jitted = jax.jit(characteristics)
         jacobian = jax.jit(jax.jacfwd(characteristics))(params)
         for key in CHARACTERISTIC_UNITS:
-            finite, scales = _finite_differences(lambda p, key=key: jitted(p)[key], params)
+            finite, scales = _finite_differences(
+                lambda p, key=key: jitted(p)[key], params, FD_STEP.get(name, 1e-6)
+            )
             for i, field in enumerate(model.Params._fields):
                 if math.isfinite(float(finite[i])):
                     _assert_close(jacobian[key][i], finite[i], scales[i], f"d{key}/d{field}")

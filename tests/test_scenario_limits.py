@@ -582,12 +582,12 @@ def test_a_vmapped_simulate_refuses_a_time_step_over_the_bound_as_a_single_run_d
     assert str(single).startswith(f"time step {1.5 * bound:.3g} s exceeds the explicit stability bound")
     _reads_well(str(single))
     # The checks inside simulate, traced under vmap, enforced for every member.
-    batched = checked_vmap(lambda dt: simulate(sc, dt=dt, steps=2).delta_v)
+    batched = checked_vmap(lambda dt: simulate(sc, dt=dt, steps=2).delta_v, quick_compile=True)
     dts = jnp.array([0.5 * bound, 0.9 * bound, 1.5 * bound, 0.2 * bound])
     swept = _single_error(batched, dts)
     assert swept.kind is ContourKind.TIME_STEP and swept.member == 2
     assert str(swept) == f"sweep member 2: {single}"
-    assert batched(dts[:2]).shape == (2, 2, 2)
+    assert batched(dts.at[2].set(0.7 * bound)).shape == (4, 2, 2)  # the same program, every member good
 
 
 def test_tyre_values_are_checked_per_member():
@@ -606,13 +606,15 @@ def test_checks_fire_under_jit():
     bad = sc._replace(contact_friction=jnp.asarray(-0.3))
     single = _single_error(simulate, bad, dt=1e-4, steps=2)
     assert single.kind is ContourKind.FRICTION and str(single) == "contact friction must be ≥ 0, got -0.3"
-    jitted = checked(jax.jit(lambda s: simulate(s, dt=1e-4, steps=2).delta_v))
+    jitted = checked(lambda s: simulate(s, dt=1e-4, steps=2).delta_v, quick_compile=True)
     error = _single_error(jitted, bad)
     assert error.kind is single.kind and str(error) == str(single)
     assert jitted(sc).shape == (2, 2)
     # The barrier run's checks too, the speed traced.
     vehicle = sc.vehicle_a
-    barrier = checked(jax.jit(lambda v: simulate_barrier(vehicle, speed=v, dt=1e-4, steps=2).delta_v))
+    barrier = checked(
+        lambda v: simulate_barrier(vehicle, speed=v, dt=1e-4, steps=2).delta_v, quick_compile=True
+    )
     error = _single_error(barrier, -3.0)
     assert error.kind is ContourKind.SPEED and str(error) == "impact speed must be positive, got -3.0 m/s"
     assert str(_single_error(simulate_barrier, vehicle, speed=-3.0, dt=1e-4, steps=2)) == str(error)

@@ -93,6 +93,9 @@ _heading_deg = _number_in(-360.0, 360.0, "deg")
 _speed_kmh = _number_in(*SPEED_RANGE_MPS, "km/h", to_kmh)
 _mass_kg = _number_in(*MASS_RANGE_KG, "kg")
 _curve = _count(1, 1_000_000)
+#: The largest ``--penalty-weight``: beyond it the penalty, not the pulse, shapes the fit.
+MAX_PENALTY_WEIGHT = 1e4
+_penalty_weight = _number_in(0.0, MAX_PENALTY_WEIGHT, "")
 
 
 def _build_parser(command: str | None = None) -> argparse.ArgumentParser:
@@ -311,7 +314,7 @@ def _heading_argument(parser: argparse.ArgumentParser) -> None:
 
 def _fit_arguments(parser: argparse.ArgumentParser) -> None:
     from ..fit.problem import LOSSES, SOLVERS
-    from ..models import PAIR_ELEMENTS, fittable_models
+    from ..models import FREE_FORM, PAIR_ELEMENTS, fittable_models
 
     parser.add_argument("path", metavar="PATH|CASE.toml")
     parser.add_argument(
@@ -329,7 +332,8 @@ def _fit_arguments(parser: argparse.ArgumentParser) -> None:
         default=None,
         metavar="NAME",
         help=(
-            f"one of {', '.join(fittable_models())}, or all (default: all); with two vehicles' "
+            f"one of {', '.join(fittable_models())}, or all (default: all); also "
+            f"{', '.join(FREE_FORM)} (a free-form F(x), fitted only when named); with two vehicles' "
             f"channels also {', '.join(PAIR_ELEMENTS)} (each vehicle's Kelvin front)"
         ),
     )
@@ -354,6 +358,13 @@ def _fit_arguments(parser: argparse.ArgumentParser) -> None:
         default=200,
         metavar="N",
         help="solver step limit (default: %(default)s)",
+    )
+    parser.add_argument(
+        "--penalty-weight",
+        type=_penalty_weight,
+        default=None,
+        metavar="W",
+        help="weight of a model's own penalty: forcecrush's smoothness of F(x) (default: the model's, 3)",
     )
     parser.add_argument(
         "--fix",

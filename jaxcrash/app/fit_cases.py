@@ -31,7 +31,7 @@ import numpy as np
 
 from ..fit import fittable_models
 from ..fit.problem import LOSSES
-from ..models import FITTABLE, PAIR_ELEMENTS, mchenry
+from ..models import FITTABLE, FREE_FORM, PAIR_ELEMENTS, mchenry
 from ..signal import Pulse, cfc_filter, kinematics, pulse_metrics
 from ..units import STANDARD_GRAVITY
 from .barrier_case import DemoCase
@@ -122,7 +122,8 @@ def _load(path: Path, document: dict) -> FitCase:
     if unknown:
         raise Problem(
             f"[fit] models: unknown or not fittable {unknown[0]!r}; "
-            f"choose from {', '.join(fittable_models())} (two vehicles: also {', '.join(PAIR_ELEMENTS)})"
+            f"choose from {', '.join([*fittable_models(), *FREE_FORM])} "
+            f"(two vehicles: also {', '.join(PAIR_ELEMENTS)})"
         )
     window = None
     if "window_s" in fit:

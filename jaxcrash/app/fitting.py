@@ -20,7 +20,7 @@ from .. import __version__
 from ..fit import FitError, FitKind, FitResult, fittable_models, precompile
 from ..fit import fit as fit_pulse
 from ..io import read_test
-from ..models import FITTABLE, PAIR_ELEMENTS
+from ..models import FITTABLE, FREE_FORM, PAIR_ELEMENTS
 from ..models import get as get_model
 from ..signal import Pulse, violations
 from ..units import to_g, to_kmh
@@ -397,7 +397,8 @@ def run_fit(args: argparse.Namespace) -> int:
     if args.model is not None and args.model != "all":
         if args.model not in FITTABLE:
             raise UsageError(
-                f"unknown model {args.model!r}; choose one of {', '.join(fittable_models())} or all "
+                f"unknown model {args.model!r}; "
+                f"choose one of {', '.join([*fittable_models(), *FREE_FORM])} or all "
                 f"(with two vehicles' channels also {', '.join(PAIR_ELEMENTS)})"
             )
         models = [args.model]
@@ -408,7 +409,9 @@ def run_fit(args: argparse.Namespace) -> int:
         preload_plotting()
     test = read_test(source)
     traces = [test.trace(curve) for curve in channels]
-    settings = dict(loss=loss, solver=args.solver, max_steps=args.max_steps)
+    settings = dict(
+        loss=loss, solver=args.solver, max_steps=args.max_steps, penalty_weight=args.penalty_weight
+    )
     groups = vehicle_groups(traces, args)
     if len(groups) == 2:
         from .pair_fits import run_pair_fit

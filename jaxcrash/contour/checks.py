@@ -205,7 +205,7 @@ def enforce(checks: Callable[..., None], *args: Any) -> None:
     checks(*args)
 
 
-def checked(fn: Callable[..., Any]) -> Callable[..., Any]:
+def checked(fn: Callable[..., Any], *, quick_compile: bool = False) -> Callable[..., Any]:
     """``fn`` with the value checks in it enforced: the first failure raises.
 
     ``checked(jax.jit(f))(x)`` checks a jitted run; for a batch prefer :func:`checked_vmap`,
@@ -213,6 +213,7 @@ def checked(fn: Callable[..., Any]) -> Callable[..., Any]:
 
     Args:
         fn: a function of arrays that calls contour entry points (traced inside).
+        quick_compile: compile quickly (``compilation.quick_jit``: for checks alone, not runs).
 
     Returns:
         A function with ``fn``'s signature and result.
@@ -220,7 +221,9 @@ def checked(fn: Callable[..., Any]) -> Callable[..., Any]:
     Raises:
         ContourError: (from the returned function) the first check that fails.
     """
-    functionalized = jax.jit(checkify.checkify(fn, errors=checkify.user_checks))
+    functionalized = (quick_jit if quick_compile else jax.jit)(
+        checkify.checkify(fn, errors=checkify.user_checks)
+    )
 
     def run(*args: Any) -> Any:
         error, out = functionalized(*args)

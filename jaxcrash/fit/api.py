@@ -128,6 +128,7 @@ def _settings(
     max_steps,
     tolerances,
     dtype=float,
+    penalty_weight=None,
 ) -> tuple[Structure, Options]:
     """(structure, options) of a fit (``problem.settings``), losses and solvers by name or object."""
     return problem.settings(
@@ -139,6 +140,7 @@ def _settings(
         loss_scale_g=float(loss_scale_g),
         velocity_weight=float(velocity_weight),
         crush_weight=float(crush_weight),
+        penalty_weight=None if penalty_weight is None else float(penalty_weight),
         max_steps=int(max_steps),
         tolerances=tolerances,
         dtype=dtype,
@@ -343,7 +345,7 @@ def precompile(
         v0: impact speed in m/s (default: the traces').
         mass: vehicle mass in kg (default: the traces' vehicle's).
         settings: :func:`fit`'s keyword arguments of :data:`SETTING_DEFAULTS` (params, fixed,
-            bounds, initial, loss, loss_scale_g, velocity_weight, crush_weight, solver,
+            bounds, initial, loss, loss_scale_g, velocity_weight, crush_weight, penalty_weight, solver,
             max_steps, tolerances): what the compiled fit depends on.
 
     Returns:
@@ -375,6 +377,7 @@ SETTING_DEFAULTS: dict[str, Any] = dict(
     loss_scale_g=1.0,
     velocity_weight=0.0,
     crush_weight=0.0,
+    penalty_weight=None,
     solver="lm",
     max_steps=200,
     tolerances=DEFAULT_TOLERANCES,
@@ -416,6 +419,7 @@ def _fit_settings(
         settings["solver"],
         settings["max_steps"],
         settings["tolerances"],
+        penalty_weight=settings["penalty_weight"],
     )
 
 
@@ -480,6 +484,7 @@ def fit(
     cfc: int | None = 60,
     velocity_weight: float = 0.0,
     crush_weight: float = 0.0,
+    penalty_weight: float | None = None,
     params: ParameterSpec | None = None,
     fixed: Mapping[str, float] | None = None,
     bounds: Mapping[str, tuple[float, float]] | None = None,
@@ -508,6 +513,8 @@ def fit(
         cfc: the CFC filter class applied when ``data`` is traces (None: unfiltered).
         velocity_weight: weight of velocity residuals added to the acceleration's (``problem``).
         crush_weight: weight of crush residuals.
+        penalty_weight: weight of the model's own penalty where it has one (forcecrush's
+            smoothness; None: the model's ``PENALTY_WEIGHT``).
         params: the parameter specification, name → :class:`~jaxcrash.fit.parameters.Parameter`
             (value, bounds, fixed) or a start value (see :func:`~jaxcrash.fit.parameters.parameters`).
         fixed: convenience, name → value a parameter is held at.
@@ -540,6 +547,7 @@ def fit(
         loss_scale_g=loss_scale_g,
         velocity_weight=velocity_weight,
         crush_weight=crush_weight,
+        penalty_weight=penalty_weight,
         solver=solver,
         max_steps=max_steps,
         tolerances=tolerances,
@@ -889,6 +897,7 @@ def fit_batch(
     loss_scale_g: float = 1.0,
     velocity_weight: float = 0.0,
     crush_weight: float = 0.0,
+    penalty_weight: float | None = None,
     solver: str | Solver = "lm",
     max_steps: int = 200,
     tolerances: Tolerances = DEFAULT_TOLERANCES,
@@ -926,6 +935,7 @@ def fit_batch(
         loss_scale_g: the robust loss's knee, in g.
         velocity_weight: weight of velocity residuals.
         crush_weight: weight of crush residuals.
+        penalty_weight: as in :func:`fit`.
         solver: as in :func:`fit`.
         max_steps: the solver's step limit.
         tolerances: the convergence tolerances.
@@ -995,6 +1005,7 @@ def fit_batch(
         max_steps,
         tolerances,
         dtype,
+        penalty_weight=penalty_weight,
     )
     fixed_values = np.array([spec.fixed[name] for name in _fixed_names(structure)], dtype)
     chunk = max(1, min(int(chunk_size), n))

@@ -6,7 +6,9 @@ Residuals (all in g-equivalents, zero outside the fit window's mask):
 
 - acceleration: (a_model − a_measured)/g;
 - velocity (weight w_v): w_v·G·(v_model − v_measured)/v0;
-- crush (weight w_x): w_x·G·(x_model − x_measured)/X_measured,
+- crush (weight w_x): w_x·G·(x_model − x_measured)/X_measured;
+- a model's own ``penalty`` where it has one (weight w_p, default its ``PENALTY_WEIGHT``: a
+  prior on its parameters, in g; forcecrush's smoothness),
 
 (measured velocity and crush integrated from the measured acceleration, ``signal.kinematics``)
 
@@ -103,13 +105,14 @@ class Structure(NamedTuple):
 class Options(NamedTuple):
     """The numbers of a fit, as arrays (a pytree, traced: new values reuse the compiled
     problem): bounds ``low``, ``high`` of every parameter (Params order), the robust loss's
-    knee (g), the velocity and crush weights, the step limit and the tolerances."""
+    knee (g), the velocity, crush and model-penalty weights, the step limit and the tolerances."""
 
     low: Numbers
     high: Numbers
     loss_scale_g: Numbers
     velocity_weight: Numbers
     crush_weight: Numbers
+    penalty_weight: Numbers
     max_steps: Numbers
     tolerances: Tolerances
 
@@ -124,6 +127,7 @@ def settings(
     loss_scale_g: float = 1.0,
     velocity_weight: float = 0.0,
     crush_weight: float = 0.0,
+    penalty_weight: float | None = None,
     max_steps: int = 200,
     tolerances: Tolerances = DEFAULT_TOLERANCES,
     dtype: Any = float,
@@ -139,6 +143,7 @@ def settings(
         loss_scale_g: The robust loss's knee (g).
         velocity_weight: The weight of the velocity residuals (0: none).
         crush_weight: The weight of the crush residuals (0: none).
+        penalty_weight: The weight of the model's ``penalty`` (None: its ``PENALTY_WEIGHT``).
         max_steps: The solver's step limit.
         tolerances: The solver's tolerances.
         dtype: The float type of the options' arrays.
@@ -162,6 +167,9 @@ def settings(
         loss_scale_g=np.asarray(loss_scale_g, dtype),
         velocity_weight=np.asarray(velocity_weight, dtype),
         crush_weight=np.asarray(crush_weight, dtype),
+        penalty_weight=np.asarray(
+            getattr(_model(model), "PENALTY_WEIGHT", 0.0) if penalty_weight is None else penalty_weight, dtype
+        ),
         max_steps=np.asarray(max_steps, np.int32),
         tolerances=Tolerances._make(np.asarray(value, dtype) for value in tolerances),
     )
@@ -339,7 +347,13 @@ def _residuals(structure: Structure, options: Options, t: Array, data: Measured,
         if structure.crush:
             parts.append(options.crush_weight * peak_g * mask * (x - crush) / data.dynamic_crush)
     stacked = parts[0] if len(parts) == 1 else jnp.concatenate(parts)
-    return structure.loss(stacked, options.loss_scale_g)
+    weighted = structure.loss(stacked, options.loss_scale_g)
+    penalty = getattr(model, "penalty", None)
+    if penalty is None:
+        return weighted
+    # A prior on the parameters (forcecrush's smoothness), in g, outside the robust loss.
+    prior = options.penalty_weight * penalty(params, v0=data.v0, mass=_model_mass(structure, data))
+    return jnp.concatenate([weighted, prior])
 
 
 def _problem(structure: Structure, options: Options, t: Array, data: Measured, start):
@@ -467,7 +481,12 @@ def summarise(
         )
         return jnp.stack([quantities[key] for key in sorted(quantities)]), quantities
 
-    plain = isinstance(structure.loss, Linear) and not structure.velocity and not structure.crush
+    plain = (
+        isinstance(structure.loss, Linear)
+        and not structure.velocity
+        and not structure.crush
+        and not hasattr(model, "penalty")
+    )
     # For plain least squares on acceleration the residual sum is the solver's own cost.
     ss_res = 2.0 * out.cost if plain else jnp.sum(_accel_residuals(structure, t, data, params) ** 2)
     sigma_sq = ss_res / jnp.maximum(n - p, 1.0)

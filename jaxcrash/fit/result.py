@@ -17,6 +17,11 @@ from ..models import get as get_model
 from ..units import to_g
 from .solvers import Status
 
+#: A report lists every correlation up to this many pairs (three free parameters), beyond it
+#: only those of magnitude ≥ :data:`STRONG_CORRELATION`.
+SHOWN_CORRELATIONS = 3
+STRONG_CORRELATION = 0.5
+
 
 def _finite_or_none(value: Any) -> float | None:
     value = float(value)
@@ -203,6 +208,7 @@ class FitResult:
                 f"phase {r.phase:.3f}, magnitude {r.magnitude:.3f}, slope {r.slope:.3f}"
             )
         lines.append("  parameters:")
+        width = max(8, *(len(name) for name in self.params._fields))
         for name, value in self.params._asdict().items():
             error = self.stderr[name]
             note = (
@@ -210,7 +216,7 @@ class FitResult:
                 if name not in self.free
                 else (f"± {error:.4g}" + (f" ({100 * error / abs(value):.2g} %)" if value else ""))
             )
-            lines.append(f"    {name:<8} = {float(value):.6g} {units[name]:<6} {note}")
+            lines.append(f"    {name:<{width}} = {float(value):.6g} {units[name]:<6} {note}")
         for name in self.at_bound:
             value = getattr(self.params, name)
             lines.append(
@@ -233,14 +239,19 @@ class FitResult:
                 "free parameters off their bounds: they are not all identifiable from this pulse "
                 "(standard errors NaN where a parameter has weight in the null direction)"
             )
-        if len(self.free) > 1:
-            pairs = [
-                f"{a}/{b} {self.correlation[i, j]:+.3f}"
-                for i, a in enumerate(self.free)
-                for j, b in enumerate(self.free)
-                if j > i
-            ]
-            lines.append("  correlations: " + ", ".join(pairs))
+        pairs = [
+            (a, b, float(self.correlation[i, j]))
+            for i, a in enumerate(self.free)
+            for j, b in enumerate(self.free)
+            if j > i and np.isfinite(self.correlation[i, j])  # none for a parameter on a bound
+        ]
+        if len(pairs) > SHOWN_CORRELATIONS:  # many parameters: the strong pairs only, as lmfit
+            pairs = [pair for pair in pairs if abs(pair[2]) >= STRONG_CORRELATION]
+            label = f"correlations beyond ±{STRONG_CORRELATION:g}"
+        else:
+            label = "correlations"
+        if pairs:
+            lines.append(f"  {label}: " + ", ".join(f"{a}/{b} {rho:+.3f}" for a, b, rho in pairs))
         lines.append("  derived (± 1 standard error):")
         quantity = quantity_units(self.model)
         for key, (value, error) in self.derived.items():

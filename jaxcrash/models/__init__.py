@@ -13,7 +13,7 @@ from __future__ import annotations
 
 from typing import cast
 
-from . import campbell, halfsine, haversine, kelvin, kelvin_series, macmillan, mchenry, triangular
+from . import campbell, forcecrush, halfsine, haversine, kelvin, kelvin_series, macmillan, mchenry, triangular
 from ._errors import ModelError, ModelKind
 from ._protocol import CHARACTERISTIC_UNITS, FittableModel, Model, ModelWithExtras
 
@@ -22,6 +22,10 @@ MODELS: dict[str, Model] = {}
 #: Elements of a two-vehicle collision's relative motion that are no vehicle's front on their own,
 #: by name (``jaxcrash.pair.joint`` fits them to both vehicles' traces; not among :data:`MODELS`).
 PAIR_ELEMENTS: dict[str, Model] = {}
+#: Free-form models, fitted when named and not among :data:`MODELS` (``all``, the demo, compare):
+#: a tabulated F(x) of many parameters describes a pulse rather than competes with the
+#: two-parameter models of Chapter 3.
+FREE_FORM: dict[str, Model] = {}
 #: The names of the models and pair elements ``jaxcrash.fit`` fits (declared by :func:`register`).
 FITTABLE: set[str] = set()
 
@@ -29,7 +33,7 @@ _PROTOCOL = ("NAME", "NEEDS_MASS", "Params", "PARAM_UNITS", "response", "charact
 _FITTING_PARTS = ("BOUNDS", "initial_params")
 
 
-def register(module: object, *, fittable: bool, pair_element: bool = False) -> None:
+def register(module: object, *, fittable: bool, pair_element: bool = False, free_form: bool = False) -> None:
     """Adds a model to the registry, checking it has the protocol's parts.
 
     Args:
@@ -39,6 +43,7 @@ def register(module: object, *, fittable: bool, pair_element: bool = False) -> N
         fittable: whether ``jaxcrash.fit`` fits it; it then needs ``BOUNDS`` (one (low, high)
             per ``Params`` field) and ``initial_params``.
         pair_element: whether it is a pair element (:data:`PAIR_ELEMENTS`) rather than a model.
+        free_form: whether it is a free-form model (:data:`FREE_FORM`), fitted only when named.
 
     Raises:
         TypeError: a part is missing, or the bounds do not name the parameters.
@@ -50,7 +55,7 @@ def register(module: object, *, fittable: bool, pair_element: bool = False) -> N
     model = cast(FittableModel, module)  # checked above: every part of the protocol is there
     if fittable and set(model.BOUNDS) != set(model.Params._fields):
         raise TypeError(f"model {model.NAME!r}: BOUNDS must name each of {model.Params._fields}")
-    (PAIR_ELEMENTS if pair_element else MODELS)[model.NAME] = model
+    (PAIR_ELEMENTS if pair_element else FREE_FORM if free_form else MODELS)[model.NAME] = model
     if fittable:
         FITTABLE.add(model.NAME)
     else:
@@ -67,7 +72,7 @@ def fittable_models() -> list[str]:
 
 
 def get(name: str) -> Model:
-    """The model (or pair element) called ``name``.
+    """The model (or pair element, or free-form model) called ``name``.
 
     Args:
         name: a registry name.
@@ -79,10 +84,10 @@ def get(name: str) -> Model:
         ModelError: an unknown name (``ModelKind.UNKNOWN_MODEL``, a ValueError); the message
             lists the known names.
     """
-    found = MODELS.get(name) or PAIR_ELEMENTS.get(name)
+    found = MODELS.get(name) or PAIR_ELEMENTS.get(name) or FREE_FORM.get(name)
     if found is None:
         raise ModelError(
-            f"unknown model {name!r}: choose one of {', '.join([*MODELS, *PAIR_ELEMENTS])}",
+            f"unknown model {name!r}: choose one of {', '.join([*MODELS, *PAIR_ELEMENTS, *FREE_FORM])}",
             ModelKind.UNKNOWN_MODEL,
         )
     return found
@@ -97,10 +102,12 @@ register(haversine, fittable=True)
 register(triangular, fittable=True)
 register(macmillan, fittable=True)
 register(kelvin_series, fittable=True, pair_element=True)  # two Kelvin fronts in series
+register(forcecrush, fittable=True, free_form=True)  # a tabulated F(x), §3.3
 
 __all__ = [
     "CHARACTERISTIC_UNITS",
     "FITTABLE",
+    "FREE_FORM",
     "MODELS",
     "PAIR_ELEMENTS",
     "FittableModel",
@@ -119,4 +126,5 @@ __all__ = [
     "haversine",
     "triangular",
     "macmillan",
+    "forcecrush",
 ]

@@ -15,7 +15,9 @@ A model is a module with
   ``initial_params(measured, *, v0, mass=None) -> Params`` (a physical start from a measured
   pulse's characteristics, traced-safe);
 - optionally ``extra_quantities(params, *, v0, mass=None) -> dict`` and ``EXTRA_UNITS``: more
-  derived quantities the fitter reports with their errors (Kelvin ζ and f, Macmillan β0, K, K_r).
+  derived quantities the fitter reports with their errors (Kelvin ζ and f, Macmillan β0, K, K_r);
+- optionally ``penalty(params, *, v0, mass=None) -> Array``: residuals (g) the fitter adds to
+  the pulse's, a prior on the parameters (forcecrush's smoothness).
 
 :class:`Model`, :class:`FittableModel` and :class:`ModelWithExtras` are those parts as static
 types; ``jaxcrash.models.register`` checks them at run time and ``tests/test_model_contract.py``

@@ -22,7 +22,7 @@ __all__ = ["from_barrier_test"]
 
 def from_barrier_test(
     test: Test, channels: Sequence[int], *, cfc: int | None = 60, knots: int = 25
-) -> tuple[forcecrush.Params, dict[str, float]]:
+) -> tuple[forcecrush.Curve, dict[str, float]]:
     """The curve of a load-cell barrier test (module docstring).
 
     Args:
@@ -33,7 +33,7 @@ def from_barrier_test(
         knots: the curve's knots (``forcecrush.from_force_crush``).
 
     Returns:
-        (the Params, the measured pulse's metrics: X, t_X, ΔV, ε, …, SI).
+        (the Curve, the measured pulse's metrics: X, t_X, ΔV, ε, …, SI).
 
     Raises:
         ReconstructionError: a test without barrier load cells (``ReconstructionKind.STIFFNESS``).
