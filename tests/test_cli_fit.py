@@ -52,6 +52,23 @@ def test_case_reproduces_the_committed_results(capsys, folder, monkeypatch):
             )
         assert fit["rmse_g"] == pytest.approx(committed["fits"][name]["rmse_g"], rel=1e-6)
         assert 0 <= fit["iso18571"]["overall"] <= 1
+    # Under the default objective the test's own kinematics hold for every model whose form can
+    # rebound (issue 14): ΔV within 5 % and X within 10 % of the measured (the impulse and the
+    # double integral of the pulse); Campbell's plastic spring cannot, and its report says why.
+    measured = document["measured"]
+    for name, fit in document["fits"].items():
+        derived = fit["derived"]
+        delta_v = derived["delta_v"]["value"] / measured["delta_v_mps"] - 1
+        crush = derived["dynamic_crush"]["value"] / measured["dynamic_crush_m"] - 1
+        assert abs(crush) < 0.10, (name, crush)
+        if name == "campbell":
+            assert fit["largest_discrepancy"]["quantity"] in ("delta_v", "restitution")
+            assert "plastic" in fit["largest_discrepancy"]["note"]
+        else:
+            assert abs(delta_v) < 0.05, (name, delta_v)
+        for key, sigma in fit["discrepancy_sigma"].items():
+            combined = math.hypot(derived[key]["stderr"], fit["measured"][key]["stderr"])
+            assert sigma == pytest.approx((derived[key]["value"] - fit["measured"][key]["value"]) / combined)
     # --json prints and writes nothing beside the case.
     assert "wrote" not in out
 

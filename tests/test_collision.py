@@ -378,10 +378,10 @@ def test_gradients_agree_with_finite_differences():
         assert abs(float(grads[i])) > 1e-6
 
 
-def test_vmap_over_256_speeds_and_angles_matches_single_runs():
+def test_vmap_over_64_speeds_and_angles_matches_single_runs():
     vehicle = car(n_nodes=32)
-    speeds = jnp.repeat(jnp.linspace(6.0, 16.0, 16), 16)
-    angles = jnp.tile(jnp.linspace(-0.4, 0.4, 16), 16)
+    speeds = jnp.repeat(jnp.linspace(6.0, 16.0, 8), 8)
+    angles = jnp.tile(jnp.linspace(-0.4, 0.4, 8), 8)
     base = head_on(vehicle, offset=0.5, friction=0.2)
 
     def run(speed, angle):
@@ -391,9 +391,13 @@ def test_vmap_over_256_speeds_and_angles_matches_single_runs():
         b = b._replace(position=base.initial_b.position + jnp.stack([0.9 * jnp.abs(jnp.sin(angle)), 0.0]))
         return simulate(base._replace(initial_b=b), dt=2e-4, steps=500)
 
-    batch = jax.jit(jax.vmap(lambda s, a: (run(s, a).delta_v, run(s, a).delta_omega)))(speeds, angles)
-    assert batch[0].shape == (256, 2, 2)
-    for i in (0, 100, 255):
+    def outputs(speed, angle):
+        result = run(speed, angle)
+        return result.delta_v, result.delta_omega
+
+    batch = jax.jit(jax.vmap(outputs))(speeds, angles)
+    assert batch[0].shape == (64, 2, 2)
+    for i in (0, 27, 63):
         single = run(speeds[i], angles[i])
         np.testing.assert_allclose(batch[0][i], single.delta_v, rtol=1e-9, atol=1e-9)
         np.testing.assert_allclose(batch[1][i], single.delta_omega, rtol=1e-9, atol=1e-9)

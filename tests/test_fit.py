@@ -26,13 +26,14 @@ import jax
 import numpy as np
 import pytest
 from data_root import nhtsa_test_dir
+from scipy.linalg import toeplitz
 from scipy.optimize import least_squares
 
 import jaxcrash
 from jaxcrash.fit import FitError, fit_arrays, fittable_models
 from jaxcrash.io import read_test
 from jaxcrash.models import get as get_model
-from jaxcrash.signal import condition
+from jaxcrash.signal import cfc_filter, condition
 from jaxcrash.signal.iso18571 import iso18571_rating
 from jaxcrash.units import STANDARD_GRAVITY as G
 
@@ -167,32 +168,71 @@ N_TRIALS = 200
 NOISE_G = 1.0
 
 
-@pytest.fixture(scope="module", params=["kelvin", "halfsine"])
+def channel_noise(rng: np.random.Generator, level_g: float, *, filtered: bool) -> np.ndarray:
+    """N_TRIALS records of noise of RMS ``level_g``: white, or as a real channel's is, white
+    noise through the CFC 60 filter (correlated over ≈ 5 ms at 10 kHz)."""
+    white = rng.standard_normal((N_TRIALS, T_GRID.size))
+    if filtered:
+        fs = 1.0 / (T_GRID[1] - T_GRID[0])
+        white = np.stack([np.asarray(cfc_filter(row, fs, 60)) for row in white])
+        white = white / white.std()
+    return level_g * G * white
+
+
+@pytest.fixture(
+    scope="module",
+    params=[
+        ("kelvin", False, "pulse"),
+        ("kelvin", True, "pulse"),
+        ("kelvin", True, None),
+        ("halfsine", True, None),
+    ],
+)
 def monte_carlo(request):
-    """fit_batch on 200 noisy copies (white Gaussian, 1 g) of the true pulse."""
-    name = request.param
+    """fit_batch on 200 noisy copies (1 g, white or CFC 60-filtered) of the true pulse, under the
+    pulse objective or the default (one test uses each: xdist would compute a module fixture
+    again on each worker)."""
+    name, filtered, objective = request.param
     rng = np.random.default_rng(20240611)
-    traces = accel_of(name) + NOISE_G * G * rng.standard_normal((N_TRIALS, T_GRID.size))
-    return name, jaxcrash.fit_batch(T_GRID, traces, v0=SPEED, mass=MASS, model=name)
+    traces = accel_of(name) + channel_noise(rng, NOISE_G, filtered=filtered)
+    chosen = {} if objective is None else {"objective": objective}
+    return (
+        name,
+        filtered,
+        objective,
+        jaxcrash.fit_batch(T_GRID, traces, v0=SPEED, mass=MASS, model=name, **chosen),
+    )
 
 
 def test_standard_errors_are_calibrated(monte_carlo):
-    name, batch = monte_carlo
+    """2σ covers the truth in at least 90 % of trials (95.4 % ideally) for every parameter and
+    for ΔV and X, white noise or filtered: the errors allow for correlated residuals. Under the
+    pulse objective they are calibrated (the scatter is what they say); under the default
+    (velocity, crush and end values too, integrals of the noise, whose low frequencies the
+    main-lobe noise model overstates) they err to the safe side, by at most 30 %."""
+    name, filtered, objective, batch = monte_carlo
+    low, high = (0.8, 1.25) if objective == "pulse" else (0.7, 1.1)
     assert len(batch) == N_TRIALS and batch.converged.all()
-    for field, value in TRUTH[name].items():
-        error = batch.stderr[field]
+    truth = characteristics_of(name, list(TRUTH[name].values()))
+    estimates = {
+        field: (batch.params[field], batch.stderr[field], value) for field, value in TRUTH[name].items()
+    }
+    for key in ("delta_v", "dynamic_crush"):
+        estimates[key] = (batch.derived[key], batch.derived_stderr[key], truth[key])
+    for field, (found, error, value) in estimates.items():
         assert np.all(np.isfinite(error) & (error > 0)), field
-        z = (batch.params[field] - value) / error
+        z = (found - value) / error
         coverage = np.mean(np.abs(z) < 2.0)
-        # 2σ covers 95.4 %: at least 90 %, and not everything (errors not inflated).
-        assert 0.90 <= coverage <= 0.995, (field, coverage)
-        # The scatter of the estimates is what the errors say (sd of z near 1).
-        assert 0.8 < np.std(z) < 1.25, (field, np.std(z))
-
-
-def test_residual_rms_is_the_noise(monte_carlo):
-    _, batch = monte_carlo
-    assert np.median(batch.rmse_g) == pytest.approx(NOISE_G, rel=0.05)
+        assert coverage >= 0.90, (field, coverage)
+        # The scatter of the estimates against what the errors say (sd of z near 1).
+        assert low < np.std(z) < high, (field, np.std(z))
+    # Filtered noise: n/n_eff ≈ 40 (white: ≈ 1); the white-residual errors would be √40 too small.
+    inflation = np.median(batch.variance_inflation)
+    assert (20 < inflation < 80) if filtered else (0.9 < inflation < 1.3), inflation
+    # The residual RMS is the noise's, less what the fit absorbs: with correlated noise each
+    # parameter takes κ samples' worth (a few % of the window each).
+    rms = np.median(batch.rmse_g) / NOISE_G
+    assert (0.85 < rms < 0.99) if filtered else rms == pytest.approx(1.0, rel=0.05), rms
 
 
 # --------------------------------------------------------------------------- 3. errors vs FD
@@ -203,7 +243,25 @@ def noisy_fit(request):
     name = request.param
     rng = np.random.default_rng(7)
     accel = accel_of(name) + 2.0 * G * rng.standard_normal(T_GRID.size)
-    return name, accel, fit_arrays(T_GRID, accel, name, v0=SPEED, mass=MASS)
+    return name, accel, fit_arrays(T_GRID, accel, name, v0=SPEED, mass=MASS, objective="pulse")
+
+
+def reference_covariance(
+    residuals_g: np.ndarray, jacobian_g: np.ndarray, free: int | None = None
+) -> np.ndarray:
+    """The fitter's covariance for correlated residuals (``problem``), written out directly: the
+    residuals' autocovariance over its main lobe as the noise's Toeplitz covariance Γ, the
+    sandwich H⁻¹ JᵀΓJ H⁻¹ (J of the residuals in g, so Γ in g²) and n/(n − κp), p the free
+    parameters (``free``, default J's columns; one on its bound counts, with no column)."""
+    n, p = jacobian_g.shape
+    p = p if free is None else free
+    autocovariance = np.array([residuals_g[: n - lag] @ residuals_g[lag:] / n for lag in range(n)])
+    first_zero = int(np.argmax(autocovariance[1:] <= 0)) + 1
+    gamma = np.where(np.arange(n) < first_zero, autocovariance, 0.0)
+    inflation = (2 * gamma.sum() - gamma[0]) / gamma[0]
+    inverse = np.linalg.inv(jacobian_g.T @ jacobian_g)
+    meat = jacobian_g.T @ toeplitz(gamma) @ jacobian_g
+    return inverse @ meat @ inverse * n / (n - inflation * p)
 
 
 def test_standard_errors_match_finite_differences(noisy_fit):
@@ -215,9 +273,7 @@ def test_standard_errors_match_finite_differences(noisy_fit):
     p_hat = np.array(list(result.params), float)
     residuals = residual_g(name, p_hat, t, measured)
     jacobian = fd_jacobian(lambda p: residual_g(name, p, t, measured), p_hat)
-    n, p = jacobian.shape
-    sigma_sq = np.sum(residuals**2) / (n - p)
-    covariance = sigma_sq * np.linalg.inv(jacobian.T @ jacobian)
+    covariance = reference_covariance(residuals, jacobian)
     assert result.rmse_g == pytest.approx(np.sqrt(np.mean(residuals**2)), rel=1e-9)
     np.testing.assert_allclose(
         [result.stderr[f] for f in result.free], np.sqrt(np.diag(covariance)), rtol=1e-3
@@ -329,7 +385,7 @@ def _scipy_best_rmse(name, t, measured, v0, mass, start) -> float:
 def test_measured_pulse_no_worse_than_scipy(camry_pulse, name):
     pulse = camry_pulse
     assert pulse.channels == (93, 94) and pulse.cfc == 60
-    result = jaxcrash.fit(pulse, name)
+    result = jaxcrash.fit(pulse, name, objective="pulse")  # SciPy's is the acceleration's least squares
     assert result.converged, result.reason
     t_all = pulse.time_s
     # The default window: first contact to 1.3 × the measured end of the pulse.
@@ -445,7 +501,7 @@ def noisy_halfsine():
 
 def test_fixed_parameter_is_held_and_the_rest_fitted(noisy_halfsine):
     T = 0.078  # not the true 0.08
-    result = fit_arrays(T_GRID, noisy_halfsine, "halfsine", v0=SPEED, fixed={"T": T})
+    result = fit_arrays(T_GRID, noisy_halfsine, "halfsine", v0=SPEED, fixed={"T": T}, objective="pulse")
     assert result.converged and result.free == ("P",)
     assert result.params.T == T and result.stderr["T"] == 0.0
     # With T fixed the half-sine is linear in P: ordinary least squares in closed form.
@@ -454,15 +510,22 @@ def test_fixed_parameter_is_held_and_the_rest_fitted(noisy_halfsine):
     shape = np.where((t >= 0) & (t <= T), -np.sin(np.pi * t / T), 0.0)
     p_ols = np.sum(shape * a) / np.sum(shape**2)
     assert pytest.approx(p_ols, rel=1e-7) == result.params.P
-    sigma_sq = np.sum((p_ols * shape - a) ** 2) / G**2 / (t.size - 1)
-    assert result.stderr["P"] == pytest.approx(math.sqrt(sigma_sq / np.sum((shape / G) ** 2)), rel=1e-4)
+    # The misfit of the wrong T is correlated over the whole pulse: the errors say so (κ ≫ 1).
+    covariance = reference_covariance((p_ols * shape - a) / G, (shape / G)[:, None])
+    assert result.stderr["P"] == pytest.approx(math.sqrt(covariance[0, 0]), rel=1e-4)
 
 
 def test_bounds_pin_a_parameter(noisy_halfsine):
     """P limited to (0, 300) m/s² while the data say 350: P ends on the bound."""
     pinned = 300.0
     result = fit_arrays(
-        T_GRID, noisy_halfsine, "halfsine", v0=SPEED, bounds={"P": (0.0, pinned)}, initial={"P": 240.0}
+        T_GRID,
+        noisy_halfsine,
+        "halfsine",
+        v0=SPEED,
+        bounds={"P": (0.0, pinned)},
+        initial={"P": 240.0},
+        objective="pulse",
     )
     assert result.converged
     assert pytest.approx(pinned, rel=1e-8) == result.params.P
@@ -473,9 +536,9 @@ def test_bounds_pin_a_parameter(noisy_halfsine):
     t, a = T_GRID[mask], noisy_halfsine[mask]
     p_hat = [result.params.P, result.params.T]
     column = fd_jacobian(lambda q: residual_g("halfsine", [p_hat[0], q[0]], t, a), [p_hat[1]])[:, 0]
-    sigma_sq = np.sum(residual_g("halfsine", p_hat, t, a) ** 2) / (t.size - 2)
+    covariance = reference_covariance(residual_g("halfsine", p_hat, t, a), column[:, None], free=2)
     assert result.identifiable
-    assert result.stderr["T"] == pytest.approx(math.sqrt(sigma_sq / np.sum(column**2)), rel=1e-3)
+    assert result.stderr["T"] == pytest.approx(math.sqrt(covariance[0, 0]), rel=1e-3)
     assert "P" in result.report() and "bound" in result.report()
 
 
@@ -520,8 +583,11 @@ def test_robust_loss_resists_outliers():
     for row in traces:
         hit = rng.choice(inside, size=int(0.02 * inside.size), replace=False)
         row[hit] += G * rng.choice([-1.0, 1.0], hit.size) * rng.uniform(20.0, 40.0, hit.size)
-    linear = jaxcrash.fit_batch(T_GRID, traces, v0=SPEED, model="halfsine")
-    robust = jaxcrash.fit_batch(T_GRID, traces, v0=SPEED, model="halfsine", loss="soft_l1", loss_scale_g=2.0)
+    pulse = {"objective": "pulse"}  # the robust loss acts on the acceleration's residuals
+    linear = jaxcrash.fit_batch(T_GRID, traces, v0=SPEED, model="halfsine", **pulse)
+    robust = jaxcrash.fit_batch(
+        T_GRID, traces, v0=SPEED, model="halfsine", loss="soft_l1", loss_scale_g=2.0, **pulse
+    )
     assert linear.converged.all() and robust.converged.all()
     for field, value in TRUTH["halfsine"].items():
         rms_linear = np.sqrt(np.mean((linear.params[field] / value - 1.0) ** 2))
@@ -656,7 +722,14 @@ def test_rising_edge_only_is_rank_one(seed):
     window = (0.0, 0.035)
     accel = accel_of("triangular") + G * np.random.default_rng(seed).standard_normal(T_GRID.size)
     result = fit_arrays(
-        T_GRID, accel, "triangular", v0=SPEED, window=window, initial=truth._asdict(), multistart=False
+        T_GRID,
+        accel,
+        "triangular",
+        v0=SPEED,
+        window=window,
+        initial=truth._asdict(),
+        multistart=False,
+        objective="pulse",  # the rising edge's acceleration alone (ΔV and X lie beyond the window)
     )
     assert result.params.k_peak * result.params.T > window[1]  # still only the rising edge
     mask = window_mask(result)

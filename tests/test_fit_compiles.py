@@ -54,6 +54,7 @@ def halfsine():
 
 
 def fit_once(accel, **options):
+    options = {"objective": "pulse", **options}  # the acceleration alone, unless a case says
     return fit_arrays(T_GRID, accel, "halfsine", v0=SPEED, multistart=False, rating=False, **options)
 
 
@@ -64,7 +65,7 @@ def fit_once(accel, **options):
         [{"fixed": {"T": value}} for value in (0.075, 0.08, 0.085)],
         [{"window": (0.0, end)} for end in (0.1, 0.11, 0.12)],
         [{"loss": "soft_l1", "loss_scale_g": knee} for knee in (0.5, 1.0, 2.0)],
-        [{"velocity_weight": w, "crush_weight": 2 * w} for w in (0.1, 0.2, 0.3)],
+        [{"weights": {"velocity": w, "crush": 2 * w}} for w in (0.1, 0.2, 0.3)],
         [{"tolerances": Tolerances(tol, tol, tol)} for tol in (1e-2, 1e-5, 1e-9)],
         [{"max_steps": steps} for steps in (1, 2, 3)],
         [
@@ -146,8 +147,8 @@ def test_compiled_function_caches_are_bounded():
         api._bounds("halfsine", {"T": (0.03, 0.2)}),
         "linear",
         1.0,
-        0.0,
-        0.0,
+        "joint",
+        {"velocity": 0.5},
         "lm",
         200,
         Tolerances(),

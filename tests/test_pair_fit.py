@@ -201,9 +201,11 @@ def test_identical_vehicles_head_on_at_2v_fit_as_the_barrier_fit_at_v():
         _, _, barrier = kelvin.response(params, t, v0=speed, mass=mass)
     barrier = np.asarray(barrier)
     folder_pulse = _pulse_of(t, barrier, speed, mass)
-    alone = fit(folder_pulse, "kelvin", rating=False)
+    # Noise-free: the acceleration's least squares recover the element exactly (the velocity and
+    # crush residuals would add the integration's discretisation).
+    alone = fit(folder_pulse, "kelvin", rating=False, objective="pulse")
     first, second = _pulse_of(t, barrier, 2 * speed, mass), _pulse_of(t, -barrier, 0.0, mass, vehicle=2)
-    together = fit_pair(first, second, "kelvin", heading_deg=0.0, rating=False)
+    together = fit_pair(first, second, "kelvin", heading_deg=0.0, rating=False, objective="pulse")
     assert together.element.params.k == pytest.approx(params.k / 2, rel=1e-6)  # identical springs in series
     assert together.element.params.c == pytest.approx(params.c / 2, rel=1e-6)
     for key, barrier_key in (("delta_v_a", "delta_v"), ("peak_accel_a", "peak_accel")):
@@ -436,7 +438,9 @@ def test_vehicle_2_running_into_vehicle_1_from_behind_is_the_same_pair_seen_from
     assert measured.mutual_crush_m == pytest.approx(truth["mutual_crush"], rel=1e-3)
     assert measured.restitution == pytest.approx(truth["restitution"], abs=5e-3)
     assert measured.delta_v_1_mps == pytest.approx(truth["delta_v_b"], rel=1e-3)
-    result = fit_pair(struck, striking, "kelvin", heading_deg=0.0, rating=False)
+    result = fit_pair(
+        struck, striking, "kelvin", heading_deg=0.0, rating=False, objective="pulse"
+    )  # noise-free
     assert result.converged
     k_c = KELVIN_A.k * KELVIN_B.k / (KELVIN_A.k + KELVIN_B.k)
     assert result.element.params.k == pytest.approx(k_c, rel=1e-6)

@@ -474,7 +474,14 @@ def test_a_fit_without_identifiable_parameters_is_not_converged():
     assert np.allclose(np.asarray(model.response(other, T_SHORT, v0=V0)[2])[edge], accel[edge])
     noisy = accel + G * np.random.default_rng(1).standard_normal(T_SHORT.size)
     result = fit_arrays(
-        T_SHORT, noisy, "triangular", v0=V0, window=(0.0, 0.035), initial=truth, multistart=False
+        T_SHORT,
+        noisy,
+        "triangular",
+        v0=V0,
+        window=(0.0, 0.035),
+        initial=truth,
+        multistart=False,
+        objective="pulse",  # the edge's acceleration alone: its ΔV and X lie beyond the window
     )
     assert not result.converged and "not identifiable" in result.reason
 

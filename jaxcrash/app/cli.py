@@ -93,6 +93,21 @@ _heading_deg = _number_in(-360.0, 360.0, "deg")
 _speed_kmh = _number_in(*SPEED_RANGE_MPS, "km/h", to_kmh)
 _mass_kg = _number_in(*MASS_RANGE_KG, "kg")
 _curve = _count(1, 1_000_000)
+
+
+def _weights(text: str) -> dict[str, float]:
+    """An argparse type: NAME=W pairs, comma-separated, each weight a finite number ≥ 0."""
+    found = {}
+    for item in text.split(","):
+        name, equals, value = item.partition("=")
+        if not equals or not name.strip():
+            raise argparse.ArgumentTypeError(
+                f"expected NAME=W pairs such as velocity=2,crush=2, got {text!r}"
+            )
+        found[name.strip()] = _number_in(0.0, math.inf, "")(value)
+    return found
+
+
 #: The largest ``--penalty-weight``: beyond it the penalty, not the pulse, shapes the fit.
 MAX_PENALTY_WEIGHT = 1e4
 _penalty_weight = _number_in(0.0, MAX_PENALTY_WEIGHT, "")
@@ -313,6 +328,7 @@ def _heading_argument(parser: argparse.ArgumentParser) -> None:
 
 
 def _fit_arguments(parser: argparse.ArgumentParser) -> None:
+    from ..fit.objectives import DEFAULT_OBJECTIVE, OBJECTIVES
     from ..fit.problem import LOSSES, SOLVERS
     from ..models import FREE_FORM, PAIR_ELEMENTS, fittable_models
 
@@ -358,6 +374,30 @@ def _fit_arguments(parser: argparse.ArgumentParser) -> None:
         default=200,
         metavar="N",
         help="solver step limit (default: %(default)s)",
+    )
+    parser.add_argument(
+        "--objective",
+        choices=tuple(OBJECTIVES),
+        default=None,
+        help=(
+            "what the fit minimises: pulse (acceleration), kinematics (velocity and crush) or joint "
+            f"(all three; default: {DEFAULT_OBJECTIVE}, or the case's)"
+        ),
+    )
+    parser.add_argument(
+        "--weights",
+        type=_weights,
+        default=None,
+        metavar="NAME=W,...",
+        help="residual weights replacing the objective's: accel, velocity, crush, e.g. velocity=2,crush=2",
+    )
+    parser.add_argument(
+        "--observations",
+        action="store_true",
+        help=(
+            "fit one vehicle's channels as several observations of its pulse: the values are their "
+            "mean's fit, the errors add the spread of each channel's own fit"
+        ),
     )
     parser.add_argument(
         "--penalty-weight",

@@ -29,7 +29,9 @@ from typing import Any
 
 import numpy as np
 
-from ..fit import fittable_models
+from ..fit import FitError, fittable_models
+from ..fit.objectives import DEFAULT_OBJECTIVE, OBJECTIVES
+from ..fit.objectives import weights as residual_weights
 from ..fit.problem import LOSSES
 from ..models import FITTABLE, FREE_FORM, PAIR_ELEMENTS, mchenry
 from ..signal import Pulse, cfc_filter, kinematics, pulse_metrics
@@ -64,13 +66,15 @@ class FitCase:
     models: tuple[str, ...]
     window_s: tuple[float, float] | None
     loss: str
+    objective: str
+    weights: dict[str, float] | None
     json_path: Path | None
     plot_path: Path | None
 
 
 TOP_KEYS = ("title", "test", "fit", "output")
 TEST_KEYS = ("path", "channels", "cfc")
-FIT_KEYS = ("models", "window_s", "loss")
+FIT_KEYS = ("models", "window_s", "loss", "objective", "weights")
 OUTPUT_KEYS = ("json", "plot")
 CFC_CLASSES = (60, 180, 600, 1000)
 
@@ -134,6 +138,16 @@ def _load(path: Path, document: dict) -> FitCase:
     loss = fit.get("loss", "linear")
     if loss not in LOSSES:
         raise Problem(f"[fit] loss must be one of {', '.join(LOSSES)}, got {loss!r}")
+    objective = fit.get("objective", DEFAULT_OBJECTIVE)
+    if objective not in OBJECTIVES:
+        raise Problem(f"[fit] objective must be one of {', '.join(OBJECTIVES)}, got {objective!r}")
+    weights = None
+    if "weights" in fit:
+        weights = dict(table_of(fit["weights"], "[fit] weights"))
+        try:
+            residual_weights(objective, weights)
+        except FitError as error:
+            raise Problem(f"[fit] weights: {error}") from None
 
     output = table_of(document.get("output", {}), "[output]")
     check_keys(output, OUTPUT_KEYS, "[output]")
@@ -149,6 +163,8 @@ def _load(path: Path, document: dict) -> FitCase:
         models=tuple(models),
         window_s=window,
         loss=loss,
+        objective=objective,
+        weights=weights,
         json_path=outputs.get("json"),
         plot_path=outputs.get("plot"),
     )

@@ -17,8 +17,9 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from .. import __version__
-from ..fit import FitError, FitKind, FitResult, fittable_models, precompile
+from ..fit import FitError, FitKind, FitResult, fit_observations, fittable_models, precompile
 from ..fit import fit as fit_pulse
+from ..fit.objectives import DEFAULT_OBJECTIVE
 from ..io import read_test
 from ..models import FITTABLE, FREE_FORM, PAIR_ELEMENTS
 from ..models import get as get_model
@@ -276,7 +277,12 @@ def _precompile(
 
 
 def _fit_all(
-    pulse: Pulse, models: Sequence[str], *, fixed: dict[str, float], **options: Any
+    pulse: Pulse,
+    models: Sequence[str],
+    *,
+    fixed: dict[str, float],
+    observations: Sequence[Any] = (),
+    **options: Any,
 ) -> tuple[dict[str, FitResult], dict[str, str]]:
     """Fits each model.
 
@@ -284,6 +290,8 @@ def _fit_all(
         pulse: the measured pulse.
         models: the models' names.
         fixed: parameters held fixed (each applies to the models that have it).
+        observations: the pulse's channels (Traces) to fit as several observations of it
+            (:func:`jaxcrash.fit.fit_observations`), or none.
         **options: the other keyword arguments of :func:`jaxcrash.fit.fit`.
 
     Returns:
@@ -299,7 +307,18 @@ def _fit_all(
 
     def fit_one(name: str) -> FitResult:
         fields = get_model(name).Params._fields
-        return fit_pulse(pulse, name, fixed={k: v for k, v in fixed.items() if k in fields}, **options)
+        held = {k: v for k, v in fixed.items() if k in fields}
+        if observations:
+            return fit_observations(
+                observations,
+                name,
+                cfc=pulse.cfc,
+                fixed=held,
+                v0=pulse.impact_speed_mps,
+                mass=pulse.mass_kg,
+                **options,
+            )
+        return fit_pulse(pulse, name, fixed=held, **options)
 
     # Each model compiles its own programs; XLA compiles (and runs) without holding Python's
     # lock, so several models are fitted at once, one per core: the first fit of every model
@@ -334,7 +353,10 @@ def _report_fits(
         document["not_fitted"] = dict(refused)
     if as_json:
         only = next(iter(results))
-        show(json_text(document if len(results) > 1 or refused else {**document, **document["fits"][only]}))
+        # One fit: its keys at the top too, the test's measured metrics staying (the fit's own,
+        # with their noise errors, are under fits).
+        single = {key: value for key, value in document["fits"][only].items() if key != "measured"}
+        show(json_text(document if len(results) > 1 or refused else {**document, **single}))
     else:
         print(title or f"Test {pulse.test_id}, curves {', '.join(map(str, pulse.channels))}")
         print(fit_table(results, pulse))
@@ -378,6 +400,7 @@ def run_fit(args: argparse.Namespace) -> int:
         case = load_case(args.path)
         source, channels, cfc, models = case.data, args.channel or list(case.channels), case.cfc, case.models
         window, loss, title = case.window_s, case.loss, case.title
+        objective, weights = case.objective, case.weights
         inputs = [Input(case.path, "the case file"), *test_inputs(case.data)]
         if args.json or args.plot:  # the command line's outputs replace the case's
             json_output, plot_output = None, optional(args.plot, "--plot", ".png")
@@ -389,6 +412,7 @@ def run_fit(args: argparse.Namespace) -> int:
             raise UsageError("jaxcrash fit PATH needs --channel N (or give a CASE.toml)")
         source, channels, cfc, models = args.path, args.channel, 60, fittable_models()
         window, loss, title, json_output = None, "linear", "", None
+        objective, weights = DEFAULT_OBJECTIVE, None
         plot_output = optional(args.plot, "--plot", ".png")
         inputs = test_inputs(args.path)
     check_outputs(given(json_output, plot_output), protected(*inputs))
@@ -410,7 +434,12 @@ def run_fit(args: argparse.Namespace) -> int:
     test = read_test(source)
     traces = [test.trace(curve) for curve in channels]
     settings = dict(
-        loss=loss, solver=args.solver, max_steps=args.max_steps, penalty_weight=args.penalty_weight
+        loss=loss,
+        solver=args.solver,
+        max_steps=args.max_steps,
+        penalty_weight=args.penalty_weight,
+        objective=args.objective or objective,
+        weights=args.weights if args.weights is not None else weights,
     )
     groups = vehicle_groups(traces, args)
     if len(groups) == 2:
@@ -432,7 +461,12 @@ def run_fit(args: argparse.Namespace) -> int:
         )
     _precompile(traces, models, fixed, v0=speed_mps(args), mass=args.mass_kg, **settings)
     pulse = condition(traces, cfc=cfc, impact_speed_mps=speed_mps(args), mass_kg=args.mass_kg)
-    results, refused = _fit_all(pulse, models, fixed=fixed, window=window, **settings)
+    if args.observations and len(traces) < 2:
+        raise UsageError("--observations needs two or more --channel of one vehicle")
+    observations = traces if args.observations else ()
+    results, refused = _fit_all(
+        pulse, models, fixed=fixed, window=window, observations=observations, **settings
+    )
     return _report_fits(
         results,
         refused,

@@ -17,6 +17,7 @@ import contextlib
 import math
 import threading
 from collections.abc import Callable, Mapping, Sequence
+from dataclasses import replace
 from functools import lru_cache
 from pathlib import Path
 from typing import Any, cast
@@ -44,9 +45,12 @@ from ..signal import (
 )
 from ..signal.iso18571 import iso18571_rating
 from ..signal.plausibility import INCONSISTENT
+from ..units import STANDARD_GRAVITY
 from . import problem
 from .errors import FitError, FitKind
 from .losses import LOSSES_BY_NAME, Loss
+from .objectives import DEFAULT_OBJECTIVE
+from .objectives import weights as residual_weights
 from .parameters import Parameter, Parameters, parameters
 from .problem import (
     CACHE_SIZE,
@@ -59,15 +63,16 @@ from .problem import (
     compiled_solve,
     derived_keys,
     lm_start,
+    noise_autocovariance,
     pack_measured,
     pack_state,
     program_name,
     state_reason,
 )
-from .result import BatchFitResult, FitResult, Solution
+from .result import BatchFitResult, FitResult, Solution, measured_quantities
 from .solvers import DEFAULT_TOLERANCES, SOLVERS_BY_NAME, LevenbergMarquardt, Solver, Status, Tolerances
 
-__all__ = ["FitError", "FitKind", "fit", "fit_arrays", "fit_batch", "fittable_models"]
+__all__ = ["FitError", "FitKind", "fit", "fit_arrays", "fit_batch", "fit_observations", "fittable_models"]
 
 #: Default fit window: from first contact to this multiple of the measured end of the pulse
 #: (so a model whose pulse ends too early or too late pays for it), capped at the record end.
@@ -122,15 +127,17 @@ def _settings(
     bounds,
     loss,
     loss_scale_g,
-    velocity_weight,
-    crush_weight,
+    objective,
+    weights,
     solver,
     max_steps,
     tolerances,
     dtype=float,
     penalty_weight=None,
 ) -> tuple[Structure, Options]:
-    """(structure, options) of a fit (``problem.settings``), losses and solvers by name or object."""
+    """(structure, options) of a fit (``problem.settings``), losses and solvers by name or object,
+    the residuals' weights by objective (``objectives.weights``)."""
+    chosen = residual_weights(objective, weights)
     return problem.settings(
         model_name,
         free,
@@ -138,8 +145,10 @@ def _settings(
         loss=_named(loss, Loss, LOSSES_BY_NAME, "loss"),
         solver=_named(solver, Solver, SOLVERS_BY_NAME, "solver"),
         loss_scale_g=float(loss_scale_g),
-        velocity_weight=float(velocity_weight),
-        crush_weight=float(crush_weight),
+        accel_weight=chosen.accel,
+        velocity_weight=chosen.velocity,
+        crush_weight=chosen.crush,
+        end_value_weight=chosen.end_values,
         penalty_weight=None if penalty_weight is None else float(penalty_weight),
         max_steps=int(max_steps),
         tolerances=tolerances,
@@ -345,7 +354,7 @@ def precompile(
         v0: impact speed in m/s (default: the traces').
         mass: vehicle mass in kg (default: the traces' vehicle's).
         settings: :func:`fit`'s keyword arguments of :data:`SETTING_DEFAULTS` (params, fixed,
-            bounds, initial, loss, loss_scale_g, velocity_weight, crush_weight, penalty_weight, solver,
+            bounds, initial, loss, loss_scale_g, objective, weights, penalty_weight, solver,
             max_steps, tolerances): what the compiled fit depends on.
 
     Returns:
@@ -375,8 +384,8 @@ SETTING_DEFAULTS: dict[str, Any] = dict(
     initial=None,
     loss="linear",
     loss_scale_g=1.0,
-    velocity_weight=0.0,
-    crush_weight=0.0,
+    objective=DEFAULT_OBJECTIVE,
+    weights=None,
     penalty_weight=None,
     solver="lm",
     max_steps=200,
@@ -414,8 +423,8 @@ def _fit_settings(
         spec.bounds,
         settings["loss"],
         settings["loss_scale_g"],
-        settings["velocity_weight"],
-        settings["crush_weight"],
+        settings["objective"],
+        settings["weights"],
         settings["solver"],
         settings["max_steps"],
         settings["tolerances"],
@@ -482,8 +491,8 @@ def fit(
     *,
     window: tuple[float, float] | None = None,
     cfc: int | None = 60,
-    velocity_weight: float = 0.0,
-    crush_weight: float = 0.0,
+    objective: str = DEFAULT_OBJECTIVE,
+    weights: Mapping[str, float] | None = None,
     penalty_weight: float | None = None,
     params: ParameterSpec | None = None,
     fixed: Mapping[str, float] | None = None,
@@ -511,8 +520,10 @@ def fit(
         model: the model's registry name.
         window: the part of the record fitted, (t0, t1) in s (default: 0 to 1.3·t_end).
         cfc: the CFC filter class applied when ``data`` is traces (None: unfiltered).
-        velocity_weight: weight of velocity residuals added to the acceleration's (``problem``).
-        crush_weight: weight of crush residuals.
+        objective: what the fit minimises, a preset of ``objectives.OBJECTIVES``: "pulse"
+            (acceleration), "kinematics" (velocity, crush, ΔV and X) or "joint" (all of them).
+        weights: residual name ("accel", "velocity", "crush", "end_values") → weight, replacing
+            the preset's.
         penalty_weight: weight of the model's own penalty where it has one (forcecrush's
             smoothness; None: the model's ``PENALTY_WEIGHT``).
         params: the parameter specification, name → :class:`~jaxcrash.fit.parameters.Parameter`
@@ -545,8 +556,8 @@ def fit(
         initial=initial,
         loss=loss,
         loss_scale_g=loss_scale_g,
-        velocity_weight=velocity_weight,
-        crush_weight=crush_weight,
+        objective=objective,
+        weights=weights,
         penalty_weight=penalty_weight,
         solver=solver,
         max_steps=max_steps,
@@ -577,6 +588,63 @@ def fit(
         channels=pulse.channels,
         warm=warm,
         settings=settings,
+    )
+
+
+def fit_observations(
+    traces: Sequence[Trace], model: str, *, cfc: int | None = 60, **options: Any
+) -> FitResult:
+    """One model fitted to several channels of one vehicle (say the left and right rear-seat
+    crossmembers) as several observations of its pulse, not only their mean: the fit of their
+    mean gives the values, and the spread of the channels' own fits enters the errors — the
+    between-channel covariance of the parameters and derived quantities over the channels,
+    divided by their number (the mean's), added to the mean fit's covariance (a random-effects
+    estimate: the channels differ as a vehicle's parts do, not only by noise).
+
+    Args:
+        traces: two or more channels of one vehicle (``jaxcrash.io.Trace``).
+        model: the model's registry name.
+        cfc: the CFC filter class of the conditioning.
+        **options: :func:`fit`'s keyword arguments; each channel is fitted on the mean's window.
+
+    Returns:
+        The mean's :class:`FitResult`, its errors widened by the spread, with ``channel_fits``
+        (each channel's derived quantities, SI).
+
+    Raises:
+        FitError: fewer than two channels, or a fit that cannot be set up.
+    """
+    if len(traces) < 2:
+        raise FitError("fit_observations needs two or more channels of one vehicle", FitKind.DATA)
+    mean = fit(list(traces), model, cfc=cfc, **options)
+    single = {**options, "window": mean.window_s, "rating": False}
+    each = [fit([trace], model, cfc=cfc, **single) for trace in traces]
+    count = len(each)
+    free = mean.free
+    values = np.array([[float(getattr(one.params, name)) for name in free] for one in each])
+    between = np.atleast_2d(np.cov(values, rowvar=False)) / count
+    covariance = mean.covariance + between
+    errors = np.sqrt(np.abs(np.diag(covariance)))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        correlation = covariance / np.outer(errors, errors)
+    derived = {}
+    for key, (value, error) in mean.derived.items():
+        spread = np.array([one.derived[key][0] for one in each])
+        extra = float(np.var(spread, ddof=1)) / count if np.all(np.isfinite(spread)) else 0.0
+        derived[key] = (value, math.sqrt(error**2 + extra))
+    stderr = {**mean.stderr, **{name: float(errors[i]) for i, name in enumerate(free)}}
+    for name in mean.at_bound:
+        stderr[name] = math.nan
+    return replace(
+        mean,
+        stderr=stderr,
+        covariance=covariance,
+        correlation=correlation,
+        derived=derived,
+        channel_fits={
+            int(trace.channel): {key: value for key, (value, _) in one.derived.items()}
+            for trace, one in zip(traces, each)
+        },
     )
 
 
@@ -677,6 +745,7 @@ def _fit_arrays(
         structure,
         best,
         best_start,
+        measured,
         t,
         accel,
         velocity,
@@ -768,11 +837,28 @@ def _solve_from_starts(
     return best, best_start, structure, len(starts)
 
 
+#: The fewest pre-impact samples that measure a channel's noise (its RMS and correlation).
+MIN_NOISE_SAMPLES = 200
+
+
+def _channel_noise(t: np.ndarray, accel: np.ndarray) -> tuple[float, float] | None:
+    """(RMS in m/s², n/n_eff) of the channel's noise before the impact (t < 0), as the fit's
+    noise model measures residuals (``problem.noise_autocovariance``); None when the record
+    has fewer than :data:`MIN_NOISE_SAMPLES` before the impact."""
+    before = np.asarray(accel, float)[np.asarray(t) < 0.0]
+    if before.size < MIN_NOISE_SAMPLES:
+        return None
+    before = before - before.mean()
+    gamma, inflation = noise_autocovariance(jnp.asarray(before), jnp.asarray(float(before.size)))
+    return math.sqrt(float(gamma[0])), float(inflation)
+
+
 def _result(
     model: Any,
     structure: Structure,
     out: dict,
     start: Any,
+    measured: dict,
     t: np.ndarray,
     accel: np.ndarray,
     velocity: np.ndarray,
@@ -788,6 +874,10 @@ def _result(
     channels: Sequence[int],
 ) -> FitResult:
     params = model.Params(*(float(value) for value in out["params"]))
+    noise = _channel_noise(t, accel) or (
+        float(out["rmse_g"]) * STANDARD_GRAVITY,
+        float(out["variance_inflation"]),
+    )
     covariance = np.asarray(out["covariance"], float)
     errors = np.sqrt(np.abs(np.diag(covariance)))
     stderr = {name: 0.0 for name in model.Params._fields}
@@ -835,6 +925,9 @@ def _result(
         solver=structure.solver.name,
         v0_mps=float(v0),
         mass_kg=None if mass is None else float(mass),
+        variance_inflation=float(out["variance_inflation"]),
+        measured=measured_quantities(measured, t=t, accel=accel, v0=float(v0), noise=noise),
+        noise=noise,
         test=test,
         channels=tuple(channels),
         time_s=t,
@@ -895,8 +988,8 @@ def fit_batch(
     bounds: Mapping[str, tuple[float, float]] | None = None,
     loss: str | Loss = "linear",
     loss_scale_g: float = 1.0,
-    velocity_weight: float = 0.0,
-    crush_weight: float = 0.0,
+    objective: str = DEFAULT_OBJECTIVE,
+    weights: Mapping[str, float] | None = None,
     penalty_weight: float | None = None,
     solver: str | Solver = "lm",
     max_steps: int = 200,
@@ -933,8 +1026,8 @@ def fit_batch(
         bounds: convenience, name → (low, high) narrowing the model's domain.
         loss: as in :func:`fit`.
         loss_scale_g: the robust loss's knee, in g.
-        velocity_weight: weight of velocity residuals.
-        crush_weight: weight of crush residuals.
+        objective: as in :func:`fit`.
+        weights: as in :func:`fit`.
         penalty_weight: as in :func:`fit`.
         solver: as in :func:`fit`.
         max_steps: the solver's step limit.
@@ -999,8 +1092,8 @@ def fit_batch(
         spec.bounds,
         loss,
         loss_scale_g,
-        velocity_weight,
-        crush_weight,
+        objective,
+        weights,
         solver,
         max_steps,
         tolerances,
@@ -1069,6 +1162,8 @@ def fit_batch(
         params={name: out["params"][:, i] for i, name in enumerate(names)},
         stderr=stderr,
         derived={key: out["derived"][:, i] for i, key in enumerate(keys)},
+        derived_stderr={key: out["derived_stderr"][:, i] for i, key in enumerate(keys)},
+        variance_inflation=out["variance_inflation"],
         rmse_g=out["rmse_g"],
         r_squared=out["r_squared"],
         cost=out["cost"],

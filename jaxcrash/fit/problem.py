@@ -4,9 +4,14 @@ function of arrays (``solve``), so that a single fit and a vmapped batch share i
 
 Residuals (all in g-equivalents, zero outside the fit window's mask):
 
-- acceleration: (a_model − a_measured)/g;
+- acceleration (weight w_a): w_a·(a_model − a_measured)/g;
 - velocity (weight w_v): w_v·G·(v_model − v_measured)/v0;
 - crush (weight w_x): w_x·G·(x_model − x_measured)/X_measured;
+- end values (weight w_e): w_e·G·√n·(ΔV_model − ΔV_measured)/v0 and
+  w_e·G·√n·(X_model − X_measured)/X_measured, the model's ΔV and X from its characteristics
+  (its pulse may end after the window) against the measured velocity change at the window's
+  end and its peak crush: each weighs as the velocity or crush series would with every one of
+  its n samples off by that fraction;
 - a model's own ``penalty`` where it has one (weight w_p, default its ``PENALTY_WEIGHT``: a
   prior on its parameters, in g; forcecrush's smoothness),
 
@@ -23,12 +28,18 @@ functions, whose caches hold the last ``CACHE_SIZE`` structures; every number a 
 (bounds, knee, weights, tolerances, step limit, and the window, start and fixed values with
 the data) is an :class:`Options` or data argument, traced, so changing it never recompiles.
 
-Uncertainty (least squares, white residuals assumed): s² = Σr_a²/(n − p) over the window and
-cov(z) = s²(JᵀJ)⁻¹ in the solver's unknowns at the optimum (JᵀJ is the one Levenberg–Marquardt
-carries), mapped to the physical parameters through dp/dz (the delta method). The rank check
-uses the eigenvalues of JᵀJ scaled to unit diagonal — the squared singular values of the
-column-scaled Jacobian — against ``RANK_RTOL``² × the largest; a rank below the number of free
-parameters off their bounds marks them not identifiable, with NaN errors for the parameters
+Uncertainty (least squares with correlated residuals): the measured acceleration's noise is
+modelled by the acceleration residuals' autocovariance γ over its main lobe
+(:func:`noise_autocovariance`; a filtered channel's residuals are correlated over milliseconds,
+and errors that assume white residuals are several times too small there), and
+cov(z) = H⁺ S H⁺ · n/(n − κp) in the solver's unknowns at the optimum — H = JᵀJ (the one
+Levenberg–Marquardt carries), S = uᵀΓu the score's covariance with u = (∂r/∂a_measured)ᵀJ, so
+velocity and crush residuals, integrals of the same noise, are counted as such
+(:func:`score_covariance`), κ = n/n_eff — mapped to the physical parameters through dp/dz (the
+delta method). The rank check uses the eigenvalues of JᵀJ scaled to unit diagonal — the squared
+singular values of the column-scaled Jacobian — against ``RANK_RTOL``² × the largest; a rank
+below the number of free parameters off their bounds marks them not identifiable, with NaN
+errors for the parameters
 in the null direction. A parameter driven onto a bound is flagged (``at_bound``), has no error
 and counts as fixed for the others'. Derived quantities' variances follow by the delta
 method, gᵀ cov g with g from ``jax.jacfwd``.
@@ -90,8 +101,8 @@ FAR_BEYOND_RECORD = 2.0
 class Structure(NamedTuple):
     """What fixes the compiled problem (hashable, static under jit; no float a user varies):
     the model, its free parameters, the kind of each parameter's bounds in Params order
-    (``bijections.kind_of``), the loss and solver, and whether velocity and crush residuals
-    are added."""
+    (``bijections.kind_of``), the loss and solver, and whether velocity, crush and end-value
+    residuals are added."""
 
     model: str
     free: tuple[str, ...]
@@ -100,18 +111,22 @@ class Structure(NamedTuple):
     solver: Solver = LevenbergMarquardt()
     velocity: bool = False
     crush: bool = False
+    end_values: bool = False
 
 
 class Options(NamedTuple):
     """The numbers of a fit, as arrays (a pytree, traced: new values reuse the compiled
     problem): bounds ``low``, ``high`` of every parameter (Params order), the robust loss's
-    knee (g), the velocity, crush and model-penalty weights, the step limit and the tolerances."""
+    knee (g), the acceleration, velocity, crush and model-penalty weights, the step limit and
+    the tolerances."""
 
     low: Numbers
     high: Numbers
     loss_scale_g: Numbers
+    accel_weight: Numbers
     velocity_weight: Numbers
     crush_weight: Numbers
+    end_value_weight: Numbers
     penalty_weight: Numbers
     max_steps: Numbers
     tolerances: Tolerances
@@ -125,8 +140,10 @@ def settings(
     loss: Loss,
     solver: Solver,
     loss_scale_g: float = 1.0,
+    accel_weight: float = 1.0,
     velocity_weight: float = 0.0,
     crush_weight: float = 0.0,
+    end_value_weight: float = 0.0,
     penalty_weight: float | None = None,
     max_steps: int = 200,
     tolerances: Tolerances = DEFAULT_TOLERANCES,
@@ -141,8 +158,10 @@ def settings(
         loss: The robust loss object.
         solver: The solver object.
         loss_scale_g: The robust loss's knee (g).
+        accel_weight: The weight of the acceleration residuals.
         velocity_weight: The weight of the velocity residuals (0: none).
         crush_weight: The weight of the crush residuals (0: none).
+        end_value_weight: The weight of the ΔV and peak-crush residuals (0: none).
         penalty_weight: The weight of the model's ``penalty`` (None: its ``PENALTY_WEIGHT``).
         max_steps: The solver's step limit.
         tolerances: The solver's tolerances.
@@ -160,13 +179,16 @@ def settings(
         solver=solver,
         velocity=bool(velocity_weight),
         crush=bool(crush_weight),
+        end_values=bool(end_value_weight),
     )
     options = Options(
         low=lows,
         high=highs,
         loss_scale_g=np.asarray(loss_scale_g, dtype),
+        accel_weight=np.asarray(accel_weight, dtype),
         velocity_weight=np.asarray(velocity_weight, dtype),
         crush_weight=np.asarray(crush_weight, dtype),
+        end_value_weight=np.asarray(end_value_weight, dtype),
         penalty_weight=np.asarray(
             getattr(_model(model), "PENALTY_WEIGHT", 0.0) if penalty_weight is None else penalty_weight, dtype
         ),
@@ -338,14 +360,36 @@ def _residuals(structure: Structure, options: Options, t: Array, data: Measured,
     model = _model(structure.model)
     x, v, a = model.response(params, t, v0=data.v0, mass=_model_mass(structure, data))
     mask = window_mask(t, data)
-    parts = [mask * (a - data.accel) / STANDARD_GRAVITY]
-    if structure.velocity or structure.crush:
+    parts = [options.accel_weight * mask * (a - data.accel) / STANDARD_GRAVITY]
+    if structure.velocity or structure.crush or structure.end_values:
         velocity, crush = kinematics(t, data.accel, v0=data.v0)
         peak_g = data.peak / STANDARD_GRAVITY
         if structure.velocity:
             parts.append(options.velocity_weight * peak_g * mask * (v - velocity) / data.v0)
         if structure.crush:
             parts.append(options.crush_weight * peak_g * mask * (x - crush) / data.dynamic_crush)
+        if structure.end_values:
+            # The model's own ΔV and X (its characteristics: a pulse may end after the window)
+            # against the measured ΔV at the window's end and peak crush; each weighs as its
+            # series would with every sample off by that fraction (√n).
+            found = model.characteristics(params, v0=data.v0, mass=_model_mass(structure, data))
+            last = jnp.argmax(jnp.where(mask > 0, t, -jnp.inf))
+            inside = mask > 0
+            model_dv = jnp.where(jnp.isfinite(found["delta_v"]), found["delta_v"], v[last] - data.v0)
+            model_x = jnp.where(
+                jnp.isfinite(found["dynamic_crush"]),
+                found["dynamic_crush"],
+                jnp.max(jnp.where(inside, x, -jnp.inf)),
+            )
+            measured_x = jnp.max(jnp.where(inside, crush, -jnp.inf))
+            scale = options.end_value_weight * peak_g * jnp.sqrt(jnp.sum(mask))
+            errors = jnp.stack(
+                [
+                    (model_dv - (velocity[last] - data.v0)) / data.v0,
+                    (model_x - measured_x) / data.dynamic_crush,
+                ]
+            )
+            parts.append(scale * errors)
     stacked = parts[0] if len(parts) == 1 else jnp.concatenate(parts)
     weighted = structure.loss(stacked, options.loss_scale_g)
     penalty = getattr(model, "penalty", None)
@@ -436,6 +480,55 @@ def solve(structure: Structure, options: Options, t: Array, data: Measured, star
     return summarise(structure, options, t, data, start, out)
 
 
+def noise_autocovariance(residuals: Array, n: Array) -> tuple[Array, Array]:
+    """The measured acceleration's noise model, from the acceleration residuals r (m/s²): their
+    autocovariance γ(l) = Σ_t r_t r_{t+l}/n over its main lobe, l < l0 (l0 its first zero), and
+    zero beyond — the later lobes are mostly what the fit itself took out of the residuals (it
+    removes their part along the model's sensitivities), and leaving them out errs to the safe
+    side. White residuals give γ = σ²δ; a CFC 60 channel at 10 kHz a lobe of ≈ 5 ms.
+
+    Args:
+        residuals: the acceleration residuals over the record (m/s²; zero outside the window).
+        n: the samples in the window.
+
+    Returns:
+        (γ on lags 0 … 2M − 1 of a circle of twice the record, symmetric, so that products with
+        it by FFT do not wrap around; κ = Σ_l γ(l)/γ(0), the variance inflation n/n_eff of a
+        mean, ≥ 1 and 1 for a perfect fit).
+    """
+    samples = residuals.shape[0]
+    grid = 2 * samples
+    autocovariance = jnp.fft.irfft(jnp.abs(jnp.fft.rfft(residuals, grid)) ** 2, grid)[:samples] / n
+    crossed = autocovariance[1:] <= 0.0
+    first_zero = jnp.where(jnp.any(crossed), jnp.argmax(crossed) + 1, samples)
+    lags = jnp.arange(grid)
+    lags = jnp.minimum(lags, grid - lags)
+    gamma = jnp.where(lags < first_zero, autocovariance[jnp.minimum(lags, samples - 1)], 0.0)
+    variance = autocovariance[0]
+    inflation = jnp.where(variance > 0, jnp.sum(gamma) / jnp.where(variance > 0, variance, 1.0), 1.0)
+    return gamma, inflation
+
+
+def score_covariance(sensitivities: Array, gamma: Array) -> Array:
+    """S = uᵀ Γ u for noise of autocovariance ``gamma`` (Γ its Toeplitz matrix), by FFT: the
+    spectrum of γ (clipped at 0, so S is positive semi-definite) weighting the cross-spectra
+    of u's columns.
+
+    Args:
+        sensitivities: u (M × p), how each unknown's score moves with each measured sample.
+        gamma: the noise autocovariance on the circle of :func:`noise_autocovariance`.
+
+    Returns:
+        S (p × p).
+    """
+    grid = gamma.shape[0]
+    power = jnp.maximum(jnp.fft.rfft(gamma).real, 0.0)
+    # The one-sided spectrum counts the inner frequencies for both halves.
+    twice = jnp.ones_like(power).at[1:-1].set(2.0)
+    spectra = jnp.fft.rfft(sensitivities, grid, axis=0)
+    return jnp.real(jnp.conj(spectra).T @ ((twice * power)[:, None] * spectra)) / grid
+
+
 def summarise(
     structure: Structure, options: Options, t: Array, data: Measured, start: Any, out: SolverOutput
 ) -> dict[str, Array]:
@@ -481,22 +574,15 @@ def summarise(
         )
         return jnp.stack([quantities[key] for key in sorted(quantities)]), quantities
 
-    plain = (
-        isinstance(structure.loss, Linear)
-        and not structure.velocity
-        and not structure.crush
-        and not hasattr(model, "penalty")
+    ss_res = jnp.sum(_accel_residuals(structure, t, data, params) ** 2)
+    gamma, inflation = noise_autocovariance(
+        STANDARD_GRAVITY * _accel_residuals(structure, t, data, params), n
     )
-    # For plain least squares on acceleration the residual sum is the solver's own cost.
-    ss_res = 2.0 * out.cost if plain else jnp.sum(_accel_residuals(structure, t, data, params) ** 2)
-    sigma_sq = ss_res / jnp.maximum(n - p, 1.0)
 
-    # JᵀJ in z at the optimum (Levenberg–Marquardt carries it; otherwise one Jacobian pass),
-    # scaled to unit diagonal for the rank check; cov(p) = P cov(z) Pᵀ with P = dp/dz.
-    normal = out.normal_matrix
-    if normal is None:
-        jacobian = jax.jacfwd(residuals)(out.z)
-        normal = jacobian.T @ jacobian
+    # JᵀJ in z at the optimum (Levenberg–Marquardt carries it), scaled to unit diagonal for the
+    # rank check; cov(p) = P cov(z) Pᵀ with P = dp/dz.
+    jacobian = jax.jacfwd(residuals)(out.z)
+    normal = out.normal_matrix if out.normal_matrix is not None else jacobian.T @ jacobian
     # Parameters driven onto a bound (|z| beyond AT_BOUND_Z) count as fixed there; the others
     # with a live column are scaled to unit diagonal for the rank check. A parameter with
     # weight in a dropped (null) direction, or whose column vanished off any bound (the window
@@ -512,7 +598,16 @@ def summarise(
     rank = jnp.sum(kept) - jnp.sum(~usable)
     unidentified = (jnp.sum(jnp.where(kept[None, :], 0.0, vectors**2), axis=1) > 1e-6) | (~live & ~at_bound)
     inverse = jnp.where(kept, 1.0 / jnp.where(kept, eigenvalues, 1.0), 0.0)
-    cov_z = jnp.where(both, sigma_sq * ((vectors * inverse) @ vectors.T) / jnp.outer(scale, scale), 0.0)
+    pseudo_inverse = jnp.where(both, ((vectors * inverse) @ vectors.T) / jnp.outer(scale, scale), 0.0)
+    # The sandwich H⁺ S H⁺: the measured acceleration's noise reaches the unknowns through every
+    # residual block (velocity and crush are its integrals) as u = (∂r/∂a_measured)ᵀ J.
+    _, pull_back = jax.vjp(
+        lambda accel: _residuals(structure, options, t, data._replace(accel=accel), params), data.accel
+    )
+    sensitivities = jax.vmap(lambda column: pull_back(column)[0], in_axes=1, out_axes=1)(jacobian)
+    # The fit takes κ samples' worth of noise with each unknown: n − κp degrees of freedom.
+    dof = n / jnp.maximum(n - inflation * p, 1.0)
+    cov_z = pseudo_inverse @ score_covariance(sensitivities, gamma) @ pseudo_inverse * dof
     dp_dz = jax.jacfwd(physical_free)(out.z)
     undefined = at_bound | unidentified
     covariance = jnp.where(undefined[:, None] | undefined[None, :], jnp.nan, dp_dz @ cov_z @ dp_dz.T)
@@ -538,6 +633,7 @@ def summarise(
         "converged": out.converged & (check == 0),
         "derived": derived,
         "derived_stderr": jnp.sqrt(derived_var),
+        "variance_inflation": inflation,
     }
 
 

@@ -17,7 +17,9 @@ A model is a module with
 - optionally ``extra_quantities(params, *, v0, mass=None) -> dict`` and ``EXTRA_UNITS``: more
   derived quantities the fitter reports with their errors (Kelvin ζ and f, Macmillan β0, K, K_r);
 - optionally ``penalty(params, *, v0, mass=None) -> Array``: residuals (g) the fitter adds to
-  the pulse's, a prior on the parameters (forcecrush's smoothness).
+  the pulse's, a prior on the parameters (forcecrush's smoothness);
+- optionally ``LIMITATIONS``: quantity → what the model's form cannot follow there, which a
+  fit's report gives where that quantity is its largest discrepancy from the measured pulse.
 
 :class:`Model`, :class:`FittableModel` and :class:`ModelWithExtras` are those parts as static
 types; ``jaxcrash.models.register`` checks them at run time and ``tests/test_model_contract.py``

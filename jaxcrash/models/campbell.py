@@ -306,6 +306,14 @@ def barrier_params(*, v0: float, mass: float, restitution: float) -> Params:
 
 
 #: Physical domain of each parameter, for the fitter's smooth reparametrisation.
+#: What Campbell's spring cannot follow, by the quantity it shows in (a fit's report names it
+#: when that quantity is the largest discrepancy).
+LIMITATIONS = {
+    "delta_v": "Campbell's spring is plastic (ε = 0): its ΔV is −V, it cannot rebound",
+    "restitution": "Campbell's spring is plastic (ε = 0): it cannot rebound",
+    "residual_crush": "Campbell's spring is plastic: its residual crush is its dynamic crush",
+}
+
 BOUNDS = {"k": (0.0, math.inf)}
 
 

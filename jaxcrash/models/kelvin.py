@@ -380,6 +380,16 @@ def barrier_params(*, v0: float, mass: float, restitution: float) -> Params:
 
 
 #: Physical domain of each parameter, for the fitter's smooth reparametrisation.
+#: What the Kelvin element's form cannot follow, by the quantity it shows in (a fit's report
+#: names it when that quantity is the largest discrepancy).
+LIMITATIONS = {
+    "t_dynamic_crush": "Kelvin's pulse starts with a jump to −cV/m and peaks at once; the measured pulse "
+    "starts at 0 and builds up, so a Kelvin element with the measured X and ε stops the car late",
+    "peak_accel": "Kelvin's pulse starts with a jump to −cV/m; the measured pulse starts at 0",
+    "t_peak": "Kelvin's pulse peaks at or near contact (its jump to −cV/m); the measured pulse peaks later",
+    "residual_crush": "Kelvin's spring returns all its crush but what the damper holds at separation",
+}
+
 BOUNDS = {"k": (0.0, math.inf), "c": (0.0, math.inf)}
 
 

@@ -124,7 +124,9 @@ class NestedTest:
     p-value, and whether p < :data:`SIGNIFICANCE`. Far from the nested model the element's own
     errors can look small while a wholly different split of the fronts fits as well, so this
     test, not the errors, says whether the fronts are determined. Residuals correlated by a
-    filter make p too small: read it on unfiltered or lightly filtered records."""
+    filter count as n/κ samples (κ = n/n_eff): F is divided by κ, on n/κ − p_e degrees of
+    freedom. The test compares the acceleration's least squares, so the element is fitted
+    under the pulse objective unless asked otherwise (and then there is no test)."""
 
     model: str
     f_statistic: float
@@ -169,9 +171,13 @@ def nested_test(element: FitResult, nested: FitResult) -> NestedTest:
     def squares(result: FitResult) -> float:
         return result.n_samples * (result.rmse_g * STANDARD_GRAVITY) ** 2
 
+    # Correlated residuals carry n/κ samples' information (κ = n/n_eff, ``fit.problem``): the
+    # sums of squares and the residual degrees of freedom count in those units.
+    inflation = max(element.variance_inflation, 1.0)
     extra = max(free(element) - free(nested), 1)
-    residual_dof = max(element.n_samples - free(element), 1)
-    statistic = max((squares(nested) - squares(element)) / extra, 0.0) / (squares(element) / residual_dof)
+    per_sample = squares(element) / max(element.n_samples - free(element), 1)
+    statistic = max((squares(nested) - squares(element)) / extra, 0.0) / per_sample / inflation
+    residual_dof = max(element.n_samples / inflation - free(element), 1.0)
     return NestedTest(nested.model, statistic, float(f_distribution.sf(statistic, extra, residual_dof)))
 
 
@@ -399,10 +405,14 @@ def fit_composite(
         The :class:`PairFit`.
     """
     _require_pair_form(model)
-    element = fit(relative, model, **options)
     nested_model = getattr(get_model(model), "NESTED_MODEL", None)
+    if nested_model is not None:
+        # The nested-model F-test compares the acceleration's least squares: the element is
+        # fitted to the composite pulse unless the caller asks otherwise.
+        options = {"objective": "pulse", **options}
+    element = fit(relative, model, **options)
     nested = None
-    if nested_model is not None and element.converged:
+    if nested_model is not None and element.converged and options["objective"] == "pulse":
         shared = {key: value for key, value in options.items() if key not in _PER_PARAMETER}
         nested_fit = fit(relative, nested_model, **{**shared, "window": element.window_s, "rating": False})
         nested = nested_test(element, nested_fit) if nested_fit.converged else None
