@@ -448,6 +448,10 @@ def test_fit_and_fit_batch_agree(halfsine_traces, halfsine_batch, row):
     assert one_start.rmse_g == pytest.approx(halfsine_batch.rmse_g[row], rel=1e-9)
     for key in ("t_end", "restitution", "peak_accel"):
         assert single.derived[key][0] == pytest.approx(halfsine_batch.derived[key][row], rel=1e-5)
+    # The errors for correlated residuals are the batch's too.
+    assert one_start.variance_inflation == pytest.approx(halfsine_batch.variance_inflation[row], rel=1e-9)
+    for key in ("delta_v", "dynamic_crush"):
+        assert one_start.derived[key][1] == pytest.approx(halfsine_batch.derived_stderr[key][row], rel=1e-6)
 
 
 def test_chunking_does_not_change_results(halfsine_traces, halfsine_batch):

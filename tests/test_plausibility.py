@@ -429,14 +429,15 @@ def batch_traces():
 
 
 def test_fit_batch_applies_the_same_plausibility_as_fit(batch_traces):
-    batch = jaxcrash.fit_batch(T_SHORT, batch_traces, v0=V0, model="halfsine")
+    # The acceleration alone: it is what leaves the weak pulse's ε negative.
+    batch = jaxcrash.fit_batch(T_SHORT, batch_traces, v0=V0, model="halfsine", objective="pulse")
     assert batch.converged.tolist() == [True, False, False, False]
     assert batch.reason[2] == batch.reason[3] and "never decelerates" in REASONS[int(batch.reason[2])]
     for row in (2, 3):  # the single fit refuses these traces outright
         with pytest.raises(FitError):
             fit_arrays(T_SHORT, batch_traces[row], "halfsine", v0=V0)
     # The weak pulse: fit and batch agree, and the fitted ε (3.98) is negative.
-    single = fit_arrays(T_SHORT, batch_traces[1], "halfsine", v0=V0)
+    single = fit_arrays(T_SHORT, batch_traces[1], "halfsine", v0=V0, objective="pulse")
     assert not single.converged and single.reason.startswith(REASONS[int(batch.reason[1])])
     fitted_eps = 2 * single.params.P * single.params.T / (math.pi * V0) - 1
     assert fitted_eps < 0 and "ε" in single.reason

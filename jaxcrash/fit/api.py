@@ -849,7 +849,7 @@ def _channel_noise(t: np.ndarray, accel: np.ndarray) -> tuple[float, float] | No
     if before.size < MIN_NOISE_SAMPLES:
         return None
     before = before - before.mean()
-    gamma, inflation = noise_autocovariance(jnp.asarray(before), jnp.asarray(float(before.size)))
+    gamma, inflation = noise_autocovariance(before, float(before.size), xp=np)
     return math.sqrt(float(gamma[0])), float(inflation)
 
 

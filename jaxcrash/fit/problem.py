@@ -8,10 +8,10 @@ Residuals (all in g-equivalents, zero outside the fit window's mask):
 - velocity (weight w_v): w_v·G·(v_model − v_measured)/v0;
 - crush (weight w_x): w_x·G·(x_model − x_measured)/X_measured;
 - end values (weight w_e): w_e·G·√n·(ΔV_model − ΔV_measured)/v0 and
-  w_e·G·√n·(X_model − X_measured)/X_measured, the model's ΔV and X from its characteristics
-  (its pulse may end after the window) against the measured velocity change at the window's
-  end and its peak crush: each weighs as the velocity or crush series would with every one of
-  its n samples off by that fraction;
+  w_e·G·√n·(X_model − X_measured)/X_measured, the model's ΔV and X over the whole record (its
+  last sample, its largest crush: its pulse may end after the window) against the measured
+  velocity change at the window's end and its peak crush: each weighs as the velocity or crush
+  series would with every one of its n samples off by that fraction;
 - a model's own ``penalty`` where it has one (weight w_p, default its ``PENALTY_WEIGHT``: a
   prior on its parameters, in g; forcecrush's smoothness),
 
@@ -369,27 +369,16 @@ def _residuals(structure: Structure, options: Options, t: Array, data: Measured,
         if structure.crush:
             parts.append(options.crush_weight * peak_g * mask * (x - crush) / data.dynamic_crush)
         if structure.end_values:
-            # The model's own ΔV and X (its characteristics: a pulse may end after the window)
-            # against the measured ΔV at the window's end and peak crush; each weighs as its
-            # series would with every sample off by that fraction (√n).
-            found = model.characteristics(params, v0=data.v0, mass=_model_mass(structure, data))
-            last = jnp.argmax(jnp.where(mask > 0, t, -jnp.inf))
+            # The model's ΔV and X over the whole (padded) record, whose pulse may end after the
+            # window, against the measured ΔV at the window's end and peak crush; each weighs as
+            # its series would with every sample off by that fraction (√n).
             inside = mask > 0
-            model_dv = jnp.where(jnp.isfinite(found["delta_v"]), found["delta_v"], v[last] - data.v0)
-            model_x = jnp.where(
-                jnp.isfinite(found["dynamic_crush"]),
-                found["dynamic_crush"],
-                jnp.max(jnp.where(inside, x, -jnp.inf)),
-            )
+            last = jnp.argmax(jnp.where(inside, t, -jnp.inf))
             measured_x = jnp.max(jnp.where(inside, crush, -jnp.inf))
-            scale = options.end_value_weight * peak_g * jnp.sqrt(jnp.sum(mask))
             errors = jnp.stack(
-                [
-                    (model_dv - (velocity[last] - data.v0)) / data.v0,
-                    (model_x - measured_x) / data.dynamic_crush,
-                ]
+                [(v[-1] - velocity[last]) / data.v0, (jnp.max(x) - measured_x) / data.dynamic_crush]
             )
-            parts.append(scale * errors)
+            parts.append(options.end_value_weight * peak_g * jnp.sqrt(jnp.sum(mask)) * errors)
     stacked = parts[0] if len(parts) == 1 else jnp.concatenate(parts)
     weighted = structure.loss(stacked, options.loss_scale_g)
     penalty = getattr(model, "penalty", None)
@@ -480,7 +469,7 @@ def solve(structure: Structure, options: Options, t: Array, data: Measured, star
     return summarise(structure, options, t, data, start, out)
 
 
-def noise_autocovariance(residuals: Array, n: Array) -> tuple[Array, Array]:
+def noise_autocovariance(residuals: Any, n: Any, xp: Any = jnp) -> tuple[Any, Any]:
     """The measured acceleration's noise model, from the acceleration residuals r (m/s²): their
     autocovariance γ(l) = Σ_t r_t r_{t+l}/n over its main lobe, l < l0 (l0 its first zero), and
     zero beyond — the later lobes are mostly what the fit itself took out of the residuals (it
@@ -490,6 +479,7 @@ def noise_autocovariance(residuals: Array, n: Array) -> tuple[Array, Array]:
     Args:
         residuals: the acceleration residuals over the record (m/s²; zero outside the window).
         n: the samples in the window.
+        xp: the array module: ``jax.numpy`` inside a fit, NumPy for a record's own noise.
 
     Returns:
         (γ on lags 0 … 2M − 1 of a circle of twice the record, symmetric, so that products with
@@ -498,14 +488,14 @@ def noise_autocovariance(residuals: Array, n: Array) -> tuple[Array, Array]:
     """
     samples = residuals.shape[0]
     grid = 2 * samples
-    autocovariance = jnp.fft.irfft(jnp.abs(jnp.fft.rfft(residuals, grid)) ** 2, grid)[:samples] / n
+    autocovariance = xp.fft.irfft(xp.abs(xp.fft.rfft(residuals, grid)) ** 2, grid)[:samples] / n
     crossed = autocovariance[1:] <= 0.0
-    first_zero = jnp.where(jnp.any(crossed), jnp.argmax(crossed) + 1, samples)
-    lags = jnp.arange(grid)
-    lags = jnp.minimum(lags, grid - lags)
-    gamma = jnp.where(lags < first_zero, autocovariance[jnp.minimum(lags, samples - 1)], 0.0)
+    first_zero = xp.where(xp.any(crossed), xp.argmax(crossed) + 1, samples)
+    lags = xp.arange(grid)
+    lags = xp.minimum(lags, grid - lags)
+    gamma = xp.where(lags < first_zero, autocovariance[xp.minimum(lags, samples - 1)], 0.0)
     variance = autocovariance[0]
-    inflation = jnp.where(variance > 0, jnp.sum(gamma) / jnp.where(variance > 0, variance, 1.0), 1.0)
+    inflation = xp.where(variance > 0, xp.sum(gamma) / xp.where(variance > 0, variance, 1.0), 1.0)
     return gamma, inflation
 
 
@@ -581,7 +571,7 @@ def summarise(
 
     # JᵀJ in z at the optimum (Levenberg–Marquardt carries it), scaled to unit diagonal for the
     # rank check; cov(p) = P cov(z) Pᵀ with P = dp/dz.
-    jacobian = jax.jacfwd(residuals)(out.z)
+    jacobian = out.jacobian if out.jacobian is not None else jax.jacfwd(residuals)(out.z)
     normal = out.normal_matrix if out.normal_matrix is not None else jacobian.T @ jacobian
     # Parameters driven onto a bound (|z| beyond AT_BOUND_Z) count as fixed there; the others
     # with a live column are scaled to unit diagonal for the rank check. A parameter with

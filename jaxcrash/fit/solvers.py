@@ -107,7 +107,8 @@ DEFAULT_TOLERANCES = Tolerances()
 class SolverOutput(NamedTuple):
     """What a solver returns: the unknowns, the cost ½Σr² there, the steps taken, the stop
     reason (a :class:`Status` code), whether it converged, and JᵀJ at the optimum when the solver
-    has it (Levenberg–Marquardt; None from the optax solvers)."""
+    has it (Levenberg–Marquardt; None from the optax solvers), and the Jacobian of the
+    residuals there when the solver carried it (a single Levenberg–Marquardt fit)."""
 
     z: Array
     cost: Array
@@ -115,6 +116,7 @@ class SolverOutput(NamedTuple):
     reason: Array
     converged: Array
     normal_matrix: Array | None = None
+    jacobian: Array | None = None
 
 
 def _cost(r: Array) -> Array:
@@ -123,7 +125,8 @@ def _cost(r: Array) -> Array:
 
 class LMState(NamedTuple):
     """Levenberg–Marquardt state between steps: unknowns, JᵀJ, Jᵀr, cost, damping λ and its
-    growth factor ν, steps taken and stop reason (0 while running)."""
+    growth factor ν, steps taken and stop reason (0 while running); unfused, the Jacobian at
+    the accepted unknowns too (for the uncertainties, so they need no second Jacobian pass)."""
 
     z: Array
     a: Array
@@ -133,10 +136,11 @@ class LMState(NamedTuple):
     nu: Array
     steps: Array
     reason: Array
+    jacobian: Array | None = None
 
 
 def _normal_equations(residuals: ResidualFunction, z: Array, fused: bool):
-    """(JᵀJ, Jᵀr, ½rᵀr) at z.
+    """(JᵀJ, Jᵀr, ½rᵀr, J) at z.
 
     ``fused``: the products as sums of elementwise products (p is small and static), which XLA
     fuses with the residual evaluation in one pass over the samples, the faster form under
@@ -144,13 +148,13 @@ def _normal_equations(residuals: ResidualFunction, z: Array, fused: bool):
     use it (``benchmarks/fit.py`` measures both)."""
     jacobian, r = jax.jacfwd(lambda z: (residuals(z),) * 2, has_aux=True)(z)
     if not fused:
-        return jacobian.T @ jacobian, jacobian.T @ r, _cost(r)
+        return jacobian.T @ jacobian, jacobian.T @ r, _cost(r), jacobian
     p = z.shape[0]
     columns = [jacobian[:, i] for i in range(p)]
     upper = {(i, j): jnp.sum(columns[i] * columns[j]) for i in range(p) for j in range(i, p)}
     a = jnp.stack([jnp.stack([upper[min(i, j), max(i, j)] for j in range(p)]) for i in range(p)])
     g = jnp.stack([jnp.sum(column * r) for column in columns])
-    return a, g, _cost(r)
+    return a, g, _cost(r), None
 
 
 def _scaled(a: Array, g: Array):
@@ -214,9 +218,11 @@ def lm_run(
     ρ = (actual decrease)/(predicted decrease) is positive, and updates λ by
     λ·max(1/3, 1 − (2ρ − 1)³) on acceptance, λ·ν (ν doubling) on rejection
     (Madsen, Nielsen & Tingleff, *Methods for non-linear least squares problems*, 2004, §3.2).
-    The loop carries only JᵀJ (p × p), Jᵀr (p) and the cost, never the residual vector or the
-    Jacobian: each step evaluates both at the candidate in one forward-mode pass and reduces
-    them at once, so a batch of long records costs memory traffic of the parameters only.
+    Fused (a batch), the loop carries only JᵀJ (p × p), Jᵀr (p) and the cost, never the
+    residual vector or the Jacobian: each step evaluates both at the candidate in one
+    forward-mode pass and reduces them at once, so a batch of long records costs memory traffic
+    of the parameters only. Unfused (one fit), it keeps the Jacobian at the accepted unknowns,
+    which the uncertainties then use instead of compiling a second Jacobian pass.
 
     Args:
         residuals: The residual function of the unknowns.
@@ -246,7 +252,7 @@ def lm_run(
         a_hat, g_hat, scale, live = _scaled(a, g)
         step_hat = small_linalg.solve(a_hat + lam * jnp.eye(a.shape[0], dtype=a.dtype), -g_hat)
         delta = jnp.where(live & ~first, step_hat / scale, 0.0)
-        a_new, g_new, cost_new = _normal_equations(residuals, z + delta, fused)
+        a_new, g_new, cost_new, jacobian_new = _normal_equations(residuals, z + delta, fused)
         finite = jnp.isfinite(cost_new) & jnp.all(jnp.isfinite(a_new)) & jnp.all(jnp.isfinite(g_new))
         predicted = -(g @ delta) - 0.5 * delta @ (a @ delta)
         rho = (cost - cost_new) / jnp.maximum(predicted, tiny)
@@ -298,8 +304,12 @@ def lm_run(
             nu=nu_next,
             steps=steps,
             reason=reason,
+            jacobian=None if jacobian_new is None else jnp.where(accept, jacobian_new, state.jacobian),
         )
 
+    if not fused and state.jacobian is None:
+        shape = jax.eval_shape(residuals, state.z).shape + state.z.shape
+        state = state._replace(jacobian=jnp.zeros(shape, state.z.dtype))
     return lax.while_loop(running, step, state)
 
 
@@ -319,6 +329,7 @@ def lm_output(state: LMState) -> SolverOutput:
         reason=state.reason,
         converged=state.reason > 0,
         normal_matrix=state.a,
+        jacobian=state.jacobian,
     )
 
 
