@@ -564,10 +564,9 @@ def summarise(
         )
         return jnp.stack([quantities[key] for key in sorted(quantities)]), quantities
 
-    ss_res = jnp.sum(_accel_residuals(structure, t, data, params) ** 2)
-    gamma, inflation = noise_autocovariance(
-        STANDARD_GRAVITY * _accel_residuals(structure, t, data, params), n
-    )
+    accel_residuals = _accel_residuals(structure, t, data, params)
+    ss_res = jnp.sum(accel_residuals**2)
+    gamma, inflation = noise_autocovariance(STANDARD_GRAVITY * accel_residuals, n)
 
     # JᵀJ in z at the optimum (Levenberg–Marquardt carries it), scaled to unit diagonal for the
     # rank check; cov(p) = P cov(z) Pᵀ with P = dp/dz.
