@@ -30,6 +30,19 @@ KNOTS = np.array([0.0, 0.08, 0.25, 0.40, 0.55, 0.9])
 FORCES = np.array([0.0, 3.0e5, 4.0e5, 3.2e5, 5.5e5, 6.0e5])
 
 
+def mchenry_as_curve(params: mchenry.Params) -> forcecrush.Curve:
+    """McHenry's bilinear front as a curve: the loading line k1·x to 3 m and McHenry's unloading
+    (slope γ²k1 to C = β(X − x0))."""
+    k1, gamma, beta, x0 = (float(value) for value in params)
+    return forcecrush.Curve(
+        crush=np.array([0.0, 3.0]),
+        force=np.array([0.0, 3.0 * k1]),
+        unloading_stiffness=gamma**2 * k1,
+        beta=beta,
+        x0=x0,
+    )
+
+
 def test_a_linear_curve_is_campbells_spring():
     stiffness = 1.2e6
     params = forcecrush.linear_params(stiffness)
@@ -48,14 +61,7 @@ def test_a_linear_curve_is_campbells_spring():
 
 def test_a_linear_curve_with_mchenrys_unloading_is_mchenrys_model():
     params = mchenry.barrier_params(v0=SPEED, mass=MASS, restitution=0.2)
-    k1, gamma, beta, x0 = (float(value) for value in params)
-    curve = forcecrush.Curve(
-        crush=np.array([0.0, 3.0]),
-        force=np.array([0.0, 3.0 * k1]),
-        unloading_stiffness=gamma**2 * k1,
-        beta=beta,
-        x0=x0,
-    )
+    curve = mchenry_as_curve(params)
     ours = characteristics(curve, v0=SPEED, mass=MASS)
     theirs = mchenry.characteristics(params, v0=SPEED, mass=MASS)
     for key in KEYS:
@@ -206,14 +212,7 @@ def test_two_identical_curves_with_mchenrys_unloading_are_each_a_barrier_test_at
     equal force each crushes and unloads along its own McHenry line (closed form, jaxcrash.models.
     mchenry), so the mutual crush and residual crush are twice the barrier's, at its t_X and ε."""
     params = mchenry.barrier_params(v0=SPEED, mass=MASS, restitution=0.2)
-    k1, gamma, beta, x0 = (float(value) for value in params)
-    curve = forcecrush.Curve(
-        crush=np.array([0.0, 3.0]),
-        force=np.array([0.0, 3.0 * k1]),
-        unloading_stiffness=gamma**2 * k1,
-        beta=beta,
-        x0=x0,
-    )
+    curve = mchenry_as_curve(params)
     barrier = mchenry.characteristics(params, v0=SPEED, mass=MASS)
     found = pair.characteristics(forcecrush, curve, curve, mass_a=MASS, mass_b=MASS, closing_speed=2 * SPEED)
     assert float(found["mutual_crush"]) == pytest.approx(2 * float(barrier["dynamic_crush"]), rel=1e-9)
@@ -230,14 +229,8 @@ def test_a_straight_and_a_mchenry_unloading_in_series_share_one_force():
     force where unloading starts, ½F²(1/k_A + 1/k_B) (springs in series), momentum exact."""
     straight = forcecrush.linear_params(1.2e6, extent=3.0, restitution=0.3)
     params = mchenry.barrier_params(v0=SPEED, mass=MASS, restitution=0.2)
+    mchenry_curve = mchenry_as_curve(params)
     k1, gamma, beta, x0 = (float(value) for value in params)
-    mchenry_curve = forcecrush.Curve(
-        crush=np.array([0.0, 3.0]),
-        force=np.array([0.0, 3.0 * k1]),
-        unloading_stiffness=gamma**2 * k1,
-        beta=beta,
-        x0=x0,
-    )
     mass_a, mass_b, closing = 1600.0, 1300.0, 22.0
     found = pair.characteristics(
         forcecrush, straight, mchenry_curve, mass_a=mass_a, mass_b=mass_b, closing_speed=closing
