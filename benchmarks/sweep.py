@@ -3,14 +3,18 @@
 The sweep: a Kelvin front against a rigid barrier at N Latin-hypercube points over stiffness,
 damping and speed (ζ < 1 throughout), a whole 0.2 s pulse of 2001 samples per point.
 
-- **jaxcrash**: ``jaxcrash.sweeps.evaluate`` of ``barrier_system("kelvin")``, vmapped in chunks
-  of 4096 points: every characteristic (closed forms and root finds), Kelvin's ζ and f, the whole
-  sampled response and its OLC — 13 outputs per point.
-- **NumPy**: the same points in chunks of 4096 as vectorised NumPy arrays (points × samples):
-  Kelvin's closed-form response (3.56–3.58) on the grid, t_X, X, ΔV and ε in closed form
-  (3.60, 3.72), the peak from the grid and the OLC from the sampled pulse (the same first-crossing
-  interpolation as ``jaxcrash.signal.metrics``) — 5 outputs per point, a subset of jaxcrash's
-  work. The common outputs are compared (an oracle both ways).
+- **jaxcrash**: ``jaxcrash.sweeps.evaluate`` of ``barrier_system("kelvin")``, vmapped in the
+  system's chunks (128 points): every characteristic (closed forms and root finds), Kelvin's ζ
+  and f, the whole sampled response (``kelvin.response_on_grid``: transition matrices) and its
+  OLC — 13 outputs per point.
+- **jaxcrash, closed form per sample**: the same system with the pulse from ``kelvin.response``
+  at every sample (the sweeps' code before ``response_on_grid``), same chunks.
+- **NumPy**: the same points as vectorised NumPy arrays (points × samples), in chunks of 64,
+  256, 1024 and 4096 points, the best of them counted: Kelvin's closed-form response
+  (3.56–3.58) on the grid, t_X, X, ΔV and ε in closed form (3.60, 3.72), the peak from the grid
+  and the OLC from the sampled pulse (the same first-crossing interpolation as
+  ``jaxcrash.signal.metrics``) — 5 outputs per point, a subset of jaxcrash's work. The common
+  outputs are compared (an oracle both ways).
 - **devices**: the jaxcrash sweep in two child processes, one with one host device and one with
   two (``XLA_FLAGS=--xla_force_host_platform_device_count=2``), each timing its warm evaluation.
 
@@ -37,7 +41,7 @@ import numpy as np
 RESULTS = Path(__file__).parent / "results" / "sweep.json"
 RANGES = {"k_N_per_m": (3.0e5, 1.2e6), "c_Ns_per_m": (1.0e4, 4.0e4), "speed_kmh": (30.0, 64.0)}
 MASS = 1500.0
-CHUNK = 4096
+NUMPY_CHUNKS = (64, 256, 1024, 4096)
 OLC_FREE_FLIGHT, OLC_RESTRAINT = 0.065, 0.235
 
 
@@ -112,6 +116,37 @@ def _points(n: int) -> tuple[np.ndarray, np.ndarray]:
     return d.points(), system.full_points(d.names, d.points())
 
 
+def closed_form_system(system):
+    """``system`` with its pulse from ``kelvin.response`` at every sample (the previous code)."""
+    import jax.numpy as jnp
+
+    from jaxcrash.models import kelvin
+    from jaxcrash.signal.metrics import olc
+    from jaxcrash.sweeps.systems import PULSE_DURATION_S, PULSE_STEP_S, System
+    from jaxcrash.units import KMH
+
+    t = jnp.arange(round(PULSE_DURATION_S / PULSE_STEP_S) + 1) * PULSE_STEP_S
+
+    def function(x):
+        p, mass, speed = kelvin.Params(x[0], x[1]), x[2], x[3] * KMH
+        found = {
+            **kelvin.characteristics(p, v0=speed, mass=mass),
+            **kelvin.extra_quantities(p, v0=speed, mass=mass),
+        }
+        crush, velocity, _ = kelvin.response(p, t, v0=speed, mass=mass)
+        found["olc"] = olc(t, velocity, crush, v0=speed)[0]
+        return jnp.stack([found[key] for key in found])
+
+    return System(
+        system.title,
+        system.inputs,
+        system.outputs,
+        system.bounds,
+        function=function,
+        chunk_size=system.chunk_size,
+    )
+
+
 def child(n: int) -> None:
     """Times the warm jaxcrash sweep on this process's devices; prints JSON."""
     import jax
@@ -121,7 +156,7 @@ def child(n: int) -> None:
 
     system = sweeps.barrier_system("kelvin", mass_kg=MASS)
     _, full = _points(n)
-    seconds = _best(lambda: sweeps.evaluate(system, full, chunk_size=CHUNK, progress=False))
+    seconds = _best(lambda: sweeps.evaluate(system, full, progress=False))
     print(json.dumps({"devices": len(jax.devices()), "seconds": seconds, "points_per_s": n / seconds}))
 
 
@@ -144,13 +179,18 @@ def main() -> None:
     raw, full = _points(n)
     t = np.arange(round(PULSE_DURATION_S / PULSE_STEP_S) + 1) * PULSE_STEP_S
 
-    def run_numpy() -> np.ndarray:
-        return np.concatenate([numpy_sweep(raw[i : i + CHUNK], t) for i in range(0, n, CHUNK)])
+    def run_numpy(chunk: int) -> np.ndarray:
+        return np.concatenate([numpy_sweep(raw[i : i + chunk], t) for i in range(0, n, chunk)])
 
-    jax_s = _best(lambda: sweeps.evaluate(system, full, chunk_size=CHUNK, progress=False))
-    numpy_s = _best(run_numpy)
-    ours = sweeps.evaluate(system, full, chunk_size=CHUNK, progress=False)
-    theirs = run_numpy()
+    previous = closed_form_system(system)
+    jax_s = _best(lambda: sweeps.evaluate(system, full, progress=False))
+    previous_s = _best(lambda: sweeps.evaluate(previous, full, progress=False))
+    numpy_by_chunk = {chunk: _best(lambda chunk=chunk: run_numpy(chunk)) for chunk in NUMPY_CHUNKS}
+    numpy_chunk = min(numpy_by_chunk, key=numpy_by_chunk.__getitem__)
+    numpy_s = numpy_by_chunk[numpy_chunk]
+    ours = sweeps.evaluate(system, full, progress=False)
+    before = sweeps.evaluate(previous, full, progress=False)
+    theirs = run_numpy(numpy_chunk)
     names = ["dynamic_crush_m", "delta_v_mps", "restitution_1", "peak_accel_mps2", "olc_mps2"]
     agreement = {
         name: float(
@@ -174,19 +214,40 @@ def main() -> None:
         "jax": jax.__version__,
         "points": n,
         "samples_per_pulse": len(t),
+        "jaxcrash_chunk": system.chunk_size,
         "jaxcrash_s": jax_s,
         "jaxcrash_points_per_s": n / jax_s,
+        "closed_form_per_sample_s": previous_s,
+        "closed_form_per_sample_points_per_s": n / previous_s,
+        "numpy_s_by_chunk": {str(k): v for k, v in numpy_by_chunk.items()},
+        "numpy_chunk": numpy_chunk,
         "numpy_s": numpy_s,
         "numpy_points_per_s": n / numpy_s,
         "speedup_vs_numpy": numpy_s / jax_s,
+        "speedup_vs_closed_form_per_sample": previous_s / jax_s,
         "max_relative_difference": agreement,
+        "max_relative_difference_vs_closed_form_per_sample": float(
+            np.nanmax(np.abs(ours - before) / np.maximum(np.abs(before), 1e-300))
+        ),
         "devices": {str(k): v for k, v in devices.items()},
         "two_devices_vs_one": devices[2]["points_per_s"] / devices[1]["points_per_s"],
     }
     print(f"{n} Kelvin barrier points, a {len(t)}-sample pulse each ({result['machine']})")
-    print(f"  jaxcrash  {jax_s:8.3f} s  {n / jax_s:12,.0f} points/s  (13 outputs)")
-    print(f"  NumPy     {numpy_s:8.3f} s  {n / numpy_s:12,.0f} points/s  (5 outputs)")
-    print(f"  speed-up  {numpy_s / jax_s:8.1f}×")
+    print(
+        f"  jaxcrash  {jax_s:8.3f} s  {n / jax_s:12,.0f} points/s"
+        f"  (13 outputs, chunks of {system.chunk_size})"
+    )
+    print(f"  jaxcrash, closed form per sample  {previous_s:8.3f} s  {n / previous_s:12,.0f} points/s")
+    for chunk, seconds in numpy_by_chunk.items():
+        print(f"  NumPy, chunks of {chunk:4d}  {seconds:8.3f} s  {n / seconds:12,.0f} points/s  (5 outputs)")
+    print(
+        f"  speed-up  {numpy_s / jax_s:8.1f}× NumPy's best,"
+        f" {previous_s / jax_s:.1f}× the closed form per sample"
+    )
+    print(
+        "  vs the closed form per sample: max relative difference "
+        f"{result['max_relative_difference_vs_closed_form_per_sample']:.1e}"
+    )
     print("  agreement (max relative difference): " + ", ".join(f"{k} {v:.1e}" for k, v in agreement.items()))
     for count, found in devices.items():
         print(f"  {count} host device(s): {found['seconds']:.3f} s, {found['points_per_s']:,.0f} points/s")

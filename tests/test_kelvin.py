@@ -195,3 +195,51 @@ def test_effective_params_of_two_vehicles():
         kelvin.natural_frequency(pair, m_c), kelvin.natural_frequency(params, MASS), rtol=1e-14
     )
     np.testing.assert_allclose(kelvin.damping_ratio(pair, m_c), 0.4, rtol=1e-14)
+
+
+@pytest.mark.parametrize("zeta", [0.0, 0.05, 0.3, 0.999, 1.0, 1.001, 2.0, 6.0])
+@pytest.mark.parametrize(("n", "dt"), [(1, 1e-4), (2, 1e-4), (7, 3e-3), (2001, 1e-4), (4097, 5e-5)])
+def test_response_on_a_grid_is_the_response_at_its_samples(zeta, n, dt):
+    """Transition matrices (Φ(jBΔt)·L·g(iΔt)) against the closed form at every sample, and
+    against the textbook branches inside contact (an independent oracle)."""
+    params = kelvin_params(zeta, OMEGA)
+    t = np.arange(n) * dt
+    got = jax.jit(lambda p: kelvin.response_on_grid(p, n, dt, v0=SPEED, mass=MASS))(params)
+    for value, reference in zip(got, kelvin.response(params, jnp.asarray(t), v0=SPEED, mass=MASS)):
+        np.testing.assert_allclose(value, reference, rtol=1e-12, atol=1e-12 * np.abs(reference).max())
+    inside = t < float(kelvin.characteristics(params, v0=SPEED, mass=MASS)["t_end"])
+    for value, reference in zip(got, textbook(zeta, OMEGA, SPEED, t[inside])):
+        np.testing.assert_allclose(np.asarray(value)[inside], reference, rtol=1e-9, atol=1e-9 * SPEED)
+
+
+def test_response_on_a_grid_differentiates_like_the_response():
+    t = jnp.arange(2001) * 1e-4
+
+    def on_grid(kc):
+        return jnp.stack(kelvin.response_on_grid(kelvin.Params(*kc), 2001, 1e-4, v0=SPEED, mass=MASS))
+
+    def closed_form(kc):
+        return jnp.stack(kelvin.response(kelvin.Params(*kc), t, v0=SPEED, mass=MASS))
+
+    for zeta in (0.2, 1.0, 3.0):
+        params = kelvin_params(zeta, OMEGA)
+        kc = jnp.stack(params)
+        got, expected = jax.jacfwd(on_grid)(kc), jax.jacfwd(closed_form)(kc)
+        # A sample exactly at t_end (ζ = 1 here: t_end = 2/ω = 0.08 s) sits on the contact's
+        # kink, where a's derivative is one-sided and the two forms take different sides.
+        t_end = float(kelvin.characteristics(params, v0=SPEED, mass=MASS)["t_end"])
+        smooth = ~np.isclose(np.asarray(t), t_end, rtol=0.0, atol=1e-12)
+        for j in range(2):
+            scale = np.abs(expected[..., j]).max()
+            np.testing.assert_allclose(got[:, smooth, j], expected[:, smooth, j], atol=1e-11 * scale)
+
+
+def test_sampled_response_falls_back_to_the_response():
+    from jaxcrash.models import halfsine
+    from jaxcrash.models._protocol import sampled_response
+
+    params = halfsine.Params(P=300.0, T=0.08)
+    got = sampled_response(halfsine, params, 1001, 2e-4, v0=SPEED)
+    expected = halfsine.response(params, jnp.arange(1001) * 2e-4, v0=SPEED)
+    for value, reference in zip(got, expected):
+        np.testing.assert_array_equal(value, reference)

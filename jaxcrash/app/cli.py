@@ -375,7 +375,11 @@ def _build_parser(command: str | None = None) -> argparse.ArgumentParser:
 
 def _scale_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
-        "--chunk", type=_count(1, 1 << 20), default=1024, metavar="N", help="points per compiled call"
+        "--chunk",
+        type=_count(1, 1 << 20),
+        default=None,
+        metavar="N",
+        help="points per compiled call (default: what suits the system: 128 pulses, 1024 otherwise)",
     )
     parser.add_argument(
         "--progress",

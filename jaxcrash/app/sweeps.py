@@ -733,7 +733,12 @@ def run_sensitivity(args: argparse.Namespace) -> int:
     found_global = None
     if len(study.ranges) >= 2:
         found_global = sobol(
-            study.system, study.ranges, samples=study.samples, seed=study.seed, progress=args.progress
+            study.system,
+            study.ranges,
+            samples=study.samples,
+            seed=study.seed,
+            chunk_size=args.chunk,
+            progress=args.progress,
         )
     if not _is_writer():
         return 0

@@ -19,7 +19,11 @@ A model is a module with
 - optionally ``penalty(params, *, v0, mass=None) -> Array``: residuals (g) the fitter adds to
   the pulse's, a prior on the parameters (forcecrush's smoothness);
 - optionally ``LIMITATIONS``: quantity → what the model's form cannot follow there, which a
-  fit's report gives where that quantity is its largest discrepancy from the measured pulse.
+  fit's report gives where that quantity is its largest discrepancy from the measured pulse;
+- optionally ``response_on_grid(params, n, dt, *, v0, mass=None) -> (x, v, a)``: ``response`` at
+  t_k = k·dt, k < n, computed faster where the model's form allows it (Kelvin's motion is
+  linear: products of transition matrices, :func:`linear_grid_states`); callers use
+  :func:`sampled_response`, which falls back to ``response``.
 
 :class:`Model`, :class:`FittableModel` and :class:`ModelWithExtras` are those parts as static
 types; ``jaxcrash.models.register`` checks them at run time and ``tests/test_model_contract.py``
@@ -44,6 +48,7 @@ Pure JAX, no I/O, dtype follows the inputs (see docs/ARCHITECTURE.md, "dtype").
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Mapping
 from typing import Any, NamedTuple, Protocol
 
@@ -200,6 +205,88 @@ def require_mass(model_name: str, mass: ArrayLike | None) -> Array:
             f"the {model_name} model needs the vehicle mass: pass mass=... in kg", ModelKind.MISSING_MASS
         )
     return jnp.asarray(mass)
+
+
+def sampled_response(
+    model: Model, params: Any, n: int, dt: ArrayLike, *, v0: ArrayLike, mass: ArrayLike | None = None
+) -> Kinematics:
+    """``model.response`` at t_k = k·dt, k = 0 … n − 1: the model's ``response_on_grid`` where it
+    has one (the same values to rounding), else ``response`` at those times.
+
+    Args:
+        model: the model.
+        params: its ``Params``.
+        n: the number of samples (static).
+        dt: the sample step (s).
+        v0: impact speed (m/s).
+        mass: vehicle mass (kg), where the model needs it.
+
+    Returns:
+        (x, v, a), each of shape (n,).
+    """
+    on_grid = getattr(model, "response_on_grid", None)
+    if on_grid is not None:
+        return on_grid(params, n, dt, v0=v0, mass=mass)
+    return model.response(params, jnp.arange(n) * dt, v0=v0, mass=mass)
+
+
+def linear_grid_states(
+    modes: Callable[[Array], Array],
+    generator: Array,
+    start: Array,
+    n: int,
+    dt: ArrayLike,
+    t_end: Array,
+) -> tuple[Array, Array, Array]:
+    """(x, v, contact mask) at t_k = k·dt of a linear two-state motion in contact until ``t_end``.
+
+    In contact the state w = (x, v) advances by its transition matrix, which for two states is
+    Φ(τ) = g₁(τ)·I + g₂(τ)·M (Cayley–Hamilton): the motion's two modes g and a constant M. With
+    k = j·B + i and B ≈ √n, every sample is w(kΔt) = Φ(jBΔt)·Φ(iΔt)·w(0): the modes at about
+    2√n times instead of n, and a few multiplications per sample (no transcendental per
+    sample). The Φ are one contraction of the modes with (I, M); XLA computes its output once,
+    where a plain product would be fused into every sample's computation and recompute the
+    modes there. t_end rides in the same contraction (modes (t_end, 0) give t_end·I), so the
+    contact mask does not recompute it per sample either.
+
+    Args:
+        modes: τ (m,) → g(τ), shape (2, m).
+        generator: M (2, 2).
+        start: w(0) = (x, v) at the start of contact (2,).
+        n: the number of samples (static).
+        dt: the sample step (s).
+        t_end: the end of contact (s).
+
+    Returns:
+        (x, v, in_contact) at the n samples: x and v continued at v(t_end) after contact, and
+        the contact mask (the caller gives a there).
+    """
+    block = 1 << math.isqrt(max(n - 1, 0)).bit_length()  # a power of two: shifts index a block
+    blocks = -(-n // block)
+    dt = jnp.asarray(dt)
+    # Times past t_end are clipped there: their samples are replaced below, and the clip
+    # keeps a strongly damped motion's growing modes finite.
+    starts = jnp.minimum(jnp.arange(blocks) * (block * dt), t_end)
+    offsets = jnp.minimum(jnp.arange(block) * dt, t_end)
+    g = jnp.concatenate(
+        [
+            modes(jnp.concatenate([starts, offsets, t_end[None]])),
+            jnp.stack([t_end, jnp.zeros_like(t_end)])[:, None],
+        ],
+        axis=1,
+    )
+    phi = jnp.einsum("mt,mrs->trs", g, jnp.stack([jnp.eye(2, dtype=g.dtype), generator]))
+    phi_start, phi_offset, phi_end, t_end = phi[:blocks], phi[blocks:-2], phi[-2], phi[-1, 0, 0]
+    # Products written out: a (2, 2) matmul per point would be a batched dot, far slower here.
+    w = phi_offset[:, :, 0] * start[0] + phi_offset[:, :, 1] * start[1]  # w(iΔt), (block, 2)
+    x, v = (
+        (phi_start[:, r, 0, None] * w[:, 0] + phi_start[:, r, 1, None] * w[:, 1]).reshape(-1)[:n]
+        for r in (0, 1)
+    )
+    x_end, v_end = phi_end[:, 0] * start[0] + phi_end[:, 1] * start[1]
+    t = jnp.arange(n) * dt
+    in_contact = t <= t_end
+    return jnp.where(in_contact, x, x_end + v_end * (t - t_end)), jnp.where(in_contact, v, v_end), in_contact
 
 
 def extend_beyond_contact(

@@ -37,6 +37,7 @@ from ._protocol import (
     Kinematics,
     assemble_characteristics,
     extend_beyond_contact,
+    linear_grid_states,
     require_mass,
 )
 from .campbell import effective_mass, series_stiffness
@@ -136,6 +137,39 @@ def response(params: Params, t: ArrayLike, *, v0: ArrayLike, mass: ArrayLike | N
     sigma, omega_sq = _sigma_omega_sq(params, require_mass(NAME, mass))
     t_end = 2.0 * _t_dynamic_crush(sigma, omega_sq)  # (3.72)
     return extend_beyond_contact(_contact(jnp.asarray(v0), sigma, omega_sq - sigma**2), t, t_end)
+
+
+def response_on_grid(
+    params: Params, n: int, dt: ArrayLike, *, v0: ArrayLike, mass: ArrayLike | None = None
+) -> Kinematics:
+    """:func:`response` at t_k = k·dt, k < n, by transition matrices (same values to rounding).
+
+    The state (x, v) of (3.49) advances by Φ(τ) = e^(−στ)·(K·I + S·M), M = [[σ, 1], [−ω², −σ]]
+    (S, K at τ, every damping regime); a = −(k x + c v)/m in contact (3.49), 0 after.
+
+    Args:
+        params: stiffness k and damping c.
+        n: the number of samples (static).
+        dt: the sample step (s).
+        v0: impact speed V (m/s).
+        mass: vehicle mass m (kg), required.
+
+    Returns:
+        (x, v, a), each of shape (n,).
+    """
+    mass = require_mass(NAME, mass)
+    sigma, omega_sq = _sigma_omega_sq(params, mass)
+    q = omega_sq - sigma**2
+
+    def modes(tau: jax.Array) -> jax.Array:
+        s, k = _basis(q, tau)
+        return jnp.exp(-sigma * tau) * jnp.stack([k, s])
+
+    generator = jnp.stack([jnp.stack([sigma, jnp.ones_like(sigma)]), jnp.stack([-omega_sq, -sigma])])
+    start = jnp.stack([jnp.zeros_like(sigma), jnp.asarray(v0, sigma.dtype)])
+    t_end = 2.0 * _t_dynamic_crush(sigma, omega_sq)  # (3.72)
+    x, v, in_contact = linear_grid_states(modes, generator, start, n, dt, t_end)
+    return x, v, jnp.where(in_contact, -(jnp.asarray(params.k) * x + jnp.asarray(params.c) * v) / mass, 0.0)
 
 
 def _peak_time(sigma: jax.Array, q: jax.Array) -> jax.Array:

@@ -82,12 +82,17 @@ def _first_reach(t: Array, y: Array, level: ArrayLike, allowed: Array, *, fallin
     otherwise y ≥ level), interpolated linearly from the preceding sample; NaN if never."""
     level = jnp.asarray(level)
     hit = ((y <= level) if falling else (y >= level)) & allowed
-    i = jnp.argmax(hit)
+    # The first hit as a minimum of indices: one plain reduction, which XLA vectorises (argmax
+    # and any are two, the first over (value, index) pairs); 0 where nothing hits, as argmax.
+    n = hit.shape[-1]
+    first = jnp.min(jnp.where(hit, jnp.arange(n), n))
+    found = first < n
+    i = jnp.where(found, first, 0)
     before = jnp.maximum(i - 1, 0)
     fraction = jnp.clip(safe_divide(level - y[before], y[i] - y[before]), 0.0, 1.0)
     fraction = jnp.where(i == before, 1.0, fraction)
     time = t[before] + fraction * (t[i] - t[before])
-    return jnp.where(jnp.any(hit), time, jnp.nan)
+    return jnp.where(found, time, jnp.nan)
 
 
 def kinematics(t: ArrayLike, a: ArrayLike, *, v0: ArrayLike) -> tuple[Array, Array]:

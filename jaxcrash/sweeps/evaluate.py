@@ -20,10 +20,8 @@ import numpy as np
 from ..batching import map_chunked, wants_progress
 from .systems import System
 
-__all__ = ["DEFAULT_CHUNK", "batch_sharding", "evaluate"]
+__all__ = ["batch_sharding", "evaluate"]
 
-#: Points per compiled call.
-DEFAULT_CHUNK = 1024
 #: The mesh axis the points are split along.
 BATCH_AXIS = "points"
 
@@ -45,7 +43,7 @@ def evaluate(
     system: System,
     points: np.ndarray,
     *,
-    chunk_size: int = DEFAULT_CHUNK,
+    chunk_size: int | None = None,
     devices: list[Any] | None = None,
     progress: bool | None = None,
     label: str = "sweep",
@@ -55,7 +53,8 @@ def evaluate(
     Args:
         system: the system.
         points: (n, len(system.inputs)) full input vectors (:meth:`System.full_points`).
-        chunk_size: points per compiled call (rounded up to a multiple of the device count).
+        chunk_size: points per compiled call (default: the system's ``chunk_size``; rounded up
+            to a multiple of the device count).
         devices: the devices to shard over (default: all; one device runs unsharded).
         progress: draw a progress bar on stderr (default: on a terminal, for several chunks).
         label: the bar's label.
@@ -67,7 +66,7 @@ def evaluate(
     n = len(points)
     devices = list(devices or jax.devices())
     count = len(devices)
-    chunk = max(1, min(int(chunk_size), n))
+    chunk = max(1, min(int(chunk_size or system.chunk_size), n))
     chunk = count * math.ceil(chunk / count)
     target = batch_sharding(devices) if count > 1 else devices[0]
     fn = system.compiled_batch

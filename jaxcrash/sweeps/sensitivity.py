@@ -183,7 +183,7 @@ def sobol(
     *,
     samples: int = 1024,
     seed: int = 0,
-    chunk_size: int = 4096,
+    chunk_size: int | None = None,
     devices: list[Any] | None = None,
     progress: bool | None = None,
 ) -> Global:
@@ -194,7 +194,7 @@ def sobol(
         ranges: input name → (low, high); the other inputs stay at their base values.
         samples: N, the base sample (a power of two keeps Sobol's sequence balanced).
         seed: the sampling's and the bootstrap's seed.
-        chunk_size: points per compiled call.
+        chunk_size: points per compiled call (default: the system's).
         devices: devices to shard the evaluations over (default: all).
         progress: draw a progress bar.
 

@@ -33,7 +33,7 @@ import numpy as np
 
 from .. import pair
 from ..models import MODELS, get
-from ..models._protocol import CHARACTERISTIC_UNITS
+from ..models._protocol import CHARACTERISTIC_UNITS, sampled_response
 from ..signal.metrics import olc
 from ..units import KMH, column
 from .errors import SweepError, SweepKind
@@ -43,6 +43,12 @@ __all__ = ["System", "barrier_system", "column", "pair_system"]
 #: The pulse grid of a barrier system: 0 to 0.2 s in steps of 0.1 ms (a whole pulse per point).
 PULSE_DURATION_S = 0.2
 PULSE_STEP_S = 1e-4
+#: Points per compiled call of a system that says nothing else.
+DEFAULT_CHUNK = 1024
+#: A barrier system's: 128 pulses of 2001 float64 samples are 2 MiB an array, which stays in a
+#: CPU's cache between the passes over a pulse (on the 2-core benchmark VM chunks of 64 to 256
+#: ran alike, 1024 four times slower).
+BARRIER_CHUNK = 128
 #: The restitution of the base parameters a builder takes from the model's ``barrier_params``.
 BASE_RESTITUTION = 0.1
 
@@ -59,8 +65,8 @@ class System:
     domain (low, high), open; ``outputs``: output names (SI, unit in the name); ``function``:
     full input vector (len(inputs),) → output vector (len(outputs),), pure JAX, or None;
     ``prepare`` / ``batch``: host points (n, len(inputs)) → batch inputs (a pytree with a
-    leading axis) and batch inputs → outputs (rows, len(outputs)), vmapped; ``title`` says what
-    it is.
+    leading axis) and batch inputs → outputs (rows, len(outputs)), vmapped; ``chunk_size``: the
+    points per compiled call that suit it; ``title`` says what it is.
     """
 
     title: str
@@ -70,6 +76,7 @@ class System:
     function: Callable[[jax.Array], jax.Array] | None = None
     prepare: Callable[[np.ndarray], Any] = _identity
     batch: Callable[[Any], jax.Array] | None = None
+    chunk_size: int = DEFAULT_CHUNK
 
     @property
     def names(self) -> tuple[str, ...]:
@@ -177,7 +184,8 @@ def barrier_system(
     system.check_names(list(params or {}))
     inputs.update({k: float(v) for k, v in (params or {}).items()})
     n_params = len(model.Params._fields)
-    t = jnp.arange(round(PULSE_DURATION_S / PULSE_STEP_S) + 1) * PULSE_STEP_S
+    samples = round(PULSE_DURATION_S / PULSE_STEP_S) + 1
+    t = jnp.arange(samples) * PULSE_STEP_S
     mass_index = n_params if model.NEEDS_MASS else None
 
     def function(x: jax.Array) -> jax.Array:
@@ -187,11 +195,11 @@ def barrier_system(
         found = {**model.characteristics(p, v0=speed, mass=mass)}
         if extra_units:
             found.update(model.extra_quantities(p, v0=speed, mass=mass))
-        crush, velocity, _ = model.response(p, t, v0=speed, mass=mass)
+        crush, velocity, _ = sampled_response(model, p, samples, PULSE_STEP_S, v0=speed, mass=mass)
         found["olc"] = olc(t, velocity, crush, v0=speed)[0]
         return jnp.stack([jnp.asarray(found[key], x.dtype) for key in units])
 
-    return System(system.title, inputs, system.outputs, bounds, function=function)
+    return System(system.title, inputs, system.outputs, bounds, function=function, chunk_size=BARRIER_CHUNK)
 
 
 def pair_system(
