@@ -85,7 +85,7 @@ def _first_reach(t: Array, y: Array, level: ArrayLike, allowed: Array, *, fallin
     # The first hit as a minimum of indices: one plain reduction, which XLA vectorises (argmax
     # and any are two, the first over (value, index) pairs); 0 where nothing hits, as argmax.
     n = hit.shape[-1]
-    first = jnp.min(jnp.where(hit, jnp.arange(n), n))
+    first = jnp.min(jnp.where(hit, jnp.arange(n, dtype=jnp.int32), n))
     found = first < n
     i = jnp.where(found, first, 0)
     before = jnp.maximum(i - 1, 0)
