@@ -244,10 +244,10 @@ def linear_grid_states(
     Φ(τ) = g₁(τ)·I + g₂(τ)·M (Cayley–Hamilton): the motion's two modes g and a constant M. With
     k = j·B + i and B ≈ √n, every sample is w(kΔt) = Φ(jBΔt)·Φ(iΔt)·w(0): the modes at about
     2√n times instead of n, and a few multiplications per sample (no transcendental per
-    sample). The Φ are one contraction of the modes with (I, M); XLA computes its output once,
-    where a plain product would be fused into every sample's computation and recompute the
-    modes there. t_end rides in the same contraction (modes (t_end, 0) give t_end·I), so the
-    contact mask does not recompute it per sample either.
+    sample). Φ(jBΔt) and w(iΔt) = Σ_m g_m·Mᵐ·w(0) are contractions of the modes; XLA computes
+    a contraction's output once, where a plain product would be fused into every sample's
+    computation and recompute the modes there. t_end rides in the first contraction (modes
+    (t_end, 0) give t_end·I), so the contact mask does not recompute it per sample either.
 
     Args:
         modes: τ (m,) → g(τ), shape (2, m).
@@ -268,22 +268,19 @@ def linear_grid_states(
     # keeps a strongly damped motion's growing modes finite.
     starts = jnp.minimum(jnp.arange(blocks) * (block * dt), t_end)
     offsets = jnp.minimum(jnp.arange(block) * dt, t_end)
-    g = jnp.concatenate(
-        [
-            modes(jnp.concatenate([starts, offsets, t_end[None]])),
-            jnp.stack([t_end, jnp.zeros_like(t_end)])[:, None],
-        ],
-        axis=1,
-    )
-    phi = jnp.einsum("mt,mrs->trs", g, jnp.stack([jnp.eye(2, dtype=g.dtype), generator]))
-    phi_start, phi_offset, phi_end, t_end = phi[:blocks], phi[blocks:-2], phi[-2], phi[-1, 0, 0]
-    # Products written out: a (2, 2) matmul per point would be a batched dot, far slower here.
-    w = phi_offset[:, :, 0] * start[0] + phi_offset[:, :, 1] * start[1]  # w(iΔt), (block, 2)
+    g = modes(jnp.concatenate([starts, offsets, t_end[None]]))
+    carry = jnp.stack([t_end, jnp.zeros_like(t_end)])[:, None]
+    basis = jnp.stack([jnp.eye(2, dtype=g.dtype), generator])
+    phi = jnp.einsum("mt,mrs->trs", jnp.concatenate([g[:, :blocks], carry], axis=1), basis)
+    phi_start, t_end = phi[:-1], phi[-1, 0, 0]
+    # w(iΔt) and w(t_end) = Σ_m g_m·Mᵐ·w(0), likewise computed once.
+    w = jnp.einsum("mt,mr->tr", g[:, blocks:], jnp.stack([start, generator @ start]))
+    # The products written out: a (2, 2) matmul per point would be a batched dot, far slower.
     x, v = (
-        (phi_start[:, r, 0, None] * w[:, 0] + phi_start[:, r, 1, None] * w[:, 1]).reshape(-1)[:n]
+        (phi_start[:, r, 0, None] * w[:-1, 0] + phi_start[:, r, 1, None] * w[:-1, 1]).reshape(-1)[:n]
         for r in (0, 1)
     )
-    x_end, v_end = phi_end[:, 0] * start[0] + phi_end[:, 1] * start[1]
+    x_end, v_end = w[-1]
     t = jnp.arange(n) * dt
     in_contact = t <= t_end
     return jnp.where(in_contact, x, x_end + v_end * (t - t_end)), jnp.where(in_contact, v, v_end), in_contact
