@@ -87,6 +87,38 @@ def test_response_is_shaped_like_t_and_starts_at_v0(name):
         np.testing.assert_array_equal(np.asarray(a), 0.0)
 
 
+GRID_MODELS = [name for name in NAMES if hasattr(models.get(name), "response_on_grid")]
+
+
+def test_the_grid_forms_are_there():
+    assert {"kelvin", "campbell"} <= set(GRID_MODELS)
+
+
+@pytest.mark.parametrize("name", GRID_MODELS)
+@pytest.mark.parametrize("restitution", [0.05, 0.3, 0.7])
+def test_the_response_on_a_grid_is_the_response_at_its_samples(name, restitution):
+    """The optional ``response_on_grid`` (and ``sampled_response``, which the sweeps call)
+    against ``response`` at the same times, jitted and vmapped over two impact speeds."""
+    from jaxcrash.models._protocol import sampled_response
+
+    model = models.get(name)
+    with jax.enable_x64(True):
+        params = _float64_params(model, restitution)
+        for n, dt in ((1, 1e-4), (5, 2e-3), (2001, 1e-4), (3000, 7e-5)):
+            speeds = jnp.asarray([V0, 0.6 * V0])
+            grid = jax.jit(
+                jax.vmap(
+                    lambda v0, n=n, dt=dt: sampled_response(model, params, n, dt, v0=v0, mass=_mass(model))
+                )
+            )(speeds)
+            t = jnp.arange(n) * dt
+            for row, v0 in enumerate(speeds):
+                closed = model.response(params, t, v0=v0, mass=_mass(model))
+                for got, expected in zip(grid, closed):
+                    scale = float(np.abs(expected).max())
+                    np.testing.assert_allclose(got[row], expected, rtol=1e-12, atol=1e-12 * scale)
+
+
 @pytest.mark.parametrize("name", NAMES)
 def test_characteristics_have_the_protocol_keys(name):
     model = models.get(name)

@@ -21,8 +21,8 @@ A model is a module with
 - optionally ``LIMITATIONS``: quantity → what the model's form cannot follow there, which a
   fit's report gives where that quantity is its largest discrepancy from the measured pulse;
 - optionally ``response_on_grid(params, n, dt, *, v0, mass=None) -> (x, v, a)``: ``response`` at
-  t_k = k·dt, k < n, computed faster where the model's form allows it (Kelvin's motion is
-  linear: products of transition matrices, :func:`linear_grid_states`); callers use
+  t_k = k·dt, k < n, computed faster where the model's form allows it (Kelvin's and Campbell's
+  motions are linear: products of transition matrices, :func:`linear_grid_states`); callers use
   :func:`sampled_response`, which falls back to ``response``.
 
 :class:`Model`, :class:`FittableModel` and :class:`ModelWithExtras` are those parts as static

@@ -21,6 +21,7 @@ from ._protocol import (
     Kinematics,
     assemble_characteristics,
     extend_beyond_contact,
+    linear_grid_states,
     require_mass,
 )
 
@@ -59,6 +60,34 @@ def response(params: Params, t: ArrayLike, *, v0: ArrayLike, mass: ArrayLike | N
         return v0 / omega * jnp.sin(phase), v0 * jnp.cos(phase), -v0 * omega * jnp.sin(phase)
 
     return extend_beyond_contact(contact, t, 0.5 * jnp.pi / omega)
+
+
+def response_on_grid(
+    params: Params, n: int, dt: ArrayLike, *, v0: ArrayLike, mass: ArrayLike | None = None
+) -> Kinematics:
+    """:func:`response` at t_k = k·dt, k < n, by transition matrices (same values to rounding):
+    the modes cos ωτ and sin(ωτ)/ω, M = [[0, 1], [−ω², 0]]; a = −ω²x in contact.
+
+    Args:
+        params: the stiffness k.
+        n: the number of samples (static).
+        dt: the sample step (s).
+        v0: impact speed V (m/s).
+        mass: vehicle mass m (kg), required.
+
+    Returns:
+        (x, v, a), each of shape (n,).
+    """
+    omega = _omega(params, require_mass(NAME, mass))
+
+    def modes(tau: jax.Array) -> jax.Array:
+        return jnp.stack([jnp.cos(omega * tau), jnp.sin(omega * tau) / omega])
+
+    zero = jnp.zeros_like(omega)
+    generator = jnp.stack([jnp.stack([zero, jnp.ones_like(omega)]), jnp.stack([-(omega**2), zero])])
+    start = jnp.stack([zero, jnp.asarray(v0, omega.dtype)])
+    x, v, in_contact = linear_grid_states(modes, generator, start, n, dt, 0.5 * jnp.pi / omega)
+    return x, v, jnp.where(in_contact, -(omega**2) * x, 0.0)
 
 
 def characteristics(params: Params, *, v0: ArrayLike, mass: ArrayLike | None = None) -> dict[str, jax.Array]:
