@@ -68,13 +68,18 @@ __all__ = [
     "tracing_turn",
 ]
 
-#: XLA options of programs that run a few times: no backend optimisation, classic emitters, and
-#: the machine code generated in one piece (split for parallel code generation, a program takes
-#: longer in all, and the cores are busy compiling the other programs of the command anyway).
+#: XLA options of programs that run a few times: no backend optimisation, classic emitters, the
+#: machine code generated in one piece (split for parallel code generation, a program takes
+#: longer in all, and the cores are busy compiling the other programs of the command anyway),
+#: and no reshape-mover: on a long chain of elementwise operations (a series summed by Horner's
+#: rule, differentiated per unknown) it moves a reshape one operation down per round of XLA's
+#: simplification, which then runs to its limit of 25 rounds instead of about 5 (Kelvin's solve
+#: compiled in half the time). Moving reshapes changes no arithmetic.
 QUICK_COMPILE = {
     "xla_backend_optimization_level": 0,
     "xla_cpu_use_fusion_emitters": False,
     "xla_cpu_parallel_codegen_split_count": 1,
+    "xla_disable_hlo_passes": "reshape-mover",
 }
 #: XLA options of programs that step many times through small kernels: optimised, but with the
 #: classic emitters, which compile faster and fuse such steps into fewer kernels, and without
