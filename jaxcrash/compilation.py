@@ -65,7 +65,6 @@ __all__ = [
     "single_kernel_loop_flags",
     "stepping_compile_options",
     "stepping_jit",
-    "tracing_in_background",
     "tracing_turn",
 ]
 
@@ -99,9 +98,6 @@ MIN_BUCKET = 256
 #: The turn quick programs are traced and lowered in, for other long work under Python's lock
 #: (:func:`jaxcrash.program_cache.turn`).
 tracing_turn = program_cache.turn
-#: Marks a thread's tracing as work done ahead, which waits for the work a command needs now
-#: (:func:`jaxcrash.program_cache.background`).
-tracing_in_background = program_cache.background
 
 #: The options of :data:`QUICK_COMPILE` and :data:`STEPPING_COMPILE` this XLA has not refused
 #: (narrowed on first refusal).

@@ -38,16 +38,7 @@ import jax
 import jaxlib
 from jax.experimental import serialize_executable
 
-__all__ = [
-    "FOLDER",
-    "MAX_BYTES",
-    "MAX_LOADED",
-    "background",
-    "compiled",
-    "module_level_name",
-    "release",
-    "turn",
-]
+__all__ = ["FOLDER", "MAX_BYTES", "MAX_LOADED", "compiled", "module_level_name", "release", "turn"]
 
 #: The folder, inside JAX's persistent cache, of the compiled programs jaxcrash keeps.
 FOLDER = "jaxcrash-programs"
@@ -64,27 +55,19 @@ _serializing = threading.Lock()
 
 
 class _Turns:
-    """One program traced and lowered at a time (re-entrant: a program traced inside another's
-    turn takes it again). That work holds Python's lock: programs traced in several threads at
-    once all finish late and leave XLA, which compiles without the lock, idle meanwhile; one at
-    a time, each goes on to XLA as soon as it is lowered.
-
-    Turns are given in the order asked, the caller's own work first: a turn asked in
-    :func:`background` (a solve compiled ahead, ``jaxcrash.fit.precompile``; matplotlib's
-    import) goes after every turn of work the command waits for now (conditioning its pulse,
-    a fit's start). A turn is never taken from its holder: a single fit's solve, started ahead
-    and the longest to compile, is traced first, and the several fits of ``jaxcrash demo``
-    condition their pulse right after the first solve instead of after all of them."""
+    """One program traced and lowered at a time, in the order asked (re-entrant: a program
+    traced inside another's turn takes it again). That work holds Python's lock: programs traced
+    in several threads at once all finish late and leave XLA, which compiles without the lock,
+    idle meanwhile; one at a time, each goes on to XLA as soon as it is lowered. In the order
+    asked, a fit's solve, started ahead in a background thread (``jaxcrash.fit.precompile``) and
+    the longest to compile, goes before the small programs conditioning its pulse."""
 
     def __init__(self) -> None:
         self._changed = threading.Condition()
         self._owner: int | None = None
         self._depth = 0
-        self._waiting: tuple[deque[int], deque[int]] = (deque(), deque())  # now, background
+        self._queue: deque[int] = deque()
         self._tickets = itertools.count()
-
-    def _first_waiting(self) -> int | None:
-        return next((queue[0] for queue in self._waiting if queue), None)
 
     @contextlib.contextmanager
     def turn(self) -> Iterator[None]:
@@ -92,10 +75,9 @@ class _Turns:
         with self._changed:
             if self._owner != me:
                 ticket = next(self._tickets)
-                queue = self._waiting[getattr(_background, "active", False)]
-                queue.append(ticket)
-                self._changed.wait_for(lambda: self._owner is None and self._first_waiting() == ticket)
-                queue.popleft()
+                self._queue.append(ticket)
+                self._changed.wait_for(lambda: self._owner is None and self._queue[0] == ticket)
+                self._queue.popleft()
                 self._owner = me
             self._depth += 1
         try:
@@ -109,35 +91,17 @@ class _Turns:
 
 
 _turns = _Turns()
-#: Whether this thread's turns are background work (:func:`background`).
-_background = threading.local()
 
 
 def turn() -> contextlib.AbstractContextManager[None]:
-    """The turn in which programs are traced and lowered, one at a time (:class:`_Turns`), for
-    other work that holds Python's lock for long (importing a large module): it then waits its
-    turn instead of slowing every program traced meanwhile.
+    """The turn in which programs are traced and lowered, one at a time in the order asked
+    (:class:`_Turns`), for other work that holds Python's lock for long (importing a large
+    module): it then waits its turn instead of slowing every program traced meanwhile.
 
     Returns:
         A context manager holding the turn.
     """
     return _turns.turn()
-
-
-@contextlib.contextmanager
-def background() -> Iterator[None]:
-    """Marks the turns this thread asks for inside the block as work done ahead, which waits
-    for the turns of work the command needs now (:class:`_Turns`).
-
-    Returns:
-        A context manager.
-    """
-    before = getattr(_background, "active", False)
-    _background.active = True
-    try:
-        yield
-    finally:
-        _background.active = before
 
 
 #: This thread's JAX monitoring events while it compiles a program to keep (None: none).

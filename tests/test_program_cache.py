@@ -7,7 +7,6 @@ kernels); the folder stays under its size limit."""
 
 from __future__ import annotations
 
-import contextlib
 import json
 import os
 import subprocess
@@ -177,35 +176,3 @@ def test_programs_are_lowered_one_at_a_time_in_the_order_asked():
         thread.join(timeout=10)
         assert not thread.is_alive()
     assert order == ["first", "queued 0", "queued 1", "queued 2", "queued 3"]
-
-
-def test_work_done_ahead_takes_its_turn_after_the_work_needed_now():
-    """Turns asked in ``background`` (solves compiled ahead, matplotlib's import) wait for
-    every turn asked outside it, even one asked later; the holder keeps its turn, and each kind
-    keeps the order asked."""
-    import threading
-    import time
-
-    turns = program_cache._Turns()
-    order: list[str] = []
-    holding = threading.Event()
-
-    def take(name: str, ahead: bool, hold: float = 0.0) -> None:
-        with program_cache.background() if ahead else contextlib.nullcontext(), turns.turn():
-            order.append(name)
-            holding.set()
-            time.sleep(hold)
-
-    first = threading.Thread(target=take, args=("ahead, holding", True, 1.0))
-    first.start()
-    holding.wait()
-    asked = [("ahead 0", True), ("now 0", False), ("ahead 1", True), ("now 1", False)]
-    threads = [threading.Thread(target=take, args=spec) for spec in asked]
-    for thread in threads:
-        thread.start()
-        time.sleep(0.05)  # each asks after the one before
-    for thread in (first, *threads):
-        thread.join(timeout=10)
-        assert not thread.is_alive()
-    assert order == ["ahead, holding", "now 0", "now 1", "ahead 0", "ahead 1"]
-    assert not getattr(program_cache._background, "active", False)  # the mark ends with its block

@@ -265,16 +265,16 @@ def preload_plotting() -> None:
     """Starts importing matplotlib's figure and PNG writer in a background thread, for a
     command that will draw one after its computation: the import (most of a second) overlaps
     the programs' compilation and runs, which do not hold Python's lock. It holds that lock
-    itself, so it waits its turn behind the programs being traced (``tracing_turn``), as work
-    done ahead (``tracing_in_background``), after the programs the command needs now too."""
+    itself, so it waits its turn behind the programs being traced (``tracing_turn``): called
+    after a command has started compiling ahead, it runs while XLA compiles."""
     threading.Thread(target=_import_plotting, name="jaxcrash-matplotlib", daemon=True).start()
 
 
 def _import_plotting() -> None:
-    from ..compilation import tracing_in_background, tracing_turn  # here: drawing nothing, no JAX
+    from ..compilation import tracing_turn  # here: commands that draw nothing need no JAX
 
     # A missing matplotlib: the plot itself reports it.
-    with contextlib.suppress(ImportError), tracing_in_background(), tracing_turn():
+    with contextlib.suppress(ImportError), tracing_turn():
         importlib.import_module("matplotlib.figure")
         importlib.import_module("matplotlib.backends.backend_agg")
 

@@ -27,7 +27,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..batching import map_chunked, progress_bar, wants_progress
-from ..compilation import bucket_length, quick_jit, tracing_in_background
+from ..compilation import bucket_length, quick_jit
 from ..io import Trace
 from ..limits import MASS_RANGE_KG, SPEED_RANGE_MPS, out_of_range
 from ..models import FITTABLE, FittableModel, fittable_models
@@ -304,9 +304,7 @@ def _warm_up(
     solve = compiled_solve(structure)  # looked up here: the fit must call the very function
 
     def compile_solve() -> None:
-        # A placeholder the model rejects: the fit compiles. Work done ahead: it waits for the
-        # command's conditioning and starts (tracing_in_background).
-        with contextlib.suppress(Exception), tracing_in_background():
+        with contextlib.suppress(Exception):  # a placeholder the model rejects: the fit compiles
             solve(options._replace(max_steps=np.asarray(0, np.int32)), t_bucket, data, placeholder)
 
     with _COMPILING_LOCK:
