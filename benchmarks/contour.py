@@ -18,7 +18,8 @@ before JAX starts).
     cost more than the kernels, and how much more varies from process to process with where
     the VM's vCPUs sit); and the same (a) in ``--fresh-processes`` more children as they start
     (no pinning), the float64 run's time in each and its ratio to the NumPy loop run once in
-    the same process: how often a process meets issue 11's ≥ 30× NumPy;
+    the same process: how often a process meets issue 11's ≥ 30× NumPy (every process times
+    the NumPy loop once right after its float64 runs, for that ratio);
 (b) a batch of 256 scenarios (16 closing speeds × 16 angles of B), ``jax.vmap`` of the same run
     over the ``Scenario`` pytree, jit-compiled with the same options (as ``jaxcrash simulate``
     runs a [sweep]), in runs/s;
@@ -133,7 +134,9 @@ def compiled(function, *args):
 
 
 def single_runs(sc64, repeats):
-    """(a): compile and warm times of one run, float64 and float32; the float64 run's result."""
+    """(a): compile and warm times of one run, float64 and float32, and the NumPy loop once right
+    after the float64 runs (its own ratio, measured within seconds: this VM's speed drifts
+    within minutes); the float64 run's result."""
     run = partial(simulate, dt=DT, steps=STEPS)  # under jit the input checks see tracers and skip
     rows, reference = {}, None
     for name in ("float64", "float32"):
@@ -149,6 +152,9 @@ def single_runs(sc64, repeats):
         }
         if name == "float64":
             reference = executable(sc)
+            sc_np = jax.tree_util.tree_map(np.asarray, sc64)
+            rows[name]["numpy_s"] = timed(lambda: simulate_numpy(sc_np, dt=DT, steps=STEPS), 1)
+            rows[name]["speedup_vs_own_numpy"] = rows[name]["numpy_s"] / warm_s
     rows["float64"]["public_call_s"] = timed(lambda: jax.block_until_ready(run(sc64)), repeats)
     return rows, reference
 
@@ -192,11 +198,7 @@ def main():
     sc64 = make_scenario(vehicle, tyres)
     check_scenario(sc64, DT, STEPS)
     if args.one_core or args.xla_default_loops or args.fresh:
-        rows = single_runs(sc64, args.repeats)[0]
-        if args.fresh:  # the NumPy loop once in the same process, for its own ratio
-            sc_np = jax.tree_util.tree_map(np.asarray, sc64)
-            rows["float64"]["numpy_s"] = timed(lambda: simulate_numpy(sc_np, dt=DT, steps=STEPS), 1)
-        print(json.dumps(rows))
+        print(json.dumps(single_runs(sc64, args.repeats)[0]))
         return
     load_before = os.getloadavg()[0]
 
@@ -242,8 +244,6 @@ def main():
     for rows in (single, pinned or {}, default_loops or {}, dict(enumerate(fresh))):
         for row in rows.values():
             row["speedup_vs_numpy"] = numpy_s / row["warm_s"]
-    for row in fresh:
-        row["speedup_vs_own_numpy"] = row["numpy_s"] / row["warm_s"]
     for row in batch.values():
         row["throughput_vs_numpy"] = row["runs_per_s"] / numpy_rate
     force = np.asarray(reference.contact_force)
@@ -265,6 +265,7 @@ def main():
         "batch_met": batch["float64"]["throughput_vs_numpy"] >= TARGET_BATCH_RATIO,
         "single_target_ratio_unpinned": TARGET_SINGLE_RATIO,
         "single_ratio_float64": single["float64"]["speedup_vs_numpy"],
+        "single_ratio_float64_own_numpy": single["float64"]["speedup_vs_own_numpy"],
         "fresh_processes_meeting_ratio": sum(
             row["speedup_vs_own_numpy"] >= TARGET_SINGLE_RATIO for row in fresh
         ),
@@ -287,6 +288,12 @@ def main():
             f"{row['runs_per_s']:9.2f}{row['speedup_vs_numpy']:9.1f}x  {KERNELS[row['one_kernel_loop']]}"
         )
     print(f"{'    simulate() with input checks':<34}{'':>12}{1e3 * single['float64']['public_call_s']:11.1f}")
+    for label, row in [("this process", single["float64"]), ("1 core", (pinned or {}).get("float64"))]:
+        if row:
+            print(
+                f"    one run, float64, {label}: {row['speedup_vs_own_numpy']:.1f}x the NumPy loop run "
+                f"right after it ({1e3 * row['numpy_s']:.0f} ms)"
+            )
     if fresh:
         times = sorted(1e3 * row["warm_s"] for row in fresh)
         ratios = sorted(row["speedup_vs_own_numpy"] for row in fresh)
