@@ -23,6 +23,7 @@ import contextlib
 import functools
 import hashlib
 import itertools
+import math
 import os
 import pickle
 import platform
@@ -294,9 +295,23 @@ def _compile_listening(
         jitted = jax.jit(program, compiler_options=dict(options), **jit_options)
         with _turns.turn():
             lowered = jitted.lower(*args, **kwargs)
-        return lowered.compile(), _compile_events.names
+        with _not_in_jax_cache():
+            return lowered.compile(), _compile_events.names
     finally:
         _compile_events.names = None
+
+
+def _not_in_jax_cache() -> contextlib.AbstractContextManager[Any]:
+    """A block in which this thread's compilations are not written to JAX's persistent cache:
+    a kept program is kept here, and JAX's copy of it (serialized and written again, about
+    0.1 s for a solve) would never be read (:func:`_compile_afresh`). A JAX without this
+    setting writes it as before."""
+    try:
+        from jax._src import config
+
+        return config.persistent_cache_min_compile_time_secs(math.inf)
+    except (ImportError, AttributeError, TypeError):
+        return contextlib.nullcontext()
 
 
 @functools.cache

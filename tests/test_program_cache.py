@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -29,6 +30,10 @@ import jax
 jax.config.update("jax_enable_x64", True)
 jax.config.update("jax_compilation_cache_dir", sys.argv[1])
 jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
+if "jax-keeps-a-copy" in sys.argv[2:]:  # as under a JAX without the setting that stops it
+    import contextlib
+    import jaxcrash.program_cache
+    jaxcrash.program_cache._not_in_jax_cache = contextlib.nullcontext
 traced = []
 class Collect(logging.Handler):
     def emit(self, record):
@@ -51,11 +56,10 @@ print(json.dumps({"params": list(map(float, result.params)), "cost": float(resul
 """
 
 
-def _fit_in_fresh_process(cache: Path) -> dict:
+def _fit_in_fresh_process(cache: Path, *, jax_keeps_a_copy: bool = False) -> dict:
     env = {key: value for key, value in os.environ.items() if not key.startswith("JAX_")}
-    done = subprocess.run(
-        [sys.executable, "-c", FIT_SCRIPT, str(cache)], capture_output=True, text=True, env=env, timeout=600
-    )
+    argv = [sys.executable, "-c", FIT_SCRIPT, str(cache)] + (["jax-keeps-a-copy"] if jax_keeps_a_copy else [])
+    done = subprocess.run(argv, capture_output=True, text=True, env=env, timeout=600)
     assert done.returncode == 0, done.stderr[-3000:]
     return json.loads(done.stdout.strip().splitlines()[-1])
 
@@ -69,12 +73,21 @@ def test_a_second_process_loads_the_fit_instead_of_tracing_it_and_gets_the_same_
     assert _fit_programs(first["traced"]), first["traced"]  # the first process traced them
     kept = list((tmp_path / program_cache.FOLDER).iterdir())
     assert len(kept) >= 3  # solve, start, fitted curve
+    # Kept here, they are not written to JAX's own cache as well (its files are named by the
+    # program, which a kept program's name says).
+    assert not [path.name for path in tmp_path.iterdir() if "__kept_" in path.name]
     second = _fit_in_fresh_process(tmp_path)
     assert _fit_programs(second["traced"]) == [], second["traced"]
     assert second["params"] == first["params"] and second["cost"] == first["cost"]
 
-    # Programs lost or damaged while JAX's own cache still holds them: compiled again under a
-    # new name (what JAX's cache returns would not load whole), kept, and the numbers unchanged.
+    # Programs lost or damaged while JAX's own cache holds copies of them (written by a JAX
+    # that does not let them be left out): compiled again under a new name (what JAX's cache
+    # returns would not load whole), kept, and the numbers unchanged.
+    shutil.rmtree(tmp_path / program_cache.FOLDER)
+    copied = _fit_in_fresh_process(tmp_path, jax_keeps_a_copy=True)
+    assert copied["params"] == first["params"]
+    assert [path.name for path in tmp_path.iterdir() if "__kept_" in path.name]
+    kept = list((tmp_path / program_cache.FOLDER).iterdir())
     for index, path in enumerate(sorted(kept)):
         if index % 2:
             path.unlink()
