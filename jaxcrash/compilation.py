@@ -4,11 +4,11 @@ Three kinds of program, three ways to compile them:
 
 - programs that run once or a few times per command (a single fit's solve, its start, the
   conditioning of one pulse, checks): compiled *quickly* (:func:`quick_jit`), with XLA's
-  backend optimisations off, its classic loop emitters instead of the fusion emitters and its
-  machine code generated in one piece, which cuts their compilation several-fold while they
-  still run in milliseconds (``benchmarks/compile.py``; the figures are in the README); IEEE
-  semantics are kept (no fast math), so results differ from an optimised program's only
-  within the solver's tolerances;
+  backend optimisations off, its classic loop emitters instead of the fusion emitters, its
+  machine code generated in one piece and no reshape-mover pass, which cuts their compilation
+  several-fold while they still run in milliseconds (``benchmarks/compile.py``; the figures
+  are in the README); IEEE semantics are kept (no fast math), so results differ from an
+  optimised program's only within the solver's tolerances;
 - programs that run over batches (``fit_batch``, sweeps): plain ``jax.jit``, optimised, since
   their run time is what the user waits for;
 - programs that step thousands of times through many small kernels (the contour model's runs,

@@ -5,7 +5,8 @@ on) saves XLA's compilation, but JAX still traces and lowers a function in every
 find its program: for a fit's solve that is seconds, against tens of milliseconds to load the
 compiled program. So a quick program with a stable name (``compilation.quick_jit``) is kept
 there *compiled*, under ``jaxcrash-programs/``, and a later process loads the executable
-without tracing anything.
+without tracing anything. Such a program is not written to JAX's own cache as well (that copy
+would never be read).
 
 A program's file is named by a digest of everything its executable depends on: its name and
 static arguments, the shapes and dtypes of its arguments, the compile options, the versions of
