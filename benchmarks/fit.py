@@ -1,13 +1,14 @@
 """Benchmark: fitting speed and quality, jaxcrash against SciPy and optimistix in one process.
 
 (a) every fittable model on NHTSA test 10146 (curves 93 + 94, CFC 60): compile time and warm
-    time of one fit (one start, no ISO rating), against ``scipy.optimize.least_squares(
-    method="lm")`` on the same residuals (jaxcrash's own, jit-compiled, with their JAX
-    Jacobian) from the same start;
+    time of one fit (one start, no ISO rating, the default objective), against
+    ``scipy.optimize.least_squares(method="lm")`` on the same residuals (jaxcrash's own,
+    jit-compiled, with their JAX Jacobian) from the same start;
 (b) a batch of N synthetic Kelvin traces (M samples, 0.5 g white noise): ``jaxcrash.fit_batch``
-    against a SciPy loop (MINPACK LM, vectorised NumPy Kelvin residuals, same start, window
-    and loss) and against optimistix's LevenbergMarquardt under ``jax.vmap`` (same residuals,
-    start and tolerances): time per trace and final costs;
+    of the acceleration alone (objective ``pulse``) against a SciPy loop (MINPACK LM,
+    vectorised NumPy Kelvin residuals of the acceleration, same start, window and loss) and
+    against optimistix's LevenbergMarquardt under ``jax.vmap`` (same residuals, start and
+    tolerances): time per trace and final costs;
 (c) the roofline: forward-mode passes (residuals + Jacobian columns) of the Kelvin model per
     second alone, and the fraction of that rate the batched fit sustains;
 (d) a new number, no new compilation: the time of ``jaxcrash.fit(pulse, "halfsine",
@@ -46,7 +47,7 @@ sys.path.insert(0, str(Path(__file__).parent))
 from models import numpy_kelvin, timed  # noqa: E402  (shared with the model benchmark)
 
 import jaxcrash  # noqa: E402
-from jaxcrash.fit import Tolerances  # noqa: E402
+from jaxcrash.fit import DEFAULT_OBJECTIVE, Tolerances  # noqa: E402
 from jaxcrash.fit.api import _bounds, _compiled_prepare, _settings  # noqa: E402
 from jaxcrash.fit.problem import _problem, compiled_solve, unpack_measured  # noqa: E402
 from jaxcrash.io import read_test  # noqa: E402
@@ -63,6 +64,10 @@ BEFORE_NEW_NUMBERS = {"fit, new bound": [9.22, 8.29, 7.88], "fit_batch, new fixe
 REPO = Path(__file__).resolve().parents[1]
 DATA_ROOT = Path(os.environ.get("JAXCRASH_DATA", REPO.parent / "shared" / "data"))
 TOLERANCES = Tolerances()
+#: (a): a fit's default objective, for jaxcrash and for SciPy on jaxcrash's residuals.
+SINGLE_OBJECTIVE = DEFAULT_OBJECTIVE
+#: (b): the acceleration alone, the residuals of the SciPy loop's NumPy Kelvin model.
+BATCH_OBJECTIVE = "pulse"
 
 
 def _pulse_10146():
@@ -117,13 +122,25 @@ def single_fits(repeats):
     rows = []
     for name in jaxcrash.fit.fittable_models():
         start = time.perf_counter()
-        result = jaxcrash.fit(pulse, name, multistart=False, rating=False)
+        result = jaxcrash.fit(pulse, name, multistart=False, rating=False, objective=SINGLE_OBJECTIVE)
         first = time.perf_counter() - start
-        warm = timed(lambda: jaxcrash.fit(pulse, name, multistart=False, rating=False), repeats)
+        warm = timed(
+            lambda: jaxcrash.fit(pulse, name, multistart=False, rating=False, objective=SINGLE_OBJECTIVE),
+            repeats,
+        )
 
         model = jaxcrash.get(name)
         structure, options = _settings(
-            name, result.free, _bounds(name, None), "linear", 1.0, 0.0, 0.0, "lm", 200, TOLERANCES
+            name,
+            result.free,
+            _bounds(name, None),
+            "linear",
+            1.0,
+            SINGLE_OBJECTIVE,
+            None,
+            "lm",
+            200,
+            TOLERANCES,
         )
         data = _measured_of(pulse, result)
         _, _, z0, residuals = _problem(structure, options, jnp.asarray(pulse.time_s), data, result.start)
@@ -196,7 +213,15 @@ def batch_fits(n, m, repeats):
     variants = {}
     for dtype in ("float64", "float32"):
         run = partial(
-            jaxcrash.fit_batch, t, accel, v0=v0, mass=mass, model="kelvin", tolerances=TOLERANCES, dtype=dtype
+            jaxcrash.fit_batch,
+            t,
+            accel,
+            v0=v0,
+            mass=mass,
+            model="kelvin",
+            objective=BATCH_OBJECTIVE,
+            tolerances=TOLERANCES,
+            dtype=dtype,
         )
         start = time.perf_counter()
         result = run()
@@ -207,7 +232,16 @@ def batch_fits(n, m, repeats):
 
     # The same starts and windows as jaxcrash, for both baselines.
     structure, options = _settings(
-        "kelvin", ("k", "c"), _bounds("kelvin", None), "linear", 1.0, 0.0, 0.0, "lm", 200, TOLERANCES
+        "kelvin",
+        ("k", "c"),
+        _bounds("kelvin", None),
+        "linear",
+        1.0,
+        BATCH_OBJECTIVE,
+        None,
+        "lm",
+        200,
+        TOLERANCES,
     )
     scalars, start_array, _, _ = _compiled_prepare(structure, True)(
         options,
@@ -314,7 +348,16 @@ def _optimistix_batch(t, data, starts, n):
             "warm_s": np.nan,
         }
     structure, options = _settings(
-        "kelvin", ("k", "c"), _bounds("kelvin", None), "linear", 1.0, 0.0, 0.0, "lm", 200, TOLERANCES
+        "kelvin",
+        ("k", "c"),
+        _bounds("kelvin", None),
+        "linear",
+        1.0,
+        BATCH_OBJECTIVE,
+        None,
+        "lm",
+        200,
+        TOLERANCES,
     )
     solver = optx.LevenbergMarquardt(rtol=1e-8, atol=1e-8)
 
