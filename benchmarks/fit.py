@@ -231,18 +231,7 @@ def batch_fits(n, m, repeats):
     result, cold, warm = variants["float64"]
 
     # The same starts and windows as jaxcrash, for both baselines.
-    structure, options = _settings(
-        "kelvin",
-        ("k", "c"),
-        _bounds("kelvin", None),
-        "linear",
-        1.0,
-        BATCH_OBJECTIVE,
-        None,
-        "lm",
-        200,
-        TOLERANCES,
-    )
+    structure, options = _batch_settings()
     scalars, start_array, _, _ = _compiled_prepare(structure, True)(
         options,
         np.zeros(0),
@@ -338,6 +327,12 @@ def batch_fits(n, m, repeats):
     }
 
 
+def _batch_settings():
+    """(structure, options) of the batch's Kelvin fits, for the baselines' starts and residuals."""
+    free, bounds = ("k", "c"), _bounds("kelvin", None)
+    return _settings("kelvin", free, bounds, "linear", 1.0, BATCH_OBJECTIVE, None, "lm", 200, TOLERANCES)
+
+
 def _optimistix_batch(t, data, starts, n):
     try:
         import optimistix as optx
@@ -347,18 +342,7 @@ def _optimistix_batch(t, data, starts, n):
             "cost": np.nan,
             "warm_s": np.nan,
         }
-    structure, options = _settings(
-        "kelvin",
-        ("k", "c"),
-        _bounds("kelvin", None),
-        "linear",
-        1.0,
-        BATCH_OBJECTIVE,
-        None,
-        "lm",
-        200,
-        TOLERANCES,
-    )
+    structure, options = _batch_settings()
     solver = optx.LevenbergMarquardt(rtol=1e-8, atol=1e-8)
 
     def one(data, start):
