@@ -9,8 +9,12 @@
     vectorised NumPy Kelvin residuals of the acceleration, same start, window and loss) and
     against optimistix's LevenbergMarquardt under ``jax.vmap`` (same residuals, start and
     tolerances): time per trace and final costs;
-(c) the roofline: forward-mode passes (residuals + Jacobian columns) of the Kelvin model per
-    second alone, and the fraction of that rate the batched fit sustains;
+    Both on the traces' uniform clock, where the fit evaluates Kelvin's motion on the grid
+    (``response_on_grid``), and on the same clock a ten-millionth of a step off its grid, where
+    it evaluates the closed form at every sample (rows ``*_every_sample``: the fit before the
+    grid form);
+(c) the roofline: forward-mode passes (residuals + Jacobian columns) of the Kelvin model on
+    the grid per second alone, and the fraction of that rate the batched fit sustains;
 (d) a new number, no new compilation: the time of ``jaxcrash.fit(pulse, "halfsine",
     bounds={"T": (0.03, hi)})`` on test 10146 for three new ``hi``, and of ``fit_batch(...,
     fixed={"T": v})`` for three new ``v``, after a first fit has compiled; beside the times
@@ -49,7 +53,7 @@ from models import numpy_kelvin, timed  # noqa: E402  (shared with the model ben
 import jaxcrash  # noqa: E402
 from jaxcrash.fit import DEFAULT_OBJECTIVE, Tolerances  # noqa: E402
 from jaxcrash.fit.api import _bounds, _compiled_prepare, _settings  # noqa: E402
-from jaxcrash.fit.problem import _problem, compiled_solve, unpack_measured  # noqa: E402
+from jaxcrash.fit.problem import _problem, compiled_solve, samples_on_grid, unpack_measured  # noqa: E402
 from jaxcrash.io import read_test  # noqa: E402
 from jaxcrash.models import kelvin  # noqa: E402
 from jaxcrash.signal import condition  # noqa: E402
@@ -141,6 +145,7 @@ def single_fits(repeats):
             "lm",
             200,
             TOLERANCES,
+            t=pulse.time_s,
         )
         data = _measured_of(pulse, result)
         _, _, z0, residuals = _problem(structure, options, jnp.asarray(pulse.time_s), data, result.start)
@@ -210,11 +215,20 @@ def synthetic_kelvin(n, m, seed=0):
 def batch_fits(n, m, repeats):
     """(b) and (c)."""
     t, accel, mass, v0, k_true, c_true = synthetic_kelvin(n, m)
+    # The same clock a ten-millionth of a step off its grid: the model is evaluated in closed
+    # form at every sample (``problem.GRID_RTOL``), as every fit was before the grid form.
+    off_grid = t + 1e-7 * (t[1] - t[0]) * np.random.default_rng(1).uniform(-1.0, 1.0, m)
+    assert samples_on_grid("kelvin", t) and not samples_on_grid("kelvin", off_grid)
     variants = {}
-    for dtype in ("float64", "float32"):
+    for name, dtype, times in (
+        ("float64", "float64", t),
+        ("float32", "float32", t),
+        ("float64_every_sample", "float64", off_grid),
+        ("float32_every_sample", "float32", off_grid),
+    ):
         run = partial(
             jaxcrash.fit_batch,
-            t,
+            times,
             accel,
             v0=v0,
             mass=mass,
@@ -227,11 +241,11 @@ def batch_fits(n, m, repeats):
         result = run()
         cold = time.perf_counter() - start
         warm = timed(run, repeats)
-        variants[dtype] = (result, cold, warm)
+        variants[name] = (result, cold, warm)
     result, cold, warm = variants["float64"]
 
     # The same starts and windows as jaxcrash, for both baselines.
-    structure, options = _batch_settings()
+    structure, options = _batch_settings(t)
     scalars, start_array, _, _ = _compiled_prepare(structure, True)(
         options,
         np.zeros(0),
@@ -272,20 +286,22 @@ def batch_fits(n, m, repeats):
 
     optimistix = _optimistix_batch(t, data, starts, n)
 
-    # (c) roofline: forward-mode passes of the Kelvin acceleration, vmapped, alone.
+    # (c) roofline: forward-mode passes of the Kelvin acceleration, vmapped, alone, in the
+    # fit's form (on the record's grid).
     ks, cs = jnp.asarray(result.params["k"]), jnp.asarray(result.params["c"])
+    t_device, dt = jnp.asarray(t), (t[-1] - t[0]) / (m - 1)
     passes = jax.jit(
         jax.vmap(
             lambda k, c: jax.jacfwd(
-                lambda p: kelvin.response(kelvin.Params(*p), jnp.asarray(t), v0=v0, mass=mass)[2]
+                lambda p: kelvin.response_on_grid(kelvin.Params(*p), m, dt, v0=v0, mass=mass, t=t_device)[2]
             )(jnp.stack([k, c]))
         )
     )
     passes(ks, cs).block_until_ready()
     pass_s = timed(lambda: passes(ks, cs).block_until_ready(), repeats)
     roofline = n * m / pass_s
-    # Each trace: one pass at the start and one per step (the summary reuses the last).
-    fit_passes = float(np.sum(result.iterations + 1)) * m
+    # Each trace: one pass at the start, one per step and one for the summary's Jacobian.
+    fit_passes = float(np.sum(result.iterations + 2)) * m
 
     rows = {}
     for name, (fit, cold_s, warm_s) in variants.items():
@@ -327,10 +343,11 @@ def batch_fits(n, m, repeats):
     }
 
 
-def _batch_settings():
-    """(structure, options) of the batch's Kelvin fits, for the baselines' starts and residuals."""
+def _batch_settings(t):
+    """(structure, options) of the batch's Kelvin fits on the times ``t``, for the baselines'
+    starts and residuals (optimistix's are jaxcrash's own, on the same grid)."""
     free, bounds = ("k", "c"), _bounds("kelvin", None)
-    return _settings("kelvin", free, bounds, "linear", 1.0, BATCH_OBJECTIVE, None, "lm", 200, TOLERANCES)
+    return _settings("kelvin", free, bounds, "linear", 1.0, BATCH_OBJECTIVE, None, "lm", 200, TOLERANCES, t=t)
 
 
 def _optimistix_batch(t, data, starts, n):
@@ -342,7 +359,7 @@ def _optimistix_batch(t, data, starts, n):
             "cost": np.nan,
             "warm_s": np.nan,
         }
-    structure, options = _batch_settings()
+    structure, options = _batch_settings(t)
     solver = optx.LevenbergMarquardt(rtol=1e-8, atol=1e-8)
 
     def one(data, start):

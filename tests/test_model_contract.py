@@ -119,6 +119,49 @@ def test_the_response_on_a_grid_is_the_response_at_its_samples(name, restitution
                     np.testing.assert_allclose(got[row], expected, rtol=1e-12, atol=1e-12 * scale)
 
 
+#: Record clocks (first time, step) of 2000 samples: pre-impact samples, a start after contact
+#: began, a step that is no round number, and a record that ends before contact.
+RECORD_CLOCKS = [(-0.05, 1e-4), (-0.01234, 1.3e-4), (0.003, 1e-4), (-1.0, 1e-4)]
+
+
+@pytest.mark.parametrize("name", GRID_MODELS)
+def test_the_response_on_a_record_clock_is_the_response_at_its_samples(name):
+    """``response_on_grid`` at a record's own sample times, which start before (or after) the
+    impact: values and Jacobian against ``response`` at the same times, jitted. A clock read
+    from text has its impact sample at exactly 0, a computed one a rounding away from it, where
+    the pulse may jump (Kelvin's −cV/m): the samples' own times decide contact on both sides."""
+    from jaxcrash.models._protocol import sampled_response
+
+    model = models.get(name)
+    n = 2000
+    with jax.enable_x64(True):
+        params = _float64_params(model, 0.3)
+        values = jnp.stack([jnp.asarray(v) for v in params])
+        t_end = float(model.characteristics(params, v0=V0, mass=_mass(model))["t_end"])
+
+        def on_grid(values, t, dt):
+            return jnp.stack(
+                sampled_response(model, model.Params(*values), n, dt, v0=V0, mass=_mass(model), t=t)
+            )
+
+        def closed(values, t, dt):
+            return jnp.stack(model.response(model.Params(*values), t, v0=V0, mass=_mass(model)))
+
+        forms = [jax.jit(f) for f in (on_grid, closed, jax.jacfwd(on_grid), jax.jacfwd(closed))]
+        for t_first, dt in RECORD_CLOCKS:
+            computed = t_first + np.arange(n) * dt
+            for t in (computed, np.round(computed, 7)):
+                # A sample at t_end (a round 0.11 s or 0.07 s here) sits on the contact's kink,
+                # where the derivatives are one-sided and the forms take different sides.
+                smooth = ~np.isclose(t, t_end, rtol=0.0, atol=1e-12)
+                got, expected, got_jacobian, expected_jacobian = (f(values, t, dt) for f in forms)
+                pairs = [(got, expected), (got_jacobian[:, smooth], expected_jacobian[:, smooth])]
+                for grid_form, reference_form in pairs:
+                    for series, reference in zip(np.asarray(grid_form), np.asarray(reference_form)):
+                        scale = max(float(np.abs(reference).max()), 1e-300)
+                        np.testing.assert_allclose(series, reference, rtol=1e-11, atol=1e-11 * scale)
+
+
 @pytest.mark.parametrize("name", NAMES)
 def test_characteristics_have_the_protocol_keys(name):
     model = models.get(name)

@@ -78,8 +78,8 @@ def test_the_fitters_solve_program_calls_no_lapack():
         settings = api._settings_from({})
         for name in ("kelvin", "macmillan", "triangular"):
             model = get(name)
-            structure, options = api._fit_settings(name, api._spec_of(name, settings, ""), settings)
             t = np.arange(1024) * 1e-4
+            structure, options = api._fit_settings(name, api._spec_of(name, settings, ""), settings, t)
             data = Measured(
                 accel=np.zeros(1024),
                 v0=np.float64(15.0),

@@ -134,9 +134,11 @@ def _settings(
     tolerances,
     dtype=float,
     penalty_weight=None,
+    t=None,
 ) -> tuple[Structure, Options]:
     """(structure, options) of a fit (``problem.settings``), losses and solvers by name or object,
-    the residuals' weights by objective (``objectives.weights``)."""
+    the residuals' weights by objective (``objectives.weights``), on the samples' grid where
+    the sample times ``t`` allow it (``problem.samples_on_grid``)."""
     chosen = residual_weights(objective, weights)
     return problem.settings(
         model_name,
@@ -153,6 +155,7 @@ def _settings(
         max_steps=int(max_steps),
         tolerances=tolerances,
         dtype=dtype,
+        on_grid=t is not None and problem.samples_on_grid(model_name, t),
     )
 
 
@@ -280,7 +283,7 @@ def _warm_up(
         The thread (started), or None.
     """
     try:
-        structure, options = _fit_settings(model.NAME, _spec_of(model.NAME, settings, ""), settings)
+        structure, options = _fit_settings(model.NAME, _spec_of(model.NAME, settings, ""), settings, t)
         v0 = float(v0)
     except Exception:  # the fit reports it, with its context
         return None
@@ -414,9 +417,10 @@ def _spec_of(model_name: str, settings: Mapping[str, Any], where: str) -> Parame
 
 
 def _fit_settings(
-    model_name: str, spec: Parameters, settings: Mapping[str, Any]
+    model_name: str, spec: Parameters, settings: Mapping[str, Any], t: np.ndarray
 ) -> tuple[Structure, Options]:
-    """The compiled structure and traced options of a fit (``problem.settings``)."""
+    """The compiled structure and traced options of a fit at the sample times ``t``
+    (``problem.settings``)."""
     return _settings(
         model_name,
         spec.free,
@@ -429,6 +433,7 @@ def _fit_settings(
         settings["max_steps"],
         settings["tolerances"],
         penalty_weight=settings["penalty_weight"],
+        t=t,
     )
 
 
@@ -792,7 +797,7 @@ def _solve_from_starts(
             f"{where}: the start {dict(start._asdict())} lies outside the bounds {[b for b in bounds_]}",
             FitKind.PARAMETER,
         )
-    structure, options = _fit_settings(model.NAME, spec, settings)
+    structure, options = _fit_settings(model.NAME, spec, settings, t)
     peak = (
         abs(measured["peak_accel"]) if math.isfinite(measured["peak_accel"]) else float(np.max(np.abs(accel)))
     )
@@ -1032,7 +1037,8 @@ def fit_batch(
     """
     model_module, _, solver = _check_options(model, loss, solver)
     dtype = np.dtype(jnp.result_type(float) if dtype is None else dtype)
-    t = np.asarray(t, dtype)
+    t_given = np.asarray(t, np.float64)  # whether they are a grid: before rounding to dtype
+    t = t_given.astype(dtype)
     # Read block by block (a memory-mapped array streams through: only a block is converted
     # and held at a time).
     accel = accel if isinstance(accel, np.ndarray) and accel.ndim == 2 else np.atleast_2d(np.asarray(accel))
@@ -1081,6 +1087,7 @@ def fit_batch(
         tolerances,
         dtype,
         penalty_weight=penalty_weight,
+        t=t_given,
     )
     fixed_values = np.array([spec.fixed[name] for name in _fixed_names(structure)], dtype)
     chunk = max(1, min(int(chunk_size), n))

@@ -101,8 +101,9 @@ FAR_BEYOND_RECORD = 2.0
 class Structure(NamedTuple):
     """What fixes the compiled problem (hashable, static under jit; no float a user varies):
     the model, its free parameters, the kind of each parameter's bounds in Params order
-    (``bijections.kind_of``), the loss and solver, and whether velocity, crush and end-value
-    residuals are added."""
+    (``bijections.kind_of``), the loss and solver, whether velocity, crush and end-value
+    residuals are added, and whether the model is evaluated on the samples' uniform grid
+    (:func:`samples_on_grid`)."""
 
     model: str
     free: tuple[str, ...]
@@ -112,6 +113,7 @@ class Structure(NamedTuple):
     velocity: bool = False
     crush: bool = False
     end_values: bool = False
+    on_grid: bool = False
 
 
 class Options(NamedTuple):
@@ -148,6 +150,7 @@ def settings(
     max_steps: int = 200,
     tolerances: Tolerances = DEFAULT_TOLERANCES,
     dtype: Any = float,
+    on_grid: bool = False,
 ) -> tuple[Structure, Options]:
     """Splits a fit's settings into the static and the traced part.
 
@@ -166,6 +169,7 @@ def settings(
         max_steps: The solver's step limit.
         tolerances: The solver's tolerances.
         dtype: The float type of the options' arrays.
+        on_grid: Evaluate the model on the samples' uniform grid (:func:`samples_on_grid`).
 
     Returns:
         (:class:`Structure`, :class:`Options`).
@@ -180,6 +184,7 @@ def settings(
         velocity=bool(velocity_weight),
         crush=bool(crush_weight),
         end_values=bool(end_value_weight),
+        on_grid=bool(on_grid),
     )
     options = Options(
         low=lows,
@@ -352,7 +357,8 @@ def _model_mass(structure: Structure, data: Measured):
 
 def _model_response(structure: Structure, t: Array, data: Measured, params) -> tuple[Array, Array, Array]:
     """The model's (x, v, a) at ``t`` for ``params``."""
-    return _response_program(structure.model)(params, t, data.v0, _model_mass(structure, data))
+    program = _grid_response_program if structure.on_grid else _response_program
+    return program(structure.model)(params, t, data.v0, _model_mass(structure, data))
 
 
 @lru_cache(maxsize=CACHE_SIZE)
@@ -361,6 +367,47 @@ def _response_program(model_name: str) -> Callable[..., tuple[Array, Array, Arra
     evaluations, derivatives and pull-backs are transformations of the one trace)."""
     model = _model(model_name)
     return jax.jit(lambda params, t, v0, mass: model.response(params, t, v0=v0, mass=mass))
+
+
+@lru_cache(maxsize=CACHE_SIZE)
+def _grid_response_program(model_name: str) -> Callable[..., tuple[Array, Array, Array]]:
+    """The model's ``response_on_grid`` at the samples ``t`` (a uniform grid: ``response``'s
+    values to rounding, without a transcendental function per sample and per Jacobian column),
+    traced once per fit program as :func:`_response_program`."""
+    model = _model(model_name)
+
+    def on_grid(params, t, v0, mass):
+        n = t.shape[0]
+        return model.response_on_grid(params, n, (t[-1] - t[0]) / (n - 1), v0=v0, mass=mass, t=t)
+
+    return jax.jit(on_grid)
+
+
+#: Sample times within this fraction of a step of a uniform grid count as on it: the model
+#: moves by about this fraction of one step's change between the two, rounding (a clock read
+#: from text rounded to a few digits of the step is not on it, and is evaluated as it stands).
+GRID_RTOL = 1e-9
+
+
+def samples_on_grid(model_name: str, t: Numbers) -> bool:
+    """Whether a fit of ``model_name`` at the sample times ``t`` evaluates the model on their
+    grid: the model has ``response_on_grid`` and t_k = t_0 + k·Δt within ``GRID_RTOL``·Δt.
+
+    Args:
+        model_name: The model's name in the registry.
+        t: The sample times (s), host-side.
+
+    Returns:
+        Whether the fit's :class:`Structure` has ``on_grid``.
+    """
+    if not hasattr(_model(model_name), "response_on_grid"):
+        return False
+    t = np.asarray(t, np.float64)
+    if t.ndim != 1 or t.size < 2:
+        return False
+    step = (t[-1] - t[0]) / (t.size - 1)
+    grid = t[0] + np.arange(t.size) * step
+    return bool(step > 0 and np.max(np.abs(t - grid)) <= GRID_RTOL * step)
 
 
 def _measured_kinematics(structure: Structure, t: Array, data: Measured) -> tuple[Array, Array] | None:

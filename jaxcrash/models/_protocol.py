@@ -20,10 +20,11 @@ A model is a module with
   the pulse's, a prior on the parameters (forcecrush's smoothness);
 - optionally ``LIMITATIONS``: quantity → what the model's form cannot follow there, which a
   fit's report gives where that quantity is its largest discrepancy from the measured pulse;
-- optionally ``response_on_grid(params, n, dt, *, v0, mass=None) -> (x, v, a)``: ``response`` at
-  t_k = k·dt, k < n, computed faster where the model's form allows it (Kelvin's and Campbell's
-  motions are linear: products of transition matrices, :func:`linear_grid_states`); callers use
-  :func:`sampled_response`, which falls back to ``response``.
+- optionally ``response_on_grid(params, n, dt, *, v0, mass=None, t=None) -> (x, v, a)``:
+  ``response`` at t_k = k·dt, k < n, or at sample times ``t`` in steps of dt, computed faster
+  where the model's form allows it (Kelvin's and Campbell's motions are linear: products of
+  transition matrices, :func:`linear_grid_states`); callers use :func:`sampled_response`, which
+  falls back to ``response``.
 
 :class:`Model`, :class:`FittableModel` and :class:`ModelWithExtras` are those parts as static
 types; ``jaxcrash.models.register`` checks them at run time and ``tests/test_model_contract.py``
@@ -208,10 +209,18 @@ def require_mass(model_name: str, mass: ArrayLike | None) -> Array:
 
 
 def sampled_response(
-    model: Model, params: Any, n: int, dt: ArrayLike, *, v0: ArrayLike, mass: ArrayLike | None = None
+    model: Model,
+    params: Any,
+    n: int,
+    dt: ArrayLike,
+    *,
+    v0: ArrayLike,
+    mass: ArrayLike | None = None,
+    t: ArrayLike | None = None,
 ) -> Kinematics:
-    """``model.response`` at t_k = k·dt, k = 0 … n − 1: the model's ``response_on_grid`` where it
-    has one (the same values to rounding), else ``response`` at those times.
+    """``model.response`` at n samples Δt apart: at t_k = k·dt, or at the times ``t`` (steps
+    of ``dt`` to rounding): the model's ``response_on_grid`` where it has one (the same values
+    to rounding), else ``response`` at those times.
 
     Args:
         model: the model.
@@ -220,14 +229,15 @@ def sampled_response(
         dt: the sample step (s).
         v0: impact speed (m/s).
         mass: vehicle mass (kg), where the model needs it.
+        t: the samples' times (s), t_0 + k·dt to rounding (None: k·dt).
 
     Returns:
         (x, v, a), each of shape (n,).
     """
     on_grid = getattr(model, "response_on_grid", None)
     if on_grid is not None:
-        return on_grid(params, n, dt, v0=v0, mass=mass)
-    return model.response(params, jnp.arange(n) * dt, v0=v0, mass=mass)
+        return on_grid(params, n, dt, v0=v0, mass=mass, t=t)
+    return model.response(params, jnp.arange(n) * dt if t is None else t, v0=v0, mass=mass)
 
 
 def linear_grid_states(
@@ -237,17 +247,22 @@ def linear_grid_states(
     n: int,
     dt: ArrayLike,
     t_end: Array,
+    t: ArrayLike | None = None,
 ) -> tuple[Array, Array, Array]:
-    """(x, v, contact mask) at t_k = k·dt of a linear two-state motion in contact until ``t_end``.
+    """(x, v, contact mask) at n samples Δt apart of a linear two-state motion in contact from
+    0 until ``t_end``, approaching at w(0) before and moving freely after.
 
     In contact the state w = (x, v) advances by its transition matrix, which for two states is
-    Φ(τ) = g₁(τ)·I + g₂(τ)·M (Cayley–Hamilton): the motion's two modes g and a constant M. With
-    k = j·B + i and B ≈ √n, every sample is w(kΔt) = Φ(jBΔt)·Φ(iΔt)·w(0): the modes at about
-    2√n times instead of n, and a few multiplications per sample (no transcendental per
-    sample). Φ(jBΔt) and w(iΔt) = Σ_m g_m·Mᵐ·w(0) are contractions of the modes; XLA computes
-    a contraction's output once, where a plain product would be fused into every sample's
-    computation and recompute the modes there. t_end rides in the first contraction (modes
-    (t_end, 0) give t_end·I), so the contact mask does not recompute it per sample either.
+    Φ(τ) = g₁(τ)·I + g₂(τ)·M (Cayley–Hamilton): the motion's two modes g and a constant M. The
+    contact samples lie at τ_j = τ₀ + j·Δt from the first sample at or after 0, τ₀. With
+    j = b·B + i and B ≈ √n, every one is w(τ_j) = Φ(bBΔt)·w(τ₀ + iΔt), w(τ) = Φ(τ)·w(0): the
+    modes at about 2√n times instead of n, and a few multiplications per sample (no
+    transcendental per sample). Φ(bBΔt) and w(τ₀ + iΔt) = Σ_m g_m·Mᵐ·w(0) are contractions of
+    the modes; XLA computes a contraction's output once, where a plain product would be fused
+    into every sample's computation and recompute the modes there. t_end rides in the first
+    contraction (modes (t_end, 0) give t_end·I), so the contact mask does not recompute it per
+    sample either. A record's samples before 0 shift the contact samples into place (one slice);
+    the samples' own times decide which are in contact, as ``response`` decides.
 
     Args:
         modes: τ (m,) → g(τ), shape (2, m).
@@ -256,34 +271,52 @@ def linear_grid_states(
         n: the number of samples (static).
         dt: the sample step (s).
         t_end: the end of contact (s).
+        t: the samples' times (s), t_0 + k·dt to rounding (None: k·dt, from contact on).
 
     Returns:
-        (x, v, in_contact) at the n samples: x and v continued at v(t_end) after contact, and
-        the contact mask (the caller gives a there).
+        (x, v, in_contact) at the n samples: x and v continued at w(0) before contact and at
+        v(t_end) after it, and the contact mask (the caller gives a there).
     """
-    block = 1 << math.isqrt(max(n - 1, 0)).bit_length()  # a power of two: shifts index a block
+    block = 1 << math.isqrt(max(n - 1, 0)).bit_length()  # a power of two (<= n): shifts index a block
     blocks = -(-n // block)
     dt = jnp.asarray(dt)
+    tau = jnp.arange(n) * dt  # the contact samples' times
+    if t is None:
+        t, before = tau, None
+    else:
+        t = jnp.asarray(t, tau.dtype)
+        before = jnp.sum(t < 0.0)  # the samples before contact
+        tau = t[jnp.minimum(before, n - 1)] + tau
     # Times past t_end are clipped there: their samples are replaced below, and the clip
     # keeps a strongly damped motion's growing modes finite.
     starts = jnp.minimum(jnp.arange(blocks) * (block * dt), t_end)
-    offsets = jnp.minimum(jnp.arange(block) * dt, t_end)
+    offsets = jnp.minimum(tau[:block], t_end)
     g = modes(jnp.concatenate([starts, offsets, t_end[None]]))
     carry = jnp.stack([t_end, jnp.zeros_like(t_end)])[:, None]
     basis = jnp.stack([jnp.eye(2, dtype=g.dtype), generator])
     phi = jnp.einsum("mt,mrs->trs", jnp.concatenate([g[:, :blocks], carry], axis=1), basis)
     phi_start, t_end = phi[:-1], phi[-1, 0, 0]
-    # w(iΔt) and w(t_end) = Σ_m g_m·Mᵐ·w(0), likewise computed once.
+    # w(τ₀ + iΔt) and w(t_end) = Σ_m g_m·Mᵐ·w(0), likewise computed once.
     w = jnp.einsum("mt,mr->tr", g[:, blocks:], jnp.stack([start, generator @ start]))
     # The products written out: a (2, 2) matmul per point would be a batched dot, far slower.
     x, v = (
         (phi_start[:, r, 0, None] * w[:-1, 0] + phi_start[:, r, 1, None] * w[:-1, 1]).reshape(-1)[:n]
         for r in (0, 1)
     )
+    if before is not None:  # sample k is contact sample k − before
+        x, v = (
+            jax.lax.dynamic_slice(jnp.concatenate([jnp.zeros_like(series), series]), (n - before,), (n,))
+            for series in (x, v)
+        )
     x_end, v_end = w[-1]
-    t = jnp.arange(n) * dt
-    in_contact = t <= t_end
-    return jnp.where(in_contact, x, x_end + v_end * (t - t_end)), jnp.where(in_contact, v, v_end), in_contact
+    in_contact = (t >= 0.0) & (t <= t_end)
+    approaching = t < 0.0
+    x_free = jnp.where(approaching, start[0] + start[1] * t, x_end + v_end * (t - t_end))
+    return (
+        jnp.where(in_contact, x, x_free),
+        jnp.where(in_contact, v, jnp.where(approaching, start[1], v_end)),
+        in_contact,
+    )
 
 
 def extend_beyond_contact(

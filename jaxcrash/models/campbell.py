@@ -63,10 +63,17 @@ def response(params: Params, t: ArrayLike, *, v0: ArrayLike, mass: ArrayLike | N
 
 
 def response_on_grid(
-    params: Params, n: int, dt: ArrayLike, *, v0: ArrayLike, mass: ArrayLike | None = None
+    params: Params,
+    n: int,
+    dt: ArrayLike,
+    *,
+    v0: ArrayLike,
+    mass: ArrayLike | None = None,
+    t: ArrayLike | None = None,
 ) -> Kinematics:
-    """:func:`response` at t_k = k·dt, k < n, by transition matrices (same values to rounding):
-    the modes cos ωτ and sin(ωτ)/ω, M = [[0, 1], [−ω², 0]]; a = −ω²x in contact.
+    """:func:`response` at t_k = k·dt, k < n, or at times ``t`` dt apart, by transition matrices
+    (same values to rounding): the modes cos ωτ and sin(ωτ)/ω, M = [[0, 1], [−ω², 0]];
+    a = −ω²x in contact.
 
     Args:
         params: the stiffness k.
@@ -74,6 +81,7 @@ def response_on_grid(
         dt: the sample step (s).
         v0: impact speed V (m/s).
         mass: vehicle mass m (kg), required.
+        t: the samples' times (s), t_0 + k·dt to rounding (None: k·dt).
 
     Returns:
         (x, v, a), each of shape (n,).
@@ -86,7 +94,7 @@ def response_on_grid(
     zero = jnp.zeros_like(omega)
     generator = jnp.stack([jnp.stack([zero, jnp.ones_like(omega)]), jnp.stack([-(omega**2), zero])])
     start = jnp.stack([zero, jnp.asarray(v0, omega.dtype)])
-    x, v, in_contact = linear_grid_states(modes, generator, start, n, dt, 0.5 * jnp.pi / omega)
+    x, v, in_contact = linear_grid_states(modes, generator, start, n, dt, 0.5 * jnp.pi / omega, t)
     return x, v, jnp.where(in_contact, -(omega**2) * x, 0.0)
 
 

@@ -140,9 +140,16 @@ def response(params: Params, t: ArrayLike, *, v0: ArrayLike, mass: ArrayLike | N
 
 
 def response_on_grid(
-    params: Params, n: int, dt: ArrayLike, *, v0: ArrayLike, mass: ArrayLike | None = None
+    params: Params,
+    n: int,
+    dt: ArrayLike,
+    *,
+    v0: ArrayLike,
+    mass: ArrayLike | None = None,
+    t: ArrayLike | None = None,
 ) -> Kinematics:
-    """:func:`response` at t_k = k·dt, k < n, by transition matrices (same values to rounding).
+    """:func:`response` at t_k = k·dt, k < n, or at times ``t`` dt apart, by transition matrices
+    (same values to rounding).
 
     The state (x, v) of (3.49) advances by Φ(τ) = e^(−στ)·(K·I + S·M), M = [[σ, 1], [−ω², −σ]]
     (S, K at τ, every damping regime); a = −(k x + c v)/m in contact (3.49), 0 after.
@@ -153,6 +160,7 @@ def response_on_grid(
         dt: the sample step (s).
         v0: impact speed V (m/s).
         mass: vehicle mass m (kg), required.
+        t: the samples' times (s), t_0 + k·dt to rounding (None: k·dt).
 
     Returns:
         (x, v, a), each of shape (n,).
@@ -168,7 +176,7 @@ def response_on_grid(
     generator = jnp.stack([jnp.stack([sigma, jnp.ones_like(sigma)]), jnp.stack([-omega_sq, -sigma])])
     start = jnp.stack([jnp.zeros_like(sigma), jnp.asarray(v0, sigma.dtype)])
     t_end = 2.0 * _t_dynamic_crush(sigma, omega_sq)  # (3.72)
-    x, v, in_contact = linear_grid_states(modes, generator, start, n, dt, t_end)
+    x, v, in_contact = linear_grid_states(modes, generator, start, n, dt, t_end, t)
     return x, v, jnp.where(in_contact, -(jnp.asarray(params.k) * x + jnp.asarray(params.c) * v) / mass, 0.0)
 
 
